@@ -1,0 +1,49 @@
+"""``UAVEnv``: the paper's UAV training environment as a TorchRL ``EnvBase``."""
+
+from __future__ import annotations
+
+from os import PathLike
+from typing import Optional, Union
+
+import numpy as np
+
+from ..world import PhysicsConfig, RewardConfig, ScenarioConfig, UAVTask
+from ..world.config import CountSpec
+from .base import MultiGroupEnv
+from .demos import load_demos
+
+
+class UAVEnv(MultiGroupEnv):
+    """UAVs take off from UGVs, reach one aerial target each (reassigned as targets are
+    reached) and land back on the nearest UGV with room.
+
+    Group ``"uav"``; the UGVs are not learners: they replay ``ugv_demos`` (an array
+    ``[episodes, T, n_ugvs, 2]`` or the path of a ``.npz`` written by
+    :func:`~meancrft_rl.envs.demos.record_ugv_demos`), or drive a scripted path when none are
+    given. Reward per UAV r4 + r5 + r6 + r7 (+ progress shaping). Terminated when every
+    target is reached and no UAV is airborne; truncated at ``max_steps``.
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        n_ugvs: int = 2,
+        n_uavs: int = 4,
+        n_targets: CountSpec = 4,
+        n_obstacles: CountSpec = 2,
+        n_terrain: CountSpec = 0,
+        zone_radius: float = 25.0,
+        max_steps: int = 100,
+        seed: int = 0,
+        ugv_demos: Union[None, np.ndarray, str, PathLike] = None,
+        physics: Optional[PhysicsConfig] = None,
+        reward: Optional[RewardConfig] = None,
+        device: str = "cpu",
+    ):
+        scenario = ScenarioConfig(
+            n_ugvs=n_ugvs, n_uavs=n_uavs, n_ground_targets=0, n_aerial_targets=n_targets, n_obstacles=n_obstacles,
+            n_terrain=n_terrain, zone_radius=zone_radius, physics=physics or PhysicsConfig())
+        if isinstance(ugv_demos, (str, PathLike)):
+            ugv_demos = load_demos(ugv_demos)
+        task = UAVTask(scenario, reward or RewardConfig(), num_envs=num_envs, max_steps=max_steps, seed=seed, ugv_demos=ugv_demos)
+        super().__init__(task, device)

@@ -1,0 +1,176 @@
+"""Physical constants, scenario sizes and reward coefficients of the world.
+
+Everything here is a plain frozen dataclass so that a Hydra config (or a test) can
+build it from keywords; `validate()` turns a bad value into a `ValueError` that names
+the field, before any array is allocated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Tuple, Union
+
+CountSpec = Union[int, Tuple[int, int]]
+"""A count fixed for every episode (``3``) or sampled per episode from an inclusive range (``(1, 6)``)."""
+
+
+def count_range(name: str, value: CountSpec, low: int, high: int) -> Tuple[int, int]:
+    """Normalise a :data:`CountSpec` to an inclusive ``(lo, hi)`` and check it lies in ``[low, high]``."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ValueError(f"{name} must be an int or a (min, max) pair, got {value!r}")
+        lo, hi = value
+    else:
+        lo = hi = value
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (lo, hi)):
+        raise ValueError(f"{name} must hold integers, got {value!r}")
+    if lo > hi:
+        raise ValueError(f"{name}: min {lo} is larger than max {hi}")
+    if lo < low or hi > high:
+        raise ValueError(f"{name} must lie in [{low}, {high}], got {value!r}")
+    return int(lo), int(hi)
+
+
+def _check_positive(obj) -> None:
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, float) and not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{type(obj).__name__}.{f.name} must be a positive finite number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Sizes, speeds and rules shared by every scenario (metres, seconds)."""
+
+    dt: float = 1.0
+    ugv_max_speed: float = 1.0
+    uav_max_speed: float = 1.0
+    ugv_radius: float = 1.0
+    uav_radius: float = 1.0
+    target_radius: float = 2.0
+    obstacle_radius: float = 3.0
+    terrain_radius: float = 3.0
+    uav_battery: float = 50.0
+    """Flight range in metres; flying costs ``uav_max_speed * dt`` per step, moving or not."""
+    battery_margin: float = 5.0
+    """A UAV returns once its battery is below the distance to its landing UGV plus this margin."""
+    landing_distance: float = 2.0
+    """A returning UAV this close to a UGV with free capacity lands on it."""
+    approach_distance: float = 8.0
+    """A UGV pauses while a returning UAV that will land on it is this close."""
+    ugv_capacity: int = 4
+    """How many UAVs one UGV can carry."""
+    sensing_range: float = 20.0
+    """Relative distances in observations are divided by this and clipped to 1."""
+
+    def validate(self) -> "PhysicsConfig":
+        _check_positive(self)
+        if not isinstance(self.ugv_capacity, int) or self.ugv_capacity < 1:
+            raise ValueError(f"PhysicsConfig.ugv_capacity must be an integer >= 1, got {self.ugv_capacity!r}")
+        return self
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Coefficients of the paper's reward terms r1-r7 (paper section 4) and of optional shaping.
+
+    ``distance_coef`` is the paper's T1, ``vehicle_danger_coef`` T2 and ``obstacle_danger_coef``
+    T3; ``vehicle_danger_width`` and ``obstacle_danger_width`` are sigma_V and sigma_O (delta_V and
+    delta_O are the touching distances, sums of radii). ``progress_coef`` is potential-based
+    shaping (reward per metre gained toward the assigned target); it is not in the paper and
+    is 0 in :meth:`paper`.
+    """
+
+    distance_coef: float = 0.05
+    vehicle_danger_coef: float = 1.0
+    vehicle_danger_width: float = 2.0
+    obstacle_danger_coef: float = 1.0
+    obstacle_danger_width: float = 2.0
+    collision_penalty: float = 5.0
+    """Added to the maximum danger penalty on a real collision (distance below the touching distance)."""
+    unreached_penalty: float = 0.1
+    """r7's constant r_T, paid every step while a UAV's target is not reached."""
+    lost_penalty: float = 20.0
+    """Paid once when a UAV's battery empties in the air (the paper leaves this implicit)."""
+    progress_coef: float = 1.0
+
+    @classmethod
+    def paper(cls) -> "RewardConfig":
+        """Only the paper's terms: no progress shaping."""
+        return cls(progress_coef=0.0)
+
+    def validate(self) -> "RewardConfig":
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"RewardConfig.{f.name} must be a finite number >= 0, got {value!r}")
+        for name in ("vehicle_danger_width", "obstacle_danger_width"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"RewardConfig.{name} must be positive, got {getattr(self, name)!r}")
+        return self
+
+
+MAX_UGVS = 16
+MAX_UAVS = 16
+MAX_TARGETS = 20
+MAX_OBSTACLES = 6
+MAX_TERRAIN = 6
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """What one episode contains and where it is placed.
+
+    The training arenas are one zone: a disc of radius ``zone_radius`` in which vehicles,
+    targets and obstacles are placed, inside a square of side ``2 * zone_radius`` whose
+    walls stop the vehicles. Counts are :data:`CountSpec` values.
+    """
+
+    n_ugvs: int = 2
+    n_uavs: int = 0
+    n_ground_targets: CountSpec = 2
+    n_aerial_targets: CountSpec = 0
+    n_obstacles: CountSpec = 3
+    n_terrain: CountSpec = 1
+    zone_radius: float = 25.0
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+
+    def validate(self) -> "ScenarioConfig":
+        self.physics.validate()
+        count_range("n_ugvs", self.n_ugvs, 1, MAX_UGVS)
+        count_range("n_uavs", self.n_uavs, 0, MAX_UAVS)
+        count_range("n_ground_targets", self.n_ground_targets, 0, MAX_TARGETS)
+        count_range("n_aerial_targets", self.n_aerial_targets, 0, MAX_TARGETS)
+        count_range("n_obstacles", self.n_obstacles, 0, MAX_OBSTACLES)
+        count_range("n_terrain", self.n_terrain, 0, MAX_TERRAIN)
+        if not (isinstance(self.zone_radius, (int, float)) and math.isfinite(self.zone_radius) and self.zone_radius > 0):
+            raise ValueError(f"zone_radius must be a positive finite number, got {self.zone_radius!r}")
+        capacity = self.n_ugvs * self.physics.ugv_capacity
+        if self.n_uavs > capacity:
+            raise ValueError(
+                f"n_uavs={self.n_uavs} is more than the UGVs can carry: "
+                f"{self.n_ugvs} UGVs x capacity {self.physics.ugv_capacity} = {capacity}"
+            )
+        if self.zone_radius < 4 * self.physics.obstacle_radius:
+            raise ValueError(
+                f"zone_radius={self.zone_radius} is too small to hold obstacles of radius "
+                f"{self.physics.obstacle_radius}: it must be at least {4 * self.physics.obstacle_radius}"
+            )
+        return self
+
+    @property
+    def max_ground_targets(self) -> int:
+        return count_range("n_ground_targets", self.n_ground_targets, 0, MAX_TARGETS)[1]
+
+    @property
+    def max_aerial_targets(self) -> int:
+        return count_range("n_aerial_targets", self.n_aerial_targets, 0, MAX_TARGETS)[1]
+
+    @property
+    def max_obstacles(self) -> int:
+        return count_range("n_obstacles", self.n_obstacles, 0, MAX_OBSTACLES)[1]
+
+    @property
+    def max_terrain(self) -> int:
+        return count_range("n_terrain", self.n_terrain, 0, MAX_TERRAIN)[1]

@@ -1,0 +1,70 @@
+"""Kinematics and contacts: move discs, keep them out of static discs, detect touching.
+
+A contact is decided on the *proposed* position (before push-out), so a vehicle pressing
+against an obstacle stays in contact for as long as it presses, and one contact that lasts
+many steps is one collision event (events are entries into contact, counted elsewhere).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import EPS, clip_to_unit_disk, pairwise
+
+CONTACT_TOLERANCE = 1e-6
+"""Metres; a disc resting exactly on another's boundary after push-out counts as touching."""
+
+
+def velocity_from_action(action: np.ndarray, max_speed: float) -> np.ndarray:
+    """Desired velocity in metres per second from an action in ``[-1, 1]^2`` (clipped to the unit disk)."""
+    return clip_to_unit_disk(action) * max_speed
+
+
+def clamp_to_arena(pos: np.ndarray, half_size: float, radius: float) -> np.ndarray:
+    """Walls: keep disc centres inside the square ``[-half_size + radius, half_size - radius]^2``."""
+    return np.clip(pos, -half_size + radius, half_size - radius)
+
+
+def separate_pairs(pos: np.ndarray, active: np.ndarray, touch: float) -> tuple[np.ndarray, np.ndarray]:
+    """Push overlapping active discs apart symmetrically (one pass), returning new positions and
+    the contact matrix ``[B, N, N]`` measured before separation."""
+    offset, dist = pairwise(pos, pos)
+    pair = active[:, :, None] & active[:, None, :]
+    n = pos.shape[1]
+    pair &= ~np.eye(n, dtype=bool)
+    contact = pair & (dist <= touch + CONTACT_TOLERANCE)
+    overlap = np.where(contact, np.maximum(touch - dist, 0.0), 0.0)
+    # offset[b, i, j] points from i to j: i moves away from j by half the overlap.
+    direction = offset / np.maximum(dist, EPS)[..., None]
+    # Coincident discs have no direction: separate them along x, by index order.
+    coincident = contact & (dist < EPS)
+    if coincident.any():
+        index = np.arange(n)
+        direction[..., 0] = np.where(coincident, np.sign(index[None, :] - index[:, None]), direction[..., 0])
+    push = -(direction * (0.5 * overlap)[..., None]).sum(axis=2)
+    return pos + push, contact
+
+
+def push_out_of_discs(
+    pos: np.ndarray, active: np.ndarray, disc_pos: np.ndarray, disc_valid: np.ndarray, touch: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Move active vehicles that penetrate a static disc back onto its boundary.
+
+    ``touch`` is the centre distance at which they touch (sum of radii). Scenario generation
+    keeps static discs far enough apart that a vehicle touches at most one, so summing the
+    corrections is exact. Returns new positions and contacts ``[B, N, M]`` (decided on ``pos``).
+    """
+    offset, dist = pairwise(disc_pos, pos)  # offset[b, m, n]: from disc m to vehicle n
+    offset, dist = offset.transpose(0, 2, 1, 3), dist.transpose(0, 2, 1)
+    contact = active[:, :, None] & disc_valid[:, None, :] & (dist <= touch + CONTACT_TOLERANCE)
+    depth = np.where(contact, np.maximum(touch - dist, 0.0), 0.0)
+    direction = offset / np.maximum(dist, EPS)[..., None]
+    # A vehicle exactly at a disc's centre has no outward direction: push it along +x.
+    direction[..., 0] = np.where(dist < EPS, 1.0, direction[..., 0])
+    return pos + (direction * depth[..., None]).sum(axis=2), contact
+
+
+def touching(pos: np.ndarray, active: np.ndarray, disc_pos: np.ndarray, disc_valid: np.ndarray, touch: float) -> np.ndarray:
+    """``[B, M]``: whether any active vehicle touches each valid disc (used for targets)."""
+    _, dist = pairwise(pos, disc_pos)
+    return (active[:, :, None] & (dist <= touch + CONTACT_TOLERANCE)).any(axis=1) & disc_valid

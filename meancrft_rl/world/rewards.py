@@ -1,0 +1,64 @@
+"""The paper's reward terms r1-r7 (section 4) as small functions of distances, plus shaping.
+
+Each function returns the term per agent (``[B, n]``); the tasks add them up. Danger zones:
+two discs touch at centre distance ``delta`` (sum of radii); closer than ``delta + sigma`` is
+a *fake collision* paying ``coef * (delta + sigma - d)``; a real collision (contact) pays the
+maximum ``coef * sigma`` plus ``collision_penalty``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import RewardConfig
+
+
+def danger_penalty(dist: np.ndarray, contact: np.ndarray, delta, sigma: float, coef: float, collision_penalty: float) -> np.ndarray:
+    """Penalty (a negative number or zero) of each pair, same shape as ``dist``."""
+    fake = np.clip(delta + sigma - dist, 0.0, sigma) * coef
+    return -np.where(contact, coef * sigma + collision_penalty, fake)
+
+
+def target_distance_term(agent_pos: np.ndarray, target_pos: np.ndarray, unreached: np.ndarray, coef: float) -> np.ndarray:
+    """r1: minus ``coef`` times the sum over unreached targets of the distance to the closest agent.
+
+    Shared by every agent of the group (``[B, n]``).
+    """
+    offset = target_pos[:, :, None, :] - agent_pos[:, None, :, :]
+    closest = np.sqrt((offset**2).sum(-1)).min(axis=2) if agent_pos.shape[1] else np.zeros(unreached.shape)
+    total = -coef * np.where(unreached, closest, 0.0).sum(axis=1)
+    return np.broadcast_to(total[:, None], agent_pos.shape[:2]).copy()
+
+
+def vehicle_danger_term(dist: np.ndarray, contact: np.ndarray, active: np.ndarray, delta: float, cfg: RewardConfig) -> np.ndarray:
+    """r2 (UGVs) and r5 (UAVs): danger-zone penalty summed over the other active vehicles."""
+    n = dist.shape[1]
+    pair = active[:, :, None] & active[:, None, :] & ~np.eye(n, dtype=bool)
+    penalty = danger_penalty(dist, contact, delta, cfg.vehicle_danger_width, cfg.vehicle_danger_coef, cfg.collision_penalty)
+    return np.where(pair, penalty, 0.0).sum(axis=2)
+
+
+def obstacle_danger_term(dist: np.ndarray, contact: np.ndarray, active: np.ndarray, delta, cfg: RewardConfig) -> np.ndarray:
+    """r3 (UGVs: obstacles and rough terrain) and r6 (UAVs: obstacles), summed over static discs.
+
+    ``dist`` is ``inf`` for absent discs, which pay nothing.
+    """
+    penalty = danger_penalty(dist, contact, delta, cfg.obstacle_danger_width, cfg.obstacle_danger_coef, cfg.collision_penalty)
+    return np.where(active[..., None], penalty, 0.0).sum(axis=2)
+
+
+def assigned_target_term(distance: np.ndarray, has_target: np.ndarray, coef: float) -> np.ndarray:
+    """r4: minus ``coef`` times the distance to the UAV's own target; zero once it has none."""
+    return np.where(has_target, -coef * distance, 0.0)
+
+
+def return_term(has_target: np.ndarray, returning: np.ndarray, landing_distance: np.ndarray, cfg: RewardConfig) -> np.ndarray:
+    """r7: ``-r_T`` while the UAV's target is unreached, then minus ``coef`` times the distance to
+    the UGV it will land on (zero once carried or lost)."""
+    back = np.where(returning & np.isfinite(landing_distance), -cfg.distance_coef * landing_distance, 0.0)
+    return np.where(has_target, -cfg.unreached_penalty, back)
+
+
+def progress_term(progress: np.ndarray, coef: float) -> np.ndarray:
+    """Potential-based shaping: ``coef`` per metre gained toward the current goal (not in the paper)."""
+    return coef * progress

@@ -1,0 +1,165 @@
+"""Random scenarios for the training arenas, drawn from a seeded ``numpy.random.Generator``.
+
+Placement is rejection sampling vectorised over the batch (a Python loop runs over entity
+slots and tries, never over environments). Minimum gaps guarantee that nothing starts in
+contact, that every target can be touched without touching an obstacle, and that no vehicle
+can touch two static discs at once (so push-out from obstacles is exact).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import ScenarioConfig, count_range
+from .state import CARRIED, COLLISION_KINDS, NO_ASSIGNMENT, WorldState
+
+PLACEMENT_TRIES = 40
+START_GAP = 1.0
+"""Extra clearance (metres) between entities at the start of an episode."""
+
+
+def sample_counts(rng: np.random.Generator, batch: int, spec, name: str, low: int, high: int) -> np.ndarray:
+    lo, hi = count_range(name, spec, low, high)
+    return rng.integers(lo, hi + 1, size=batch)
+
+
+def uniform_in_disk(rng: np.random.Generator, shape: tuple, radius: float | np.ndarray) -> np.ndarray:
+    """Points uniform in a disc of ``radius`` around the origin, shape ``shape + (2,)``."""
+    r = np.sqrt(rng.random(shape)) * np.asarray(radius)
+    angle = rng.random(shape) * 2 * np.pi
+    return np.stack([r * np.cos(angle), r * np.sin(angle)], axis=-1)
+
+
+class _Placer:
+    """Places discs one slot at a time, each clear of everything already placed."""
+
+    def __init__(self, rng: np.random.Generator, batch: int):
+        self.rng = rng
+        self.batch = batch
+        self._placed: list[tuple[np.ndarray, np.ndarray, float, str]] = []  # pos [B,2], valid [B], radius, kind
+
+    def place(self, count: int, radius: float, disk: float, kind: str, gap_to) -> tuple[np.ndarray, np.ndarray]:
+        """Place ``count`` slots of discs of ``radius`` uniformly in a disc of radius ``disk``.
+
+        ``gap_to(kind)`` is the clearance required between this disc's edge and an already
+        placed disc of ``kind`` (``None``: no constraint). Returns positions ``[B, count, 2]``
+        and ``ok [B, count]`` (False where no try succeeded; the last try is kept).
+        """
+        pos = np.zeros((self.batch, count, 2))
+        ok = np.zeros((self.batch, count), dtype=bool)
+        for slot in range(count):
+            for _ in range(PLACEMENT_TRIES):
+                todo = ~ok[:, slot]
+                if not todo.any():
+                    break
+                candidate = uniform_in_disk(self.rng, (self.batch,), disk)
+                fits = np.ones(self.batch, dtype=bool)
+                for other_pos, other_valid, other_radius, other_kind in self._placed:
+                    gap = gap_to(other_kind)
+                    if gap is None:
+                        continue
+                    d = np.linalg.norm(candidate - other_pos, axis=-1)
+                    fits &= ~other_valid | (d >= radius + other_radius + gap)
+                pos[todo, slot] = candidate[todo]
+                ok[:, slot] |= todo & fits
+            self._placed.append((pos[:, slot], ok[:, slot], radius, kind))
+        return pos, ok
+
+    def mark_invalid(self, valid: np.ndarray, first_slot: int) -> None:
+        """Tell the placer which of the last placed slots are not really there (masked out)."""
+        for slot in range(valid.shape[1]):
+            p, ok, r, k = self._placed[first_slot + slot]
+            self._placed[first_slot + slot] = (p, ok & valid[:, slot], r, k)
+
+
+def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start_radius: float | None = None) -> WorldState:
+    """Draw ``batch`` fresh training-arena episodes.
+
+    The arena is the zone: a disc of ``config.zone_radius`` around the origin. UGVs start
+    within ``start_radius`` of the centre (default: anywhere in the zone) with their UAVs
+    carried, shared out round-robin within capacity.
+    """
+    phys = config.physics
+    B, G, A = batch, config.n_ugvs, config.n_uavs
+    R = config.zone_radius
+    vehicle = max(phys.ugv_radius, phys.uav_radius)
+    start_disk = R - phys.ugv_radius if start_radius is None else min(start_radius, R - phys.ugv_radius)
+    placer = _Placer(rng, B)
+    slots = 0
+
+    def gap_vehicle(kind):  # UGV starts: clear of each other
+        return START_GAP if kind == "ugv" else None
+
+    ugv_pos, _ = placer.place(G, phys.ugv_radius, start_disk, "ugv", gap_vehicle)
+    slots += G
+
+    def gap_target(kind):
+        return {"ugv": START_GAP, "ground": 0.0, "aerial": 0.0}.get(kind)
+
+    def place_targets(kind, spec, max_count):
+        nonlocal slots
+        counts = sample_counts(rng, B, spec, f"n_{kind}_targets", 0, max_count)
+        pos, _ = placer.place(max_count, phys.target_radius, R - phys.target_radius, kind, gap_target)
+        valid = np.arange(max_count) < counts[:, None]
+        placer.mark_invalid(valid, slots)
+        slots += max_count
+        return pos, valid
+
+    ground_pos, ground_valid = place_targets("ground", config.n_ground_targets, config.max_ground_targets)
+    aerial_pos, aerial_valid = place_targets("aerial", config.n_aerial_targets, config.max_aerial_targets)
+
+    def gap_static(kind):
+        # Room for a vehicle between a static disc and anything else; static discs are far
+        # enough apart that no vehicle touches two at once.
+        return {"ugv": START_GAP, "ground": 2 * vehicle, "aerial": 2 * vehicle}.get(kind, 2 * vehicle + START_GAP)
+
+    def place_static(kind, spec, max_count, radius, name):
+        nonlocal slots
+        counts = sample_counts(rng, B, spec, name, 0, max_count)
+        pos, ok = placer.place(max_count, radius, R - radius - 2 * vehicle, kind, gap_static)
+        valid = ok & (np.arange(max_count) < counts[:, None])
+        placer.mark_invalid(valid, slots)
+        slots += max_count
+        return pos, valid
+
+    obstacle_pos, obstacle_valid = place_static("obstacle", config.n_obstacles, config.max_obstacles, phys.obstacle_radius, "n_obstacles")
+    terrain_pos, terrain_valid = place_static("terrain", config.n_terrain, config.max_terrain, phys.terrain_radius, "n_terrain")
+
+    carrier = np.broadcast_to(np.arange(A) % G, (B, A)).copy()
+    Tg, Ta, O, K = ground_pos.shape[1], aerial_pos.shape[1], obstacle_pos.shape[1], terrain_pos.shape[1]
+    return WorldState(
+        ugv_pos=ugv_pos,
+        ugv_vel=np.zeros((B, G, 2)),
+        ugv_paused=np.zeros((B, G), dtype=bool),
+        ugv_anchor=np.zeros((B, G, 2)),
+        uav_pos=np.take_along_axis(ugv_pos, carrier[..., None], axis=1),
+        uav_vel=np.zeros((B, A, 2)),
+        uav_status=np.full((B, A), CARRIED, dtype=np.int8),
+        uav_carrier=carrier,
+        uav_battery=np.full((B, A), phys.uav_battery),
+        uav_returning=np.zeros((B, A), dtype=bool),
+        uav_deployable=np.ones((B, A), dtype=bool),
+        uav_anchor=np.zeros((B, A, 2)),
+        ground_pos=ground_pos,
+        ground_valid=ground_valid,
+        ground_reached=np.zeros((B, Tg), dtype=bool),
+        aerial_pos=aerial_pos,
+        aerial_valid=aerial_valid,
+        aerial_reached=np.zeros((B, Ta), dtype=bool),
+        ground_eligible=ground_valid.copy(),
+        aerial_eligible=aerial_valid.copy(),
+        obstacle_pos=obstacle_pos,
+        obstacle_valid=obstacle_valid,
+        terrain_pos=terrain_pos,
+        terrain_valid=terrain_valid,
+        ugv_target=np.full((B, G), NO_ASSIGNMENT),
+        uav_target=np.full((B, A), NO_ASSIGNMENT),
+        contact_ugv_ugv=np.zeros((B, G, G), dtype=bool),
+        contact_ugv_obstacle=np.zeros((B, G, O), dtype=bool),
+        contact_ugv_terrain=np.zeros((B, G, K), dtype=bool),
+        contact_uav_uav=np.zeros((B, A, A), dtype=bool),
+        contact_uav_obstacle=np.zeros((B, A, O), dtype=bool),
+        collisions=np.zeros((B, len(COLLISION_KINDS)), dtype=np.int64),
+        uavs_lost=np.zeros(B, dtype=np.int64),
+        steps=np.zeros(B, dtype=np.int64),
+    )

@@ -1,0 +1,279 @@
+"""The batched world: one step of every rule of SPEC section 2, vectorised over envs and entities.
+
+Order within a step: take-off -> UGVs move (walls, vehicle separation, obstacles and rough
+terrain) -> flying UAVs move (walls, separation, obstacles) and carried UAVs ride along ->
+battery -> targets reached -> return rule -> landing -> landing pause -> collision events ->
+target reassignment where something changed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import physics
+from .assignment import assign_targets
+from .config import PhysicsConfig
+from .geometry import nearest, norm, pairwise
+from .state import CARRIED, COLLISION_KINDS, FLYING, LOST, NO_ASSIGNMENT, WorldState
+
+ScenarioFn = Callable[[np.random.Generator, int], WorldState]
+
+
+@dataclass
+class StepOutcome:
+    """What happened in the last step, beyond the new state (used by rewards and metrics)."""
+
+    ugv_ugv_dist: np.ndarray  # [B, G, G] centre distances after the step
+    ugv_static_dist: np.ndarray  # [B, G, O + K] to obstacles then terrain (inf for invalid)
+    ugv_static_contact: np.ndarray  # [B, G, O + K]
+    uav_uav_dist: np.ndarray  # [B, A, A]
+    uav_obstacle_dist: np.ndarray  # [B, A, O]
+    ugv_progress: np.ndarray  # [B, G] metres gained toward the target held at the start of the step
+    uav_progress: np.ndarray  # [B, A] toward the held target, or toward the landing UGV when returning
+    new_collisions: np.ndarray  # [B, len(COLLISION_KINDS)] events that started this step
+    newly_lost: np.ndarray  # [B, A] bool
+    landed: np.ndarray  # [B, A] bool
+
+
+def check_action(name: str, action: Optional[np.ndarray], shape: tuple) -> np.ndarray:
+    """Reject actions of the wrong shape or with NaN/inf before they can reach the state."""
+    if action is None:
+        return np.zeros(shape)
+    action = np.asarray(action, dtype=np.float64)
+    if action.shape != shape:
+        raise ValueError(f"{name} action must have shape {shape}, got {action.shape}")
+    if not np.isfinite(action).all():
+        raise ValueError(f"{name} action contains NaN or infinite values")
+    return action
+
+
+def distance_to(pos: np.ndarray, targets: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Distance from each agent ``[B, n, 2]`` to its target ``index [B, n]`` (0 where it holds none)."""
+    if targets.shape[1] == 0:
+        return np.zeros(index.shape)
+    held = np.take_along_axis(targets, np.maximum(index, 0)[..., None], axis=1)
+    return np.where(index >= 0, norm(held - pos), 0.0)
+
+
+class World:
+    """Owns the batched :class:`WorldState`, its random generator and the step rules.
+
+    Parameters
+    ----------
+    physics:
+        Sizes, speeds and rules.
+    half_size:
+        The arena is the square ``[-half_size, half_size]^2``.
+    scenario:
+        ``scenario(rng, n)`` draws ``n`` fresh episodes as a :class:`WorldState`.
+    batch_size:
+        Number of parallel environments ``B``.
+    seed:
+        Seed of the world's ``numpy.random.Generator``.
+    """
+
+    def __init__(self, physics: PhysicsConfig, half_size: float, scenario: ScenarioFn, batch_size: int, seed: int = 0):
+        if not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+            raise ValueError(f"batch_size (num_envs) must be a positive integer, got {batch_size!r}")
+        self.physics = physics.validate()
+        self.half_size = float(half_size)
+        self.scenario = scenario
+        self.batch_size = int(batch_size)
+        self.rng = np.random.default_rng(seed)
+        self.state = scenario(self.rng, self.batch_size)
+        self._reassign(np.ones(self.batch_size, dtype=bool))
+
+    def seed(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, rows: Optional[np.ndarray] = None, fresh: Optional[WorldState] = None) -> None:
+        """Start new episodes in the envs selected by ``rows`` (bool ``[B]``; all when ``None``).
+
+        ``fresh`` holds their initial states (one per selected env, in order); by default they
+        are drawn from the scenario.
+        """
+        if rows is None:
+            rows = np.ones(self.batch_size, dtype=bool)
+        n = int(rows.sum())
+        if n == 0:
+            return
+        if fresh is None:
+            fresh = self.scenario(self.rng, n)
+        if fresh.batch_size != n:
+            raise ValueError(f"fresh holds {fresh.batch_size} episodes for {n} envs to reset")
+        if n == self.batch_size:
+            self.state = fresh
+        else:
+            self.state.replace_rows(rows, fresh)
+        self._reassign(rows)
+
+    # ------------------------------------------------------------------ helpers
+    def _uav_free(self, s: WorldState) -> np.ndarray:
+        return (s.uav_status != LOST) & ~s.uav_returning & ((s.uav_status == FLYING) | s.uav_deployable)
+
+    def _reassign(self, rows: np.ndarray) -> None:
+        s = self.state
+        assign_targets(s.ugv_pos, np.ones(s.ugv_target.shape, bool), s.ground_pos,
+                       s.ground_valid & ~s.ground_reached & s.ground_eligible, s.ugv_target, rows)
+        if s.n_uavs:
+            assign_targets(s.uav_pos, self._uav_free(s), s.aerial_pos,
+                           s.aerial_valid & ~s.aerial_reached & s.aerial_eligible, s.uav_target, rows)
+
+    def _launch_pad_offsets(self, s: WorldState) -> np.ndarray:
+        """``[B, A, 2]`` offset of each carried UAV's take-off pad from its UGV's centre.
+
+        UAVs riding one UGV sit on distinct pads spaced around it, so UAVs that take off
+        together do not start in contact with each other.
+        """
+        carried = s.uav_status == CARRIED
+        same_carrier = carried[..., None] & (s.uav_carrier[..., None] == np.arange(s.n_ugvs))
+        rank = np.take_along_axis(np.cumsum(same_carrier, axis=1) - 1, np.maximum(s.uav_carrier, 0)[..., None], axis=2)[..., 0]
+        angle = 2 * np.pi * rank / self.physics.ugv_capacity
+        radius = self.launch_pad_radius
+        return radius * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+
+    @property
+    def launch_pad_radius(self) -> float:
+        """Pads are far enough apart for two UAVs on neighbouring pads not to touch."""
+        p = self.physics
+        return max(p.landing_distance, 1.05 * p.uav_radius / np.sin(np.pi / max(p.ugv_capacity, 2)))
+
+    def landing_ugv(self, s: Optional[WorldState] = None) -> tuple[np.ndarray, np.ndarray]:
+        """Per UAV, the nearest UGV with free capacity and its distance (``inf`` when none)."""
+        s = self.state if s is None else s
+        _, dist = pairwise(s.uav_pos, s.ugv_pos)
+        has_room = s.ugv_load < self.physics.ugv_capacity
+        return nearest(dist, has_room[:, None, :])
+
+    # --------------------------------------------------------------------- step
+    def step(self, ugv_action: Optional[np.ndarray] = None, uav_action: Optional[np.ndarray] = None) -> StepOutcome:
+        """Advance every env by ``dt``. Actions are ``[B, n, 2]`` in ``[-1, 1]``; ``None`` means stand still."""
+        s, p = self.state, self.physics
+        B, G, A = s.batch_size, s.n_ugvs, s.n_uavs
+        ugv_action = check_action("ugv", ugv_action, (B, G, 2))
+        uav_action = check_action("uav", uav_action, (B, A, 2))
+        uav_free_before = self._uav_free(s)
+        ugv_dist_before = distance_to(s.ugv_pos, s.ground_pos, s.ugv_target)
+        uav_target_before = s.uav_target.copy()
+        uav_dist_before = distance_to(s.uav_pos, s.aerial_pos, uav_target_before)
+        returning_before = s.uav_returning & (s.uav_status == FLYING)
+        land_before = self.landing_ugv()[1]
+
+        # Take-off: a carried, deployable UAV with a target leaves its UGV.
+        launch = (s.uav_status == CARRIED) & s.uav_deployable & (s.uav_target >= 0)
+        if launch.any():
+            s.uav_pos = np.where(launch[..., None], s.uav_pos + self._launch_pad_offsets(s), s.uav_pos)
+            s.uav_status[launch] = FLYING
+            s.uav_carrier[launch] = -1
+
+        # UGVs.
+        velocity = physics.velocity_from_action(ugv_action, p.ugv_max_speed)
+        velocity[s.ugv_paused] = 0.0
+        proposed = physics.clamp_to_arena(s.ugv_pos + velocity * p.dt, self.half_size, p.ugv_radius)
+        all_ugvs = np.ones((B, G), dtype=bool)
+        proposed, contact_uu = physics.separate_pairs(proposed, all_ugvs, 2 * p.ugv_radius)
+        proposed, contact_uo = physics.push_out_of_discs(
+            proposed, all_ugvs, s.obstacle_pos, s.obstacle_valid, p.ugv_radius + p.obstacle_radius)
+        proposed, contact_ut = physics.push_out_of_discs(
+            proposed, all_ugvs, s.terrain_pos, s.terrain_valid, p.ugv_radius + p.terrain_radius)
+        s.ugv_vel = (proposed - s.ugv_pos) / p.dt
+        s.ugv_pos = proposed
+
+        # UAVs.
+        flying = s.uav_status == FLYING
+        velocity = physics.velocity_from_action(uav_action, p.uav_max_speed) * flying[..., None]
+        proposed = physics.clamp_to_arena(s.uav_pos + velocity * p.dt, self.half_size, p.uav_radius)
+        proposed, contact_aa = physics.separate_pairs(proposed, flying, 2 * p.uav_radius)
+        proposed, contact_ao = physics.push_out_of_discs(
+            proposed, flying, s.obstacle_pos, s.obstacle_valid, p.uav_radius + p.obstacle_radius)
+        carried = s.uav_status == CARRIED
+        ride = np.take_along_axis(s.ugv_pos, np.maximum(s.uav_carrier, 0)[..., None], axis=1)
+        proposed = np.where(carried[..., None], ride, proposed)
+        s.uav_vel = np.where(flying[..., None], (proposed - s.uav_pos) / p.dt, 0.0)
+        s.uav_pos = proposed
+
+        # Battery: flying costs max_speed * dt per step, moving or hovering; empty in the air is lost.
+        s.uav_battery = np.where(flying, s.uav_battery - p.uav_max_speed * p.dt, s.uav_battery)
+        newly_lost = flying & (s.uav_battery <= 0.0)
+        s.uav_battery = np.maximum(s.uav_battery, 0.0)
+        s.uav_status[newly_lost] = LOST
+        s.uav_vel[newly_lost] = 0.0
+        s.uavs_lost += newly_lost.sum(axis=1)
+        flying &= ~newly_lost
+
+        # Targets reached (only by the right kind of vehicle; reached stays reached).
+        reached_ground = s.ground_reached | physics.touching(
+            s.ugv_pos, all_ugvs, s.ground_pos, s.ground_valid, p.ugv_radius + p.target_radius)
+        reached_aerial = s.aerial_reached | physics.touching(
+            s.uav_pos, flying, s.aerial_pos, s.aerial_valid, p.uav_radius + p.target_radius)
+        target_event = (reached_ground != s.ground_reached).any(axis=1) | (reached_aerial != s.aerial_reached).any(axis=1)
+        s.ground_reached, s.aerial_reached = reached_ground, reached_aerial
+
+        # Return rule: no task left, or not enough battery to reach the nearest UGV with room.
+        landing_index, landing_dist = self.landing_ugv()
+        task_done = (s.uav_target < 0) | (
+            np.take_along_axis(reached_aerial, np.maximum(s.uav_target, 0), axis=1) if reached_aerial.shape[1] else True)
+        critical = s.uav_battery < landing_dist - p.landing_distance + p.battery_margin
+        s.uav_returning |= flying & (task_done | critical)
+
+        # Landing: a returning UAV near a UGV with room lands; capacity is shared in UAV index order.
+        candidate = flying & s.uav_returning & (landing_dist <= p.landing_distance)
+        on_ugv = candidate[..., None] & (landing_index[..., None] == np.arange(G))
+        room = p.ugv_capacity - s.ugv_load
+        landed = (on_ugv & (np.cumsum(on_ugv, axis=1) <= room[:, None, :])).any(axis=2)
+        s.uav_status[landed] = CARRIED
+        s.uav_carrier[landed] = landing_index[landed]
+        s.uav_pos[landed] = np.take_along_axis(s.ugv_pos, landing_index[..., None], axis=1)[landed]
+        s.uav_vel[landed] = 0.0
+        s.uav_battery[landed] = p.uav_battery
+        s.uav_returning[landed] = False
+
+        # Landing pause: a UGV waits while a returning UAV that will land on it is close.
+        flying = s.uav_status == FLYING
+        landing_index, landing_dist = self.landing_ugv()
+        approaching = flying & s.uav_returning & (landing_dist <= p.approach_distance)
+        s.ugv_paused = (approaching[..., None] & (landing_index[..., None] == np.arange(G))).any(axis=1)
+
+        # Collision events: entries into contact; each vehicle pair once.
+        upper_g = np.triu(np.ones((G, G), dtype=bool), 1)
+        upper_a = np.triu(np.ones((A, A), dtype=bool), 1)
+        new_collisions = np.stack([
+            (contact_uu & ~s.contact_ugv_ugv & upper_g).sum(axis=(1, 2)),
+            (contact_uo & ~s.contact_ugv_obstacle).sum(axis=(1, 2)),
+            (contact_ut & ~s.contact_ugv_terrain).sum(axis=(1, 2)),
+            (contact_aa & ~s.contact_uav_uav & upper_a).sum(axis=(1, 2)),
+            (contact_ao & ~s.contact_uav_obstacle).sum(axis=(1, 2)),
+        ], axis=1)
+        s.collisions += new_collisions
+        s.contact_ugv_ugv, s.contact_ugv_obstacle, s.contact_ugv_terrain = contact_uu, contact_uo, contact_ut
+        s.contact_uav_uav, s.contact_uav_obstacle = contact_aa, contact_ao
+        s.steps += 1
+
+        # Progress toward what each agent was heading for at the start of the step.
+        ugv_progress = np.where(s.ugv_target >= 0, ugv_dist_before - distance_to(s.ugv_pos, s.ground_pos, s.ugv_target), 0.0)
+        toward_target = uav_dist_before - distance_to(s.uav_pos, s.aerial_pos, uav_target_before)
+        land_after = np.where(landed, 0.0, self.landing_ugv()[1])
+        with np.errstate(invalid="ignore"):  # inf - inf where no UGV has room
+            toward_ugv = np.nan_to_num(land_before - land_after, nan=0.0, posinf=0.0, neginf=0.0)
+        uav_progress = np.where(uav_target_before >= 0, toward_target, np.where(returning_before, toward_ugv, 0.0))
+
+        # Reassign where the pool of targets or free agents changed.
+        self._reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
+
+        return StepOutcome(
+            ugv_ugv_dist=pairwise(s.ugv_pos, s.ugv_pos)[1],
+            ugv_static_dist=np.concatenate([
+                np.where(s.obstacle_valid[:, None, :], pairwise(s.ugv_pos, s.obstacle_pos)[1], np.inf),
+                np.where(s.terrain_valid[:, None, :], pairwise(s.ugv_pos, s.terrain_pos)[1], np.inf)], axis=2),
+            ugv_static_contact=np.concatenate([contact_uo, contact_ut], axis=2),
+            uav_uav_dist=pairwise(s.uav_pos, s.uav_pos)[1],
+            uav_obstacle_dist=np.where(s.obstacle_valid[:, None, :], pairwise(s.uav_pos, s.obstacle_pos)[1], np.inf),
+            ugv_progress=ugv_progress,
+            uav_progress=uav_progress,
+            new_collisions=new_collisions,
+            newly_lost=newly_lost,
+            landed=landed,
+        )

@@ -1,0 +1,90 @@
+"""The batched state of the world: plain numpy arrays with a leading batch dimension ``B``.
+
+Entity counts may vary per episode, so every entity array has a fixed maximum size and a
+validity mask. Arrays are named ``<entity>_<quantity>``; shapes are documented per field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+# UAV status codes (``WorldState.uav_status``).
+CARRIED = 0
+FLYING = 1
+LOST = 2
+
+NO_ASSIGNMENT = -1
+
+COLLISION_KINDS = ("ugv_ugv", "ugv_obstacle", "ugv_terrain", "uav_uav", "uav_obstacle")
+"""Kinds of collision event counted per episode (vehicle-vehicle within one kind only)."""
+
+
+@dataclass
+class WorldState:
+    """Every array of the simulation (``B`` envs, ``G`` UGVs, ``A`` UAVs, ``Tg``/``Ta`` targets,
+    ``O`` obstacles, ``K`` terrain patches)."""
+
+    ugv_pos: np.ndarray  # [B, G, 2] metres
+    ugv_vel: np.ndarray  # [B, G, 2] metres per second
+    ugv_paused: np.ndarray  # [B, G] bool: waiting for a UAV to land
+    ugv_anchor: np.ndarray  # [B, G, 2] reference point of the own-position observation (zone centre)
+    uav_pos: np.ndarray  # [B, A, 2]
+    uav_vel: np.ndarray  # [B, A, 2]
+    uav_status: np.ndarray  # [B, A] int8: CARRIED, FLYING or LOST
+    uav_carrier: np.ndarray  # [B, A] int: index of the carrying UGV, -1 when not carried
+    uav_battery: np.ndarray  # [B, A] metres of flight left
+    uav_returning: np.ndarray  # [B, A] bool: task over or battery critical, heading to a UGV
+    uav_deployable: np.ndarray  # [B, A] bool: a carried UAV may take off when it has a target
+    uav_anchor: np.ndarray  # [B, A, 2]
+    ground_pos: np.ndarray  # [B, Tg, 2] ground target centres
+    ground_valid: np.ndarray  # [B, Tg] bool
+    ground_reached: np.ndarray  # [B, Tg] bool
+    aerial_pos: np.ndarray  # [B, Ta, 2]
+    aerial_valid: np.ndarray  # [B, Ta] bool
+    aerial_reached: np.ndarray  # [B, Ta] bool
+    ground_eligible: np.ndarray  # [B, Tg] bool: may be assigned now (the mission restricts it to a zone)
+    aerial_eligible: np.ndarray  # [B, Ta] bool
+    obstacle_pos: np.ndarray  # [B, O, 2]
+    obstacle_valid: np.ndarray  # [B, O] bool
+    terrain_pos: np.ndarray  # [B, K, 2]
+    terrain_valid: np.ndarray  # [B, K] bool
+    ugv_target: np.ndarray  # [B, G] int: assigned ground target, NO_ASSIGNMENT when none
+    uav_target: np.ndarray  # [B, A] int: assigned aerial target
+    contact_ugv_ugv: np.ndarray  # [B, G, G] bool, contacts of the last step (events are entries)
+    contact_ugv_obstacle: np.ndarray  # [B, G, O] bool
+    contact_ugv_terrain: np.ndarray  # [B, G, K] bool
+    contact_uav_uav: np.ndarray  # [B, A, A] bool
+    contact_uav_obstacle: np.ndarray  # [B, A, O] bool
+    collisions: np.ndarray  # [B, len(COLLISION_KINDS)] int: events this episode, by kind
+    uavs_lost: np.ndarray  # [B] int
+    steps: np.ndarray  # [B] int: steps taken this episode
+
+    @property
+    def batch_size(self) -> int:
+        return self.ugv_pos.shape[0]
+
+    @property
+    def n_ugvs(self) -> int:
+        return self.ugv_pos.shape[1]
+
+    @property
+    def n_uavs(self) -> int:
+        return self.uav_pos.shape[1]
+
+    def copy(self) -> "WorldState":
+        return WorldState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+    def replace_rows(self, rows: np.ndarray, other: "WorldState") -> None:
+        """Overwrite the envs selected by ``rows`` (bool ``[B]``) with ``other``'s envs, in order."""
+        for f in fields(self):
+            getattr(self, f.name)[rows] = getattr(other, f.name)
+
+    @property
+    def ugv_load(self) -> np.ndarray:
+        """``[B, G]`` number of UAVs each UGV carries."""
+        carried = (self.uav_status == CARRIED)[..., None] & (
+            self.uav_carrier[..., None] == np.arange(self.n_ugvs)
+        )
+        return carried.sum(axis=1)

@@ -1,0 +1,316 @@
+"""Training tasks over the world: what each group observes, its reward and when an episode ends.
+
+A task is numpy only and batched; the TorchRL environments and the PettingZoo adapter are
+thin boundaries over it. ``UGVTask`` is the paper's UGV training environment, ``UAVTask``
+the UAV one (UGVs replay recorded trajectories and are not learners).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from functools import partial
+from typing import Optional
+
+import numpy as np
+
+from . import observation as obs
+from . import rewards
+from .config import RewardConfig, ScenarioConfig, count_range
+from .geometry import norm
+from .scenario import generate, uniform_in_disk
+from .simulator import StepOutcome, World, distance_to
+from .state import CARRIED, COLLISION_KINDS, FLYING, LOST, WorldState
+
+log = logging.getLogger(__name__)
+
+INFO_KEYS = (
+    "targets_reached", "targets_total", *(f"collisions_{k}" for k in COLLISION_KINDS),
+    "collisions_agent_agent", "collisions_agent_obstacle", "uavs_lost", "uavs_landed", "steps", "success",
+)
+"""Per-env episode information (shape ``[B]``) reported after every reset and step."""
+
+
+@dataclass
+class TaskStep:
+    observation: dict[str, np.ndarray]  # group -> [B, n, obs_dim] float32
+    reward: dict[str, np.ndarray]  # group -> [B, n] float32
+    terminated: np.ndarray  # [B] bool
+    truncated: np.ndarray  # [B] bool
+    info: dict[str, np.ndarray]
+
+
+class Task:
+    """Shared plumbing: the world, step limit, episode info. Subclasses define groups and rewards."""
+
+    groups: tuple[str, ...] = ()
+
+    def __init__(self, scenario: ScenarioConfig, reward: RewardConfig, num_envs: int, max_steps: int, seed: int):
+        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        self.scenario = scenario.validate()
+        self.reward_config = reward.validate()
+        self.physics = scenario.physics
+        self.max_steps = int(max_steps)
+        self.world = World(self.physics, scenario.zone_radius, partial(generate, scenario), num_envs, seed)
+        self.layouts: dict[str, obs.ObservationLayout] = {}
+
+    # -- sizes --------------------------------------------------------------------------------
+    @property
+    def num_envs(self) -> int:
+        return self.world.batch_size
+
+    def n_agents(self, group: str) -> int:
+        return {"ugv": self.scenario.n_ugvs, "uav": self.scenario.n_uavs}[group]
+
+    @property
+    def state(self) -> WorldState:
+        return self.world.state
+
+    def seed(self, seed: int) -> None:
+        self.world.seed(seed)
+
+    # -- episode ------------------------------------------------------------------------------
+    def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
+        self.world.reset(rows)
+        return self.observe()
+
+    def step(self, actions: dict[str, np.ndarray]) -> TaskStep:
+        unknown = set(actions) - set(self.groups)
+        if unknown:
+            raise ValueError(f"actions for unknown group(s) {sorted(unknown)}; this task's groups are {list(self.groups)}")
+        outcome = self._advance(actions)
+        terminated = self._terminated()
+        truncated = (self.state.steps >= self.max_steps) & ~terminated
+        return TaskStep(self.observe(), self._reward(outcome), terminated, truncated, self.info())
+
+    def _advance(self, actions: dict[str, np.ndarray]) -> StepOutcome:
+        return self.world.step(actions.get("ugv"), actions.get("uav"))
+
+    def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _terminated(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def observe(self) -> dict[str, np.ndarray]:
+        return {g: getattr(self, f"_observe_{g}")() for g in self.groups}
+
+    def _success(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def info(self) -> dict[str, np.ndarray]:
+        s = self.state
+        c = s.collisions
+        kind = {k: c[:, i] for i, k in enumerate(COLLISION_KINDS)}
+        reached = (s.ground_reached & s.ground_valid).sum(1) + (s.aerial_reached & s.aerial_valid).sum(1)
+        info = {
+            "targets_reached": reached,
+            "targets_total": s.ground_valid.sum(1) + s.aerial_valid.sum(1),
+            **{f"collisions_{k}": v for k, v in kind.items()},
+            "collisions_agent_agent": kind["ugv_ugv"] + kind["uav_uav"],
+            "collisions_agent_obstacle": kind["ugv_obstacle"] + kind["ugv_terrain"] + kind["uav_obstacle"],
+            "uavs_lost": s.uavs_lost.copy(),
+            "uavs_landed": (s.uav_status == CARRIED).sum(1),
+            "steps": s.steps.copy(),
+            "success": self._success(),
+            "ugv_position": s.ugv_pos.astype(np.float32),
+            "uav_position": s.uav_pos.astype(np.float32),
+            "uav_battery": s.uav_battery.astype(np.float32),
+            "uav_status": s.uav_status.astype(np.int64),
+        }
+        return info
+
+    # -- observation pieces shared by both kinds ----------------------------------------------
+    def _observe_vehicle(self, pos, vel, anchor, max_speed, radius, target_pos, target_valid, target_reached,
+                         target_index, active, aerial: bool, extra: tuple = ()) -> np.ndarray:
+        s, p = self.state, self.physics
+        rng = p.sensing_range
+        touch_target = radius + p.target_radius
+        blocks = [
+            obs.position_block(pos, anchor, rng),
+            (vel / max_speed)[:, :, None, :],
+            obs.assigned_block(pos, target_pos, target_index, touch_target, rng),
+            obs.target_block(pos, target_pos, target_valid, target_reached, touch_target, rng),
+            obs.entity_block(pos, s.obstacle_pos, np.broadcast_to(s.obstacle_valid[:, None, :], pos.shape[:2] + s.obstacle_valid.shape[1:]),
+                             radius + p.obstacle_radius, rng),
+            obs.entity_block(pos, s.terrain_pos, np.broadcast_to(s.terrain_valid[:, None, :], pos.shape[:2] + s.terrain_valid.shape[1:]),
+                             radius + p.terrain_radius, rng),
+            obs.others_block(pos, active, 2 * radius, rng),
+            *extra,
+        ]
+        return obs.concat(blocks)
+
+
+def _min_count(name: str, spec, minimum: int, task: str) -> None:
+    lo, _ = count_range(name, spec, 0, 10**6)
+    if lo < minimum:
+        raise ValueError(f"{task} needs {name} >= {minimum}, got {spec!r}")
+
+
+class UGVTask(Task):
+    """UGVs reach ground targets among obstacles and rough terrain (reward r1 + r2 + r3)."""
+
+    groups = ("ugv",)
+
+    def __init__(self, scenario: ScenarioConfig, reward: RewardConfig, num_envs: int = 1, max_steps: int = 100, seed: int = 0):
+        _min_count("n_ground_targets", scenario.n_ground_targets, 1, "UGVTask")
+        if scenario.n_uavs:
+            raise ValueError(f"UGVTask has no UAVs, got n_uavs={scenario.n_uavs}")
+        super().__init__(scenario, reward, num_envs, max_steps, seed)
+        self.layouts["ugv"] = obs.vehicle_layout(
+            scenario.max_ground_targets, scenario.max_obstacles, scenario.max_terrain, scenario.n_ugvs - 1, aerial=False)
+
+    def _observe_ugv(self) -> np.ndarray:
+        s, p = self.state, self.physics
+        return self._observe_vehicle(s.ugv_pos, s.ugv_vel, s.ugv_anchor, p.ugv_max_speed, p.ugv_radius, s.ground_pos,
+                                     s.ground_valid, s.ground_reached, s.ugv_target, np.ones(s.ugv_target.shape, bool), aerial=False)
+
+    def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
+        s, p, cfg = self.state, self.physics, self.reward_config
+        everyone = np.ones(s.ugv_target.shape, bool)
+        touch_static = np.concatenate([
+            np.full(s.obstacle_pos.shape[1], p.ugv_radius + p.obstacle_radius),
+            np.full(s.terrain_pos.shape[1], p.ugv_radius + p.terrain_radius)])
+        reward = (
+            rewards.target_distance_term(s.ugv_pos, s.ground_pos, s.ground_valid & ~s.ground_reached, cfg.distance_coef)
+            + rewards.vehicle_danger_term(outcome.ugv_ugv_dist, s.contact_ugv_ugv, everyone, 2 * p.ugv_radius, cfg)
+            + rewards.obstacle_danger_term(outcome.ugv_static_dist, outcome.ugv_static_contact, everyone, touch_static, cfg)
+            + rewards.progress_term(outcome.ugv_progress, cfg.progress_coef)
+        )
+        return {"ugv": reward.astype(np.float32)}
+
+    def _terminated(self) -> np.ndarray:
+        s = self.state
+        return (s.ground_reached | ~s.ground_valid).all(axis=1)
+
+    def _success(self) -> np.ndarray:
+        s = self.state
+        ugv_collisions = s.collisions[:, [COLLISION_KINDS.index(k) for k in ("ugv_ugv", "ugv_obstacle", "ugv_terrain")]]
+        return self._terminated() & (ugv_collisions.sum(1) == 0)
+
+
+class UAVTask(Task):
+    """UAVs take off from moving UGVs, reach aerial targets and land again (reward r4 + r5 + r6 + r7).
+
+    UGVs follow ``ugv_demos`` (``[episodes, T, n_ugvs, 2]`` positions recorded in a ``UGVTask``
+    arena of the same zone radius), one demo episode drawn per env episode, or a scripted
+    straight-line path when no demos are given.
+    """
+
+    groups = ("uav",)
+
+    def __init__(self, scenario: ScenarioConfig, reward: RewardConfig, num_envs: int = 1, max_steps: int = 100, seed: int = 0,
+                 ugv_demos: Optional[np.ndarray] = None, start_radius: Optional[float] = None):
+        _min_count("n_aerial_targets", scenario.n_aerial_targets, 1, "UAVTask")
+        if scenario.n_uavs < 1:
+            raise ValueError(f"UAVTask needs n_uavs >= 1, got {scenario.n_uavs}")
+        self.start_radius = 0.3 * scenario.zone_radius if start_radius is None else start_radius
+        self.demos = None if ugv_demos is None else check_demos(ugv_demos, scenario)
+        if self.demos is None:
+            log.info("UAVTask: no UGV demos given; UGVs drive a scripted straight-line path")
+        super().__init__(scenario, reward, num_envs, max_steps, seed)
+        self.routes = np.zeros((num_envs, self.max_steps + 1, scenario.n_ugvs, 2))
+        self.cursor = np.zeros((num_envs, scenario.n_ugvs), dtype=np.int64)
+        self.layouts["uav"] = obs.vehicle_layout(
+            scenario.max_aerial_targets, scenario.max_obstacles, scenario.max_terrain, scenario.n_uavs - 1, aerial=True)
+        self.reset()
+
+    def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
+        if rows is None:
+            rows = np.ones(self.num_envs, dtype=bool)
+        n = int(rows.sum())
+        if n:
+            fresh = generate(self.scenario, self.world.rng, n, start_radius=self.start_radius)
+            routes = self._draw_routes(fresh, n)
+            fresh.ugv_pos = routes[:, 0].copy()
+            fresh.uav_pos = np.take_along_axis(fresh.ugv_pos, fresh.uav_carrier[..., None], axis=1)
+            self.world.reset(rows, fresh)
+            self.routes[rows] = routes
+            self.cursor[rows] = 0
+        return self.observe()
+
+    def _draw_routes(self, fresh: WorldState, n: int) -> np.ndarray:
+        T = self.max_steps + 1
+        if self.demos is not None:
+            episodes = self.demos[self.world.rng.integers(len(self.demos), size=n)]
+            if episodes.shape[1] >= T:
+                return episodes[:, :T].copy()
+            pad = np.repeat(episodes[:, -1:], T - episodes.shape[1], axis=1)
+            return np.concatenate([episodes, pad], axis=1)
+        # Scripted: straight at max speed toward a random waypoint in the inner half of the zone, then wait.
+        start = fresh.ugv_pos
+        goal = uniform_in_disk(self.world.rng, start.shape[:2], 0.5 * self.scenario.zone_radius)
+        offset = goal - start
+        length = norm(offset)
+        travelled = np.minimum(np.arange(T)[None, :, None] * self.physics.ugv_max_speed * self.physics.dt, length[:, None, :])
+        direction = offset / np.maximum(length, 1e-9)[..., None]
+        return start[:, None] + travelled[..., None] * direction[:, None]
+
+    def _advance(self, actions: dict[str, np.ndarray]) -> StepOutcome:
+        s, p = self.state, self.physics
+        moving = ~s.ugv_paused
+        self.cursor = np.minimum(self.cursor + moving, self.max_steps)
+        waypoint = np.take_along_axis(self.routes, self.cursor[:, None, :, None].repeat(2, axis=3), axis=1)[:, 0]
+        ugv_action = (waypoint - s.ugv_pos) / (p.ugv_max_speed * p.dt)
+        return self.world.step(ugv_action, actions.get("uav"))
+
+    def _observe_uav(self) -> np.ndarray:
+        s, p = self.state, self.physics
+        flying = s.uav_status == FLYING
+        land_index, land_dist = self.world.landing_ugv()
+        has_ugv = np.isfinite(land_dist)
+        ugv = np.take_along_axis(s.ugv_pos, land_index[..., None], axis=1)
+        offset = ugv - s.uav_pos
+        dist = norm(offset)
+        direction = offset / np.maximum(dist, 1e-9)[..., None]
+        gap = np.clip((dist - p.landing_distance) / p.sensing_range, 0.0, 1.0)
+        nearest_ugv = np.concatenate([direction * has_ugv[..., None], np.where(has_ugv, gap, 1.0)[..., None], has_ugv[..., None]], -1)
+        status = np.stack([s.uav_returning, s.uav_battery / p.uav_battery, flying], axis=-1).astype(np.float64)
+        return self._observe_vehicle(
+            s.uav_pos, s.uav_vel, s.uav_anchor, p.uav_max_speed, p.uav_radius, s.aerial_pos, s.aerial_valid, s.aerial_reached,
+            s.uav_target, flying, aerial=True, extra=(nearest_ugv[:, :, None, :], status[:, :, None, :]))
+
+    def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
+        s, p, cfg = self.state, self.physics, self.reward_config
+        flying = s.uav_status == FLYING
+        has_target = s.uav_target >= 0
+        target_dist = distance_to(s.uav_pos, s.aerial_pos, s.uav_target)
+        land_dist = self.world.landing_ugv()[1]
+        reward = (
+            rewards.assigned_target_term(target_dist, has_target, cfg.distance_coef)
+            + rewards.vehicle_danger_term(outcome.uav_uav_dist, s.contact_uav_uav, flying, 2 * p.uav_radius, cfg)
+            + rewards.obstacle_danger_term(outcome.uav_obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg)
+            + rewards.return_term(has_target, s.uav_returning & flying, land_dist, cfg)
+            + rewards.progress_term(outcome.uav_progress, cfg.progress_coef)
+            - cfg.lost_penalty * outcome.newly_lost
+        )
+        return {"uav": reward.astype(np.float32)}
+
+    def _terminated(self) -> np.ndarray:
+        s = self.state
+        airborne = (s.uav_status == FLYING).any(axis=1)
+        all_reached = (s.aerial_reached | ~s.aerial_valid).all(axis=1)
+        all_lost = (s.uav_status == LOST).all(axis=1)
+        return ~airborne & (all_reached | all_lost)
+
+    def _success(self) -> np.ndarray:
+        s = self.state
+        uav_collisions = s.collisions[:, [COLLISION_KINDS.index(k) for k in ("uav_uav", "uav_obstacle")]]
+        landed = (s.uav_status == CARRIED).all(axis=1)
+        return (s.aerial_reached | ~s.aerial_valid).all(axis=1) & landed & (uav_collisions.sum(1) == 0)
+
+
+def check_demos(demos: np.ndarray, scenario: ScenarioConfig) -> np.ndarray:
+    """Validate recorded UGV trajectories ``[episodes, T, n_ugvs, 2]`` against a scenario."""
+    demos = np.asarray(demos, dtype=np.float64)
+    if demos.ndim != 4 or demos.shape[-1] != 2 or demos.shape[0] < 1 or demos.shape[1] < 1:
+        raise ValueError(f"ugv_demos must have shape [episodes, T, n_ugvs, 2], got {demos.shape}")
+    if demos.shape[2] != scenario.n_ugvs:
+        raise ValueError(f"ugv_demos hold {demos.shape[2]} UGVs but the scenario has n_ugvs={scenario.n_ugvs}")
+    if not np.isfinite(demos).all():
+        raise ValueError("ugv_demos contain NaN or infinite positions")
+    if np.abs(demos).max() > scenario.zone_radius + 1e-6:
+        raise ValueError(
+            f"ugv_demos leave the arena: max |coordinate| {np.abs(demos).max():.2f} > zone_radius {scenario.zone_radius}")
+    return demos
