@@ -57,12 +57,17 @@ class PhysicsConfig:
     """A UAV returns once its battery is below the distance to its landing UGV plus this margin."""
     landing_distance: float = 2.0
     """A returning UAV this close to a UGV with free capacity lands on it."""
-    approach_distance: float = 8.0
-    """A UGV pauses while a returning UAV that will land on it is this close."""
+    approach_distance: float = 50.0
+    """A UGV pauses while a returning UAV that will land on it is this close (default: the flight range)."""
     ugv_capacity: int = 4
     """How many UAVs one UGV can carry."""
     sensing_range: float = 20.0
     """Relative distances in observations are divided by this and clipped to 1."""
+
+    @property
+    def launch_pad_radius(self) -> float:
+        """UAVs ride on pads spaced around their UGV, far enough apart that neighbours do not touch."""
+        return max(self.landing_distance, 1.05 * self.uav_radius / math.sin(math.pi / max(self.ugv_capacity, 2)))
 
     def validate(self) -> "PhysicsConfig":
         _check_positive(self)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import ScenarioConfig, count_range
-from .state import CARRIED, COLLISION_KINDS, NO_ASSIGNMENT, WorldState
+from .state import WorldState
 
 PLACEMENT_TRIES = 40
 START_GAP = 1.0
@@ -90,7 +90,9 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     def gap_vehicle(kind):  # UGV starts: clear of each other
         return START_GAP if kind == "ugv" else None
 
-    ugv_pos, _ = placer.place(G, phys.ugv_radius, start_disk, "ugv", gap_vehicle)
+    # With UAVs aboard, a UGV's footprint includes the take-off pads around it.
+    footprint = phys.ugv_radius if A == 0 else phys.launch_pad_radius + phys.uav_radius
+    ugv_pos, _ = placer.place(G, footprint, start_disk, "ugv", gap_vehicle)
     slots += G
 
     def gap_target(kind):
@@ -125,41 +127,12 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     obstacle_pos, obstacle_valid = place_static("obstacle", config.n_obstacles, config.max_obstacles, phys.obstacle_radius, "n_obstacles")
     terrain_pos, terrain_valid = place_static("terrain", config.n_terrain, config.max_terrain, phys.terrain_radius, "n_terrain")
 
-    carrier = np.broadcast_to(np.arange(A) % G, (B, A)).copy()
-    Tg, Ta, O, K = ground_pos.shape[1], aerial_pos.shape[1], obstacle_pos.shape[1], terrain_pos.shape[1]
-    return WorldState(
-        ugv_pos=ugv_pos,
-        ugv_vel=np.zeros((B, G, 2)),
-        ugv_paused=np.zeros((B, G), dtype=bool),
-        ugv_anchor=np.zeros((B, G, 2)),
-        uav_pos=np.take_along_axis(ugv_pos, carrier[..., None], axis=1),
-        uav_vel=np.zeros((B, A, 2)),
-        uav_status=np.full((B, A), CARRIED, dtype=np.int8),
-        uav_carrier=carrier,
-        uav_battery=np.full((B, A), phys.uav_battery),
-        uav_returning=np.zeros((B, A), dtype=bool),
-        uav_deployable=np.ones((B, A), dtype=bool),
-        uav_anchor=np.zeros((B, A, 2)),
-        ground_pos=ground_pos,
-        ground_valid=ground_valid,
-        ground_reached=np.zeros((B, Tg), dtype=bool),
-        aerial_pos=aerial_pos,
-        aerial_valid=aerial_valid,
-        aerial_reached=np.zeros((B, Ta), dtype=bool),
-        ground_eligible=ground_valid.copy(),
-        aerial_eligible=aerial_valid.copy(),
-        obstacle_pos=obstacle_pos,
-        obstacle_valid=obstacle_valid,
-        terrain_pos=terrain_pos,
-        terrain_valid=terrain_valid,
-        ugv_target=np.full((B, G), NO_ASSIGNMENT),
-        uav_target=np.full((B, A), NO_ASSIGNMENT),
-        contact_ugv_ugv=np.zeros((B, G, G), dtype=bool),
-        contact_ugv_obstacle=np.zeros((B, G, O), dtype=bool),
-        contact_ugv_terrain=np.zeros((B, G, K), dtype=bool),
-        contact_uav_uav=np.zeros((B, A, A), dtype=bool),
-        contact_uav_obstacle=np.zeros((B, A, O), dtype=bool),
-        collisions=np.zeros((B, len(COLLISION_KINDS)), dtype=np.int64),
-        uavs_lost=np.zeros(B, dtype=np.int64),
-        steps=np.zeros(B, dtype=np.int64),
-    )
+    state = WorldState.empty(B, G, A, ground_pos.shape[1], aerial_pos.shape[1], obstacle_pos.shape[1],
+                             terrain_pos.shape[1], battery=phys.uav_battery)
+    state.ugv_pos = ugv_pos
+    state.uav_pos = np.take_along_axis(ugv_pos, state.uav_carrier[..., None], axis=1)
+    state.ground_pos, state.ground_valid, state.ground_eligible = ground_pos, ground_valid, ground_valid.copy()
+    state.aerial_pos, state.aerial_valid, state.aerial_eligible = aerial_pos, aerial_valid, aerial_valid.copy()
+    state.obstacle_pos, state.obstacle_valid = obstacle_pos, obstacle_valid
+    state.terrain_pos, state.terrain_valid = terrain_pos, terrain_valid
+    return state

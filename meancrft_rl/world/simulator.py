@@ -132,14 +132,17 @@ class World:
         same_carrier = carried[..., None] & (s.uav_carrier[..., None] == np.arange(s.n_ugvs))
         rank = np.take_along_axis(np.cumsum(same_carrier, axis=1) - 1, np.maximum(s.uav_carrier, 0)[..., None], axis=2)[..., 0]
         angle = 2 * np.pi * rank / self.physics.ugv_capacity
-        radius = self.launch_pad_radius
+        radius = self.physics.launch_pad_radius
         return radius * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
 
-    @property
-    def launch_pad_radius(self) -> float:
-        """Pads are far enough apart for two UAVs on neighbouring pads not to touch."""
-        p = self.physics
-        return max(p.landing_distance, 1.05 * p.uav_radius / np.sin(np.pi / max(p.ugv_capacity, 2)))
+    def _target_gap(self, pos: np.ndarray, targets: np.ndarray, index: np.ndarray, radius: float) -> np.ndarray:
+        """Metres left before touching the held target (0 for none)."""
+        return np.where(index >= 0, np.maximum(distance_to(pos, targets, index) - radius - self.physics.target_radius, 0.0), 0.0)
+
+    def _landing_gap(self) -> np.ndarray:
+        """Metres left before landing range of the nearest UGV with room (0 when there is none)."""
+        dist = self.landing_ugv()[1]
+        return np.where(np.isfinite(dist), np.maximum(dist - self.physics.landing_distance, 0.0), 0.0)
 
     def landing_ugv(self, s: Optional[WorldState] = None) -> tuple[np.ndarray, np.ndarray]:
         """Per UAV, the nearest UGV with free capacity and its distance (``inf`` when none)."""
@@ -155,19 +158,20 @@ class World:
         B, G, A = s.batch_size, s.n_ugvs, s.n_uavs
         ugv_action = check_action("ugv", ugv_action, (B, G, 2))
         uav_action = check_action("uav", uav_action, (B, A, 2))
-        uav_free_before = self._uav_free(s)
-        ugv_dist_before = distance_to(s.ugv_pos, s.ground_pos, s.ugv_target)
-        uav_target_before = s.uav_target.copy()
-        uav_dist_before = distance_to(s.uav_pos, s.aerial_pos, uav_target_before)
-        returning_before = s.uav_returning & (s.uav_status == FLYING)
-        land_before = self.landing_ugv()[1]
-
         # Take-off: a carried, deployable UAV with a target leaves its UGV.
         launch = (s.uav_status == CARRIED) & s.uav_deployable & (s.uav_target >= 0)
         if launch.any():
             s.uav_pos = np.where(launch[..., None], s.uav_pos + self._launch_pad_offsets(s), s.uav_pos)
             s.uav_status[launch] = FLYING
             s.uav_carrier[launch] = -1
+
+        uav_free_before = self._uav_free(s)
+        # Potentials of the progress term: gap to the held target, or to landing range when returning.
+        ugv_gap_before = self._target_gap(s.ugv_pos, s.ground_pos, s.ugv_target, p.ugv_radius)
+        uav_target_before = s.uav_target.copy()
+        uav_gap_before = self._target_gap(s.uav_pos, s.aerial_pos, uav_target_before, p.uav_radius)
+        returning_before = s.uav_returning & (s.uav_status == FLYING)
+        land_gap_before = self._landing_gap()
 
         # UGVs.
         velocity = physics.velocity_from_action(ugv_action, p.ugv_max_speed)
@@ -237,6 +241,10 @@ class World:
         approaching = flying & s.uav_returning & (landing_dist <= p.approach_distance)
         s.ugv_paused = (approaching[..., None] & (landing_index[..., None] == np.arange(G))).any(axis=1)
 
+        # A UAV leaving its pad climbs during its take-off step: no contact counts for it (altitude is not modelled).
+        contact_aa &= ~(launch[:, :, None] | launch[:, None, :])
+        contact_ao &= ~launch[:, :, None]
+
         # Collision events: entries into contact; each vehicle pair once.
         upper_g = np.triu(np.ones((G, G), dtype=bool), 1)
         upper_a = np.triu(np.ones((A, A), dtype=bool), 1)
@@ -253,11 +261,9 @@ class World:
         s.steps += 1
 
         # Progress toward what each agent was heading for at the start of the step.
-        ugv_progress = np.where(s.ugv_target >= 0, ugv_dist_before - distance_to(s.ugv_pos, s.ground_pos, s.ugv_target), 0.0)
-        toward_target = uav_dist_before - distance_to(s.uav_pos, s.aerial_pos, uav_target_before)
-        land_after = np.where(landed, 0.0, self.landing_ugv()[1])
-        with np.errstate(invalid="ignore"):  # inf - inf where no UGV has room
-            toward_ugv = np.nan_to_num(land_before - land_after, nan=0.0, posinf=0.0, neginf=0.0)
+        ugv_progress = ugv_gap_before - self._target_gap(s.ugv_pos, s.ground_pos, s.ugv_target, p.ugv_radius)
+        toward_target = uav_gap_before - self._target_gap(s.uav_pos, s.aerial_pos, uav_target_before, p.uav_radius)
+        toward_ugv = land_gap_before - np.where(landed, 0.0, self._landing_gap())
         uav_progress = np.where(uav_target_before >= 0, toward_target, np.where(returning_before, toward_ugv, 0.0))
 
         # Reassign where the pool of targets or free agents changed.

@@ -61,6 +61,34 @@ class WorldState:
     uavs_lost: np.ndarray  # [B] int
     steps: np.ndarray  # [B] int: steps taken this episode
 
+    @classmethod
+    def empty(cls, batch: int, n_ugvs: int, n_uavs: int, n_ground: int = 0, n_aerial: int = 0,
+              n_obstacles: int = 0, n_terrain: int = 0, battery: float = 50.0) -> "WorldState":
+        """A state with every entity at the origin, every slot invalid, UAVs carried round-robin
+        by the UGVs with a full ``battery``; scenario generators and tests fill it in."""
+        B, G, A = batch, n_ugvs, n_uavs
+
+        def z(*shape, dtype=float):
+            return np.zeros((B, *shape), dtype=dtype)
+
+        return cls(
+            ugv_pos=z(G, 2), ugv_vel=z(G, 2), ugv_paused=z(G, dtype=bool), ugv_anchor=z(G, 2),
+            uav_pos=z(A, 2), uav_vel=z(A, 2), uav_status=np.full((B, A), CARRIED, dtype=np.int8),
+            uav_carrier=np.broadcast_to(np.arange(A) % max(G, 1), (B, A)).copy(),
+            uav_battery=np.full((B, A), float(battery)), uav_returning=z(A, dtype=bool),
+            uav_deployable=np.ones((B, A), dtype=bool), uav_anchor=z(A, 2),
+            ground_pos=z(n_ground, 2), ground_valid=z(n_ground, dtype=bool), ground_reached=z(n_ground, dtype=bool),
+            aerial_pos=z(n_aerial, 2), aerial_valid=z(n_aerial, dtype=bool), aerial_reached=z(n_aerial, dtype=bool),
+            ground_eligible=np.ones((B, n_ground), dtype=bool), aerial_eligible=np.ones((B, n_aerial), dtype=bool),
+            obstacle_pos=z(n_obstacles, 2), obstacle_valid=z(n_obstacles, dtype=bool),
+            terrain_pos=z(n_terrain, 2), terrain_valid=z(n_terrain, dtype=bool),
+            ugv_target=np.full((B, G), NO_ASSIGNMENT), uav_target=np.full((B, A), NO_ASSIGNMENT),
+            contact_ugv_ugv=z(G, G, dtype=bool), contact_ugv_obstacle=z(G, n_obstacles, dtype=bool),
+            contact_ugv_terrain=z(G, n_terrain, dtype=bool), contact_uav_uav=z(A, A, dtype=bool),
+            contact_uav_obstacle=z(A, n_obstacles, dtype=bool),
+            collisions=z(len(COLLISION_KINDS), dtype=np.int64), uavs_lost=z(dtype=np.int64), steps=z(dtype=np.int64),
+        )
+
     @property
     def batch_size(self) -> int:
         return self.ugv_pos.shape[0]

@@ -1,0 +1,37 @@
+import numpy as np
+import pytest
+import torch
+
+torch.set_num_threads(1)
+
+from meancrft_rl.world import PhysicsConfig, World, WorldState  # noqa: E402
+
+
+@pytest.fixture
+def physics() -> PhysicsConfig:
+    return PhysicsConfig()
+
+
+def world_from(state: WorldState, physics: PhysicsConfig | None = None, half_size: float = 50.0) -> World:
+    """A one-scene world that always resets to ``state`` (for hand-built test scenes)."""
+    return World(physics or PhysicsConfig(), half_size, lambda rng, n: _repeat(state, n), batch_size=state.batch_size)
+
+
+def _repeat(state: WorldState, n: int) -> WorldState:
+    copy = state.copy()
+    if copy.batch_size != n:
+        raise AssertionError("hand-built scenes reset whole")
+    return copy
+
+
+def scene(n_ugvs=1, n_uavs=0, ground=(), aerial=(), obstacles=(), terrain=(), ugv_pos=None, battery=50.0) -> WorldState:
+    """One env with entities at the given positions (all valid)."""
+    s = WorldState.empty(1, n_ugvs, n_uavs, len(ground), len(aerial), len(obstacles), len(terrain), battery=battery)
+    for name, points in (("ground", ground), ("aerial", aerial), ("obstacle", obstacles), ("terrain", terrain)):
+        if len(points):
+            getattr(s, f"{name}_pos")[0] = np.asarray(points, float)
+            getattr(s, f"{name}_valid")[0] = True
+    if ugv_pos is not None:
+        s.ugv_pos[0] = np.asarray(ugv_pos, float)
+        s.uav_pos[0] = s.ugv_pos[0][s.uav_carrier[0]]
+    return s
