@@ -490,13 +490,15 @@ def _greedy(a: sparse.csr_matrix, w: np.ndarray) -> np.ndarray:
     Vectorised exactly: a candidate whose (gain, -index) beats every candidate
     sharing an uncovered target with it is taken by the sequential greedy with
     that same gain, and taking it does not change the other such local maxima,
-    so all of them can be taken in one round.  The picks are the sequential
-    greedy's, in rounds.
+    so all of them can be taken in one round.  The picks, and their gains
+    when taken, are the sequential greedy's; sorting them by that gain gives
+    its order back (the sequential greedy's gains never increase).
     """
     n_cand = a.shape[0]
     cand = np.arange(n_cand)  # original indices of the live rows
     wl = np.asarray(w, dtype=np.int64)
     picks: list[np.ndarray] = []
+    keys: list[np.ndarray] = []
     while a.shape[1]:
         gain = a @ wl
         live = gain > 0
@@ -507,14 +509,17 @@ def _greedy(a: sparse.csr_matrix, w: np.ndarray) -> np.ndarray:
         best_at_target = _segment_max(key[at.indices], at.indptr, -1)
         best_near = _segment_max(best_at_target[a.indices], a.indptr, -1)
         win = np.flatnonzero(best_near == key)
-        win = win[np.argsort(-key[win], kind="stable")]
         picks.append(cand[win])
+        keys.append(key[win])
         hit = np.zeros(a.shape[1], bool)
         sub = a[win]
         hit[sub.indices] = True
         keep_cols = np.flatnonzero(~hit)
         a, wl = a[:, keep_cols], wl[keep_cols]
-    return np.concatenate(picks) if picks else np.empty(0, np.intp)
+    if not picks:
+        return np.empty(0, np.intp)
+    picks_all, keys_all = np.concatenate(picks), np.concatenate(keys)
+    return picks_all[np.argsort(-keys_all)]  # keys are unique
 
 
 def _drop_redundant(a: sparse.csr_matrix, picks: np.ndarray) -> np.ndarray:

@@ -24,7 +24,8 @@ def test_target_distance_term_sums_closest_agent_distance_over_unreached():
     targets = np.array([[[3.0, 4.0], [10.0, 6.0], [100.0, 100.0]]])
     unreached = np.array([[True, True, False]])
     # closest distances 5 (agent 0) and 6 (agent 1); the reached target does not count.
-    np.testing.assert_allclose(rewards.target_distance_term(agents, targets, unreached, 0.05), [[-0.55, -0.55]])
+    dist = np.linalg.norm(targets[:, None] - agents[:, :, None], axis=-1)
+    np.testing.assert_allclose(rewards.target_distance_term(dist, unreached, 0.05), [[-0.55, -0.55]])
 
 
 def test_vehicle_danger_term_pairs():

@@ -82,7 +82,7 @@ class MeancrftParallelEnv(ParallelEnv):
         self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
         self._observation: dict[str, np.ndarray] = {}
         self._recorder = None
-        self._figure = None
+        self._renderer = None
 
     # ----------------------------------------------------------------------------- spaces
     # The dicts hold one object per agent, so these return the same object on every call.
@@ -170,13 +170,12 @@ class MeancrftParallelEnv(ParallelEnv):
         if self._recorder is None:  # first call: start the trail from here
             self._recorder = render.EpisodeRecorder(self.task, max_frames=self.trail_length)
             self._recorder.record()
-        if self._figure is None:
-            self._figure = render.new_figure()
-        return render.rgb_array(self.task.state, self.task.physics, half_size=self.task.world.half_size,
-                                zones=render.arena_zone(self.task), trails=self._recorder.trails(), figure=self._figure)
+        if self._renderer is None:
+            self._renderer = render.FrameRenderer(self.task.physics, self.task.world.half_size, zones=render.arena_zone(self.task))
+        return self._renderer(self.task.state, trails=self._recorder.trails())
 
     def close(self) -> None:
-        self._figure = None
+        self._renderer = None
         self._recorder = None
 
 

@@ -25,6 +25,7 @@ from typing import Any, Iterable, Mapping, Optional, Sequence, Union
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle, RegularPolygon
 
@@ -116,8 +117,11 @@ def trails_from_frames(frames: Sequence[WorldState], end: Optional[int] = None, 
     """
     if not len(frames):
         raise ValueError("no frames to build trails from")
-    end = len(frames) - 1 if end is None else end % len(frames)
     steps = [int(f.steps[env_index]) for f in frames]
+    return _trails(frames, steps, len(frames) - 1 if end is None else end % len(frames), length, env_index)
+
+
+def _trails(frames, steps, end, length, env_index) -> dict[str, np.ndarray]:
     start = _episode_start(steps, end)
     if length is not None:
         start = max(start, end - int(length) + 1)
@@ -203,25 +207,36 @@ def _disc_kw(kind: str, reached: bool = False) -> dict:
     return dict(facecolor="none", edgecolor=colour, linewidth=1.6, linestyle=(0, (3, 2)))
 
 
-def _legend_handles() -> list:
+def _legend_handles(s: WorldState, has_zones: bool) -> tuple[list, list]:
+    """Legend entries for the kinds of entity this world can hold (from array sizes, not counts,
+    so the legend stays the same through an episode)."""
     def marker(m, face, edge, size=8, **kw):
-        return dict(marker=m, markerfacecolor=face, markeredgecolor=edge, markersize=size, linestyle="none", **kw)
+        return Line2D([], [], marker=m, markerfacecolor=face, markeredgecolor=edge, markersize=size, linestyle="none", **kw)
 
-    return [
-        Patch(facecolor="none", edgecolor=ZONE_COLOUR, linestyle="--", label="zone"),
-        Patch(facecolor=OBSTACLE_FACE, edgecolor=OBSTACLE_EDGE, label="obstacle"),
-        Patch(facecolor=TERRAIN_FACE, edgecolor=TERRAIN_EDGE, hatch="////", label="rough terrain"),
-        Line2D([], [], **marker("o", "none", GROUND_COLOUR, 11, markeredgewidth=1.5), label="ground target"),
-        Line2D([], [], **marker("o", GROUND_COLOUR, GROUND_COLOUR, 11, alpha=0.6), label="ground target reached"),
-        Line2D([], [], **marker("o", "none", AERIAL_COLOUR, 11, markeredgewidth=1.5), label="aerial target"),
-        Line2D([], [], **marker("o", AERIAL_COLOUR, AERIAL_COLOUR, 11, alpha=0.6), label="aerial target reached"),
-        Line2D([], [], **marker("o", "#9aa5b1", "black", 9), label="UGV"),
-        Line2D([], [], **marker("^", "#9aa5b1", "black", 9), label="UAV flying"),
-        Line2D([], [], **marker("^", "#9aa5b1", "black", 5), label="UAV carried"),
-        Line2D([], [], **marker("x", "none", "black", 8, markeredgewidth=2), label="UAV lost"),
-        Line2D([], [], color="#555555", linewidth=1.4, label="UGV trail"),
-        Line2D([], [], color="#555555", linewidth=1.2, linestyle=(0, (2, 1.5)), label="UAV trail"),
-    ]
+    def target(colour, m, reached):
+        disc = marker("o", colour if reached else "none", colour, 12, markeredgewidth=1.4, alpha=0.55 if reached else 1.0)
+        return (disc, marker(m, colour if reached else "white", colour, 5 if m == "D" else 8, markeredgewidth=1.0))
+
+    grey = "#9aa5b1"
+    entries = []
+    if has_zones:
+        entries.append((Patch(facecolor=ZONE_COLOUR, alpha=0.4, edgecolor=ZONE_COLOUR, linestyle="--"), "zone"))
+    if s.obstacle_pos.shape[1]:
+        entries.append((Patch(facecolor=OBSTACLE_FACE, edgecolor=OBSTACLE_EDGE), "obstacle"))
+    if s.terrain_pos.shape[1]:
+        entries.append((Patch(facecolor=TERRAIN_FACE, edgecolor=TERRAIN_EDGE, hatch="////"), "rough terrain"))
+    if s.ground_pos.shape[1]:
+        entries += [(target(GROUND_COLOUR, "D", False), "ground target"), (target(GROUND_COLOUR, "D", True), "ground target, reached")]
+    if s.aerial_pos.shape[1]:
+        entries += [(target(AERIAL_COLOUR, "*", False), "aerial target"), (target(AERIAL_COLOUR, "*", True), "aerial target, reached")]
+    entries.append((marker("o", grey, "black", 9), "UGV"))
+    if s.n_uavs:
+        entries += [(marker("^", grey, "black", 9), "UAV flying"), (marker("^", grey, "black", 5), "UAV carried"),
+                    (marker("x", "none", "black", 8, markeredgewidth=2), "UAV lost")]
+    entries.append((Line2D([], [], color="#555555", linewidth=1.4), "UGV trail"))
+    if s.n_uavs:
+        entries.append((Line2D([], [], color="#555555", linewidth=1.2, linestyle=(0, (2, 1.5))), "UAV trail"))
+    return [h for h, _ in entries], [label for _, label in entries]
 
 
 def _axes_rect(legend: bool) -> tuple[float, float, float, float]:
@@ -260,7 +275,8 @@ def _draw_static(ax, s: WorldState, b: int, p: PhysicsConfig, h: float, zones: t
     ax.set_xlabel("x (m)", fontsize=8, labelpad=1)
     ax.set_ylabel("y (m)", fontsize=8, labelpad=1)
     if legend:
-        ax.figure.legend(handles=_legend_handles(), loc="center left", bbox_to_anchor=(0.73, 0.5), fontsize=8,
+        handles, labels = _legend_handles(s, len(centers) > 0)
+        ax.figure.legend(handles, labels, handler_map={tuple: HandlerTuple(ndivide=1, pad=0.0)}, loc="center left", bbox_to_anchor=(0.73, 0.5), fontsize=8,
                          frameon=False, handlelength=1.6, borderaxespad=0.0)
 
 
@@ -397,7 +413,7 @@ class FrameRenderer:
     """
 
     def __init__(self, physics: PhysicsConfig, half_size: float, zones: Any = None, zone_radius: Optional[float] = None,
-                 figsize: tuple[float, float] = DEFAULT_FIGSIZE, dpi: float = 64, legend: bool = True,
+                 figsize: tuple[float, float] = DEFAULT_FIGSIZE, dpi: float = 80, legend: bool = True,
                  title: Optional[str] = None):
         if not (np.isfinite(half_size) and half_size > 0):
             raise ValueError(f"half_size must be a positive finite number, got {half_size!r}")
@@ -441,7 +457,7 @@ class FrameRenderer:
 def rgb_array(state: WorldState, physics: PhysicsConfig, env_index: int = 0, figure: Optional[Figure] = None,
               dpi: Optional[float] = None, **kwargs) -> np.ndarray:
     """The picture of :func:`render_state` as an ``[H, W, 3]`` uint8 array (``figure`` is reused when given)."""
-    fig = figure if figure is not None else new_figure(dpi=64 if dpi is None else dpi)
+    fig = figure if figure is not None else new_figure(dpi=80 if dpi is None else dpi)
     if dpi is not None:
         fig.set_dpi(dpi)
     render_state(state, physics, env_index=env_index, figure=fig, **kwargs)
@@ -463,7 +479,7 @@ def save_gif(
     frames: Union[Sequence[WorldState], EpisodeRecorder],
     physics: Optional[PhysicsConfig] = None,
     fps: float = 10,
-    dpi: float = 64,
+    dpi: float = 80,
     env_index: int = 0,
     half_size: Optional[float] = None,
     zones: Any = None,
@@ -497,12 +513,17 @@ def save_gif(
     if half_size is None:
         half_size = _infer_half_size(frames, physics, env_index)
     renderer = FrameRenderer(physics, half_size, zones=zones, figsize=figsize, dpi=dpi, **kwargs)
-    images = []
-    for t, frame in enumerate(frames):
-        trails = trails_from_frames(frames, end=t, length=trail_length, env_index=env_index)
-        images.append(Image.fromarray(renderer(frame, env_index=env_index, trails=trails)))
+    steps = [int(f.steps[env_index]) for f in frames]
+    rgb = [renderer(frame, env_index=env_index, trails=_trails(frames, steps, t, trail_length, env_index))
+           for t, frame in enumerate(frames)]
+    # One palette for every frame (from a sample of frames): fast, no flicker, and Pillow then
+    # stores each frame as its difference from the previous one.
+    sample = np.linspace(0, len(rgb) - 1, min(len(rgb), 8)).astype(int)
+    palette = Image.fromarray(np.concatenate([rgb[i] for i in sample], axis=0)).quantize(
+        colors=256, method=Image.Quantize.MEDIANCUT)
+    images = [Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE) for a in rgb]
     duration = max(int(round(1000 / fps)), 20)
     with atomic_path(path, suffix=".gif") as tmp:
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0,
-                       optimize=False, disposal=1)
+                       optimize=False)
     return Path(path)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .geometry import EPS, pairwise
+from .geometry import EPS
 
 ABSENT_KEY = 1e9
 REACHED_KEY = 1e6
@@ -97,64 +97,70 @@ def vehicle_layout(n_targets: int, n_obstacles: int, n_terrain: int, n_others: i
     return layout
 
 
-def _direction_gap(offset: np.ndarray, dist: np.ndarray, touch, sensing_range: float) -> tuple[np.ndarray, np.ndarray]:
-    direction = offset / np.maximum(dist, EPS)[..., None]
-    gap = np.clip((dist - touch) / sensing_range, 0.0, 1.0)
-    return direction, gap
+def _encode(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float) -> tuple:
+    """Unit direction (zero when absent) and gap / sensing range clipped to [0, 1] (1 when absent)."""
+    scale = present / np.maximum(dist, EPS)
+    gap = np.where(present, np.clip((dist - touch) * (1.0 / sensing_range), 0.0, 1.0), 1.0)
+    return offset * scale[..., None], gap
 
 
-def _nearest_first(features: np.ndarray, key: np.ndarray) -> np.ndarray:
-    """Sort ``features [B, n, M, F]`` along M by ``key [B, n, M]``."""
-    order = np.argsort(key, axis=-1, kind="stable")
-    return np.take_along_axis(features, order[..., None], axis=2)
+def _sorted(key: np.ndarray, packed: np.ndarray) -> np.ndarray:
+    """Reorder ``packed [B, n, M, F]`` along M by increasing ``key [B, n, M]``.
+
+    One row-gather on the flattened array: far cheaper than ``take_along_axis`` per field.
+    """
+    B, n, M, F = packed.shape
+    order = np.argsort(key, axis=-1, kind="stable").reshape(B * n, M)
+    order += (np.arange(B * n) * M)[:, None]
+    return packed.reshape(B * n * M, F)[order.ravel()].reshape(B, n, M, F)
 
 
-def entity_block(observer: np.ndarray, entity: np.ndarray, present: np.ndarray, touch, sensing_range: float) -> np.ndarray:
-    """``[B, n, M, 4]`` (direction, gap, present), nearest first; ``present`` is ``[B, n, M]``."""
-    offset, dist = pairwise(observer, entity)
-    direction, gap = _direction_gap(offset, dist, touch, sensing_range)
-    features = np.concatenate([direction * present[..., None], np.where(present, gap, 1.0)[..., None], present[..., None]], axis=-1)
-    return _nearest_first(features, np.where(present, dist, ABSENT_KEY))
+def _pack(offset: np.ndarray, dist: np.ndarray, *flags: np.ndarray) -> np.ndarray:
+    return np.concatenate([offset, dist[..., None], *(f[..., None] for f in flags)], axis=-1)
 
 
-def target_block(observer: np.ndarray, targets: np.ndarray, valid: np.ndarray, reached: np.ndarray, touch, sensing_range: float) -> np.ndarray:
+def entity_block(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float) -> np.ndarray:
+    """``[B, n, M, 4]`` (direction, gap, present) nearest first, from observer-to-entity ``offset [B, n, M, 2]``
+    and ``dist [B, n, M]``; ``present`` broadcasts to ``[B, n, M]``."""
+    present = np.broadcast_to(present, dist.shape)
+    packed = _pack(offset, dist, present)
+    if dist.shape[-1] > 1:
+        packed = _sorted(np.where(present, dist, ABSENT_KEY), packed)
+    present = packed[..., 3] > 0.5
+    direction, gap = _encode(packed[..., :2], packed[..., 2], present, touch, sensing_range)
+    return np.concatenate([direction, gap[..., None], packed[..., 3:4]], axis=-1)
+
+
+def target_block(offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reached: np.ndarray, touch,
+                 sensing_range: float) -> np.ndarray:
     """``[B, n, M, 5]`` (direction, gap, reached, present): unreached first, then nearest first."""
-    offset, dist = pairwise(observer, targets)
-    direction, gap = _direction_gap(offset, dist, touch, sensing_range)
-    valid_b = np.broadcast_to(valid[:, None, :], dist.shape)
-    reached_b = np.broadcast_to(reached[:, None, :], dist.shape) & valid_b
-    features = np.concatenate([
-        direction * valid_b[..., None], np.where(valid_b, gap, 1.0)[..., None], reached_b[..., None], valid_b[..., None]], axis=-1)
-    key = dist + REACHED_KEY * reached_b + ABSENT_KEY * ~valid_b
-    return _nearest_first(features, key)
+    valid = np.broadcast_to(valid[:, None, :], dist.shape)
+    reached = np.broadcast_to(reached[:, None, :], dist.shape) & valid
+    packed = _pack(offset, dist, reached, valid)
+    if dist.shape[-1] > 1:
+        packed = _sorted(dist + REACHED_KEY * reached + ABSENT_KEY * ~valid, packed)
+    direction, gap = _encode(packed[..., :2], packed[..., 2], packed[..., 4] > 0.5, touch, sensing_range)
+    return np.concatenate([direction, gap[..., None], packed[..., 3:5]], axis=-1)
 
 
-def assigned_block(observer: np.ndarray, targets: np.ndarray, index: np.ndarray, touch, sensing_range: float) -> np.ndarray:
-    """``[B, n, 1, 4]`` (direction, gap, has_target) of each agent's assigned target."""
+def assigned_block(offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touch, sensing_range: float) -> np.ndarray:
+    """``[B, n, 1, 4]`` (direction, gap, has_target) of each agent's assigned target ``index [B, n]``."""
     has = index >= 0
-    if targets.shape[1] == 0:
-        held = np.zeros_like(observer)
-    else:
-        held = np.take_along_axis(targets, np.maximum(index, 0)[..., None], axis=1)
-    offset = held - observer
-    dist = np.sqrt((offset**2).sum(-1))
-    direction, gap = _direction_gap(offset, dist, touch, sensing_range)
-    features = np.concatenate([direction * has[..., None], np.where(has, gap, 1.0)[..., None], has[..., None]], axis=-1)
-    return features[:, :, None, :]
+    if dist.shape[-1] == 0:
+        return np.concatenate([np.zeros(index.shape + (1, 2)), np.ones(index.shape + (1, 1)), np.zeros(index.shape + (1, 1))], -1)
+    held = np.maximum(index, 0)[..., None]
+    direction, gap = _encode(np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
+                             np.take_along_axis(dist, held, axis=2)[..., 0], has, touch, sensing_range)
+    return np.concatenate([direction, gap[..., None], has[..., None]], axis=-1)[:, :, None, :]
 
 
-def others_block(pos: np.ndarray, active: np.ndarray, touch: float, sensing_range: float) -> np.ndarray:
-    """``[B, n, n-1, 4]``: the other vehicles of the group, nearest first (absent when inactive)."""
-    B, n = pos.shape[:2]
+def others_block(offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch: float, sensing_range: float) -> np.ndarray:
+    """``[B, n, n-1, 4]``: the other vehicles of the group nearest first, from the group's square
+    ``offset``/``dist``; inactive ones (carried or lost UAVs) are absent."""
+    n = dist.shape[1]
     others = np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=np.int64).reshape(n, n - 1)
-    offset, dist = pairwise(pos, pos)
-    # Keep each agent's n-1 others: drop the diagonal.
-    offset, dist = offset[:, np.arange(n)[:, None], others], dist[:, np.arange(n)[:, None], others]
-    present = active[:, others]
-    direction, gap = _direction_gap(offset, dist, touch, sensing_range)
-    features = np.concatenate(
-        [direction * present[..., None], np.where(present, gap, 1.0)[..., None], present[..., None]], axis=-1)
-    return _nearest_first(features, np.where(present, dist, ABSENT_KEY))
+    rows = np.arange(n)[:, None]
+    return entity_block(offset[:, rows, others], dist[:, rows, others], active[:, others], touch, sensing_range)
 
 
 def position_block(pos: np.ndarray, anchor: np.ndarray, sensing_range: float) -> np.ndarray:
@@ -167,4 +173,10 @@ def position_block(pos: np.ndarray, anchor: np.ndarray, sensing_range: float) ->
 def concat(blocks: list[np.ndarray]) -> np.ndarray:
     """Flatten ``[B, n, slots, fields]`` blocks into ``[B, n, dim]`` float32."""
     B, n = blocks[0].shape[:2]
-    return np.concatenate([b.reshape(B, n, -1) for b in blocks], axis=-1).astype(np.float32)
+    out = np.empty((B, n, sum(b.shape[2] * b.shape[3] for b in blocks)), dtype=np.float32)
+    start = 0
+    for b in blocks:
+        width = b.shape[2] * b.shape[3]
+        out[..., start:start + width] = b.reshape(B, n, width)
+        start += width
+    return out

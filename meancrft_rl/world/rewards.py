@@ -19,15 +19,15 @@ def danger_penalty(dist: np.ndarray, contact: np.ndarray, delta, sigma: float, c
     return -np.where(contact, coef * sigma + collision_penalty, fake)
 
 
-def target_distance_term(agent_pos: np.ndarray, target_pos: np.ndarray, unreached: np.ndarray, coef: float) -> np.ndarray:
+def target_distance_term(dist: np.ndarray, unreached: np.ndarray, coef: float) -> np.ndarray:
     """r1: minus ``coef`` times the sum over unreached targets of the distance to the closest agent.
 
-    Shared by every agent of the group (``[B, n]``).
+    ``dist [B, n, M]`` from agents to targets; the term is shared by every agent (``[B, n]``).
     """
-    offset = target_pos[:, :, None, :] - agent_pos[:, None, :, :]
-    closest = np.sqrt((offset**2).sum(-1)).min(axis=2) if agent_pos.shape[1] else np.zeros(unreached.shape)
-    total = -coef * np.where(unreached, closest, 0.0).sum(axis=1)
-    return np.broadcast_to(total[:, None], agent_pos.shape[:2]).copy()
+    if dist.shape[1] == 0:
+        return np.zeros(dist.shape[:2])
+    total = -coef * np.where(unreached, dist.min(axis=1), 0.0).sum(axis=1)
+    return np.broadcast_to(total[:, None], dist.shape[:2]).copy()
 
 
 def vehicle_danger_term(dist: np.ndarray, contact: np.ndarray, active: np.ndarray, delta: float, cfg: RewardConfig) -> np.ndarray:

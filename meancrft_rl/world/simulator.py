@@ -17,6 +17,7 @@ from . import physics
 from .assignment import assign_targets
 from .config import PhysicsConfig
 from .geometry import nearest, norm, pairwise
+from .relations import Relations
 from .state import CARRIED, COLLISION_KINDS, FLYING, LOST, NO_ASSIGNMENT, WorldState
 
 ScenarioFn = Callable[[np.random.Generator, int], WorldState]
@@ -24,15 +25,13 @@ ScenarioFn = Callable[[np.random.Generator, int], WorldState]
 
 @dataclass
 class StepOutcome:
-    """What happened in the last step, beyond the new state (used by rewards and metrics)."""
+    """What happened in the last step beyond the new state (used by rewards and metrics).
 
-    ugv_ugv_dist: np.ndarray  # [B, G, G] centre distances after the step
-    ugv_static_dist: np.ndarray  # [B, G, O + K] to obstacles then terrain (inf for invalid)
-    ugv_static_contact: np.ndarray  # [B, G, O + K]
-    uav_uav_dist: np.ndarray  # [B, A, A]
-    uav_obstacle_dist: np.ndarray  # [B, A, O]
-    ugv_progress: np.ndarray  # [B, G] metres gained toward the target held at the start of the step
-    uav_progress: np.ndarray  # [B, A] toward the held target, or toward the landing UGV when returning
+    Distances at the new positions are in :attr:`World.relations`.
+    """
+
+    ugv_progress: np.ndarray  # [B, G] metres of gap closed toward the target held at the start of the step
+    uav_progress: np.ndarray  # [B, A] toward the held target, or toward landing range when returning
     new_collisions: np.ndarray  # [B, len(COLLISION_KINDS)] events that started this step
     newly_lost: np.ndarray  # [B, A] bool
     landed: np.ndarray  # [B, A] bool
@@ -84,6 +83,7 @@ class World:
         self.batch_size = int(batch_size)
         self.rng = np.random.default_rng(seed)
         self.state = scenario(self.rng, self.batch_size)
+        self.refresh()
         self._reassign(np.ones(self.batch_size, dtype=bool))
 
     def seed(self, seed: int) -> None:
@@ -108,6 +108,7 @@ class World:
             self.state = fresh
         else:
             self.state.replace_rows(rows, fresh)
+        self.refresh()
         self._reassign(rows)
 
     # ------------------------------------------------------------------ helpers
@@ -139,17 +140,23 @@ class World:
         """Metres left before touching the held target (0 for none)."""
         return np.where(index >= 0, np.maximum(distance_to(pos, targets, index) - radius - self.physics.target_radius, 0.0), 0.0)
 
-    def _landing_gap(self) -> np.ndarray:
-        """Metres left before landing range of the nearest UGV with room (0 when there is none)."""
-        dist = self.landing_ugv()[1]
+    def _landing_gap(self, dist: np.ndarray) -> np.ndarray:
+        """Metres left before landing range, from the distance to the landing UGV (0 when there is none)."""
         return np.where(np.isfinite(dist), np.maximum(dist - self.physics.landing_distance, 0.0), 0.0)
 
-    def landing_ugv(self, s: Optional[WorldState] = None) -> tuple[np.ndarray, np.ndarray]:
-        """Per UAV, the nearest UGV with free capacity and its distance (``inf`` when none)."""
-        s = self.state if s is None else s
-        _, dist = pairwise(s.uav_pos, s.ugv_pos)
+    def landing_ugv(self, uav_ugv_dist: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
+        """Per UAV, the nearest UGV with free capacity and its distance (``inf`` when none).
+
+        ``uav_ugv_dist`` defaults to the distances of :attr:`relations`.
+        """
+        s = self.state
+        dist = self.relations.dist("uav", "ugv") if uav_ugv_dist is None else uav_ugv_dist
         has_room = s.ugv_load < self.physics.ugv_capacity
         return nearest(dist, has_room[:, None, :])
+
+    def refresh(self) -> None:
+        """Recompute derived geometry; call after changing positions in :attr:`state` by hand."""
+        self.relations = Relations(self.state)
 
     # --------------------------------------------------------------------- step
     def step(self, ugv_action: Optional[np.ndarray] = None, uav_action: Optional[np.ndarray] = None) -> StepOutcome:
@@ -171,14 +178,16 @@ class World:
         uav_target_before = s.uav_target.copy()
         uav_gap_before = self._target_gap(s.uav_pos, s.aerial_pos, uav_target_before, p.uav_radius)
         returning_before = s.uav_returning & (s.uav_status == FLYING)
-        land_gap_before = self._landing_gap()
+        land_gap_before = self._landing_gap(self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])[1])
 
         # UGVs.
         velocity = physics.velocity_from_action(ugv_action, p.ugv_max_speed)
         velocity[s.ugv_paused] = 0.0
-        proposed = physics.clamp_to_arena(s.ugv_pos + velocity * p.dt, self.half_size, p.ugv_radius)
+        # Order: move, separate vehicles, walls, then static discs (scenarios keep static discs far
+        # enough from the walls that the last push never crosses a wall).
         all_ugvs = np.ones((B, G), dtype=bool)
-        proposed, contact_uu = physics.separate_pairs(proposed, all_ugvs, 2 * p.ugv_radius)
+        proposed, contact_uu = physics.separate_pairs(s.ugv_pos + velocity * p.dt, all_ugvs, 2 * p.ugv_radius)
+        proposed = physics.clamp_to_arena(proposed, self.half_size, p.ugv_radius)
         proposed, contact_uo = physics.push_out_of_discs(
             proposed, all_ugvs, s.obstacle_pos, s.obstacle_valid, p.ugv_radius + p.obstacle_radius)
         proposed, contact_ut = physics.push_out_of_discs(
@@ -189,8 +198,8 @@ class World:
         # UAVs.
         flying = s.uav_status == FLYING
         velocity = physics.velocity_from_action(uav_action, p.uav_max_speed) * flying[..., None]
-        proposed = physics.clamp_to_arena(s.uav_pos + velocity * p.dt, self.half_size, p.uav_radius)
-        proposed, contact_aa = physics.separate_pairs(proposed, flying, 2 * p.uav_radius)
+        proposed, contact_aa = physics.separate_pairs(s.uav_pos + velocity * p.dt, flying, 2 * p.uav_radius)
+        proposed = physics.clamp_to_arena(proposed, self.half_size, p.uav_radius)
         proposed, contact_ao = physics.push_out_of_discs(
             proposed, flying, s.obstacle_pos, s.obstacle_valid, p.uav_radius + p.obstacle_radius)
         carried = s.uav_status == CARRIED
@@ -217,7 +226,7 @@ class World:
         s.ground_reached, s.aerial_reached = reached_ground, reached_aerial
 
         # Return rule: no task left, or not enough battery to reach the nearest UGV with room.
-        landing_index, landing_dist = self.landing_ugv()
+        landing_index, landing_dist = self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])
         task_done = (s.uav_target < 0) | (
             np.take_along_axis(reached_aerial, np.maximum(s.uav_target, 0), axis=1) if reached_aerial.shape[1] else True)
         critical = s.uav_battery < landing_dist - p.landing_distance + p.battery_margin
@@ -237,7 +246,7 @@ class World:
 
         # Landing pause: a UGV waits while a returning UAV that will land on it is close.
         flying = s.uav_status == FLYING
-        landing_index, landing_dist = self.landing_ugv()
+        landing_index, landing_dist = self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])
         approaching = flying & s.uav_returning & (landing_dist <= p.approach_distance)
         s.ugv_paused = (approaching[..., None] & (landing_index[..., None] == np.arange(G))).any(axis=1)
 
@@ -263,23 +272,11 @@ class World:
         # Progress toward what each agent was heading for at the start of the step.
         ugv_progress = ugv_gap_before - self._target_gap(s.ugv_pos, s.ground_pos, s.ugv_target, p.ugv_radius)
         toward_target = uav_gap_before - self._target_gap(s.uav_pos, s.aerial_pos, uav_target_before, p.uav_radius)
-        toward_ugv = land_gap_before - np.where(landed, 0.0, self._landing_gap())
+        toward_ugv = land_gap_before - np.where(landed, 0.0, self._landing_gap(landing_dist))
         uav_progress = np.where(uav_target_before >= 0, toward_target, np.where(returning_before, toward_ugv, 0.0))
 
         # Reassign where the pool of targets or free agents changed.
         self._reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
 
-        return StepOutcome(
-            ugv_ugv_dist=pairwise(s.ugv_pos, s.ugv_pos)[1],
-            ugv_static_dist=np.concatenate([
-                np.where(s.obstacle_valid[:, None, :], pairwise(s.ugv_pos, s.obstacle_pos)[1], np.inf),
-                np.where(s.terrain_valid[:, None, :], pairwise(s.ugv_pos, s.terrain_pos)[1], np.inf)], axis=2),
-            ugv_static_contact=np.concatenate([contact_uo, contact_ut], axis=2),
-            uav_uav_dist=pairwise(s.uav_pos, s.uav_pos)[1],
-            uav_obstacle_dist=np.where(s.obstacle_valid[:, None, :], pairwise(s.uav_pos, s.obstacle_pos)[1], np.inf),
-            ugv_progress=ugv_progress,
-            uav_progress=uav_progress,
-            new_collisions=new_collisions,
-            newly_lost=newly_lost,
-            landed=landed,
-        )
+        self.refresh()
+        return StepOutcome(ugv_progress, uav_progress, new_collisions, newly_lost, landed)

@@ -122,24 +122,29 @@ class Task:
         return info
 
     # -- observation pieces shared by both kinds ----------------------------------------------
-    def _observe_vehicle(self, pos, vel, anchor, max_speed, radius, target_pos, target_valid, target_reached,
-                         target_index, active, aerial: bool, extra: tuple = ()) -> np.ndarray:
-        s, p = self.state, self.physics
-        rng = p.sensing_range
+    def _observe_vehicle(self, kind: str, target_kind: str, vel, anchor, max_speed, radius, target_valid, target_reached,
+                         target_index, active, extra: tuple = ()) -> np.ndarray:
+        s, p, rel = self.state, self.physics, self.world.relations
+        sensing = p.sensing_range
         touch_target = radius + p.target_radius
+        to_targets = rel(kind, target_kind)
         blocks = [
-            obs.position_block(pos, anchor, rng),
+            obs.position_block(getattr(s, f"{kind}_pos"), anchor, sensing),
             (vel / max_speed)[:, :, None, :],
-            obs.assigned_block(pos, target_pos, target_index, touch_target, rng),
-            obs.target_block(pos, target_pos, target_valid, target_reached, touch_target, rng),
-            obs.entity_block(pos, s.obstacle_pos, np.broadcast_to(s.obstacle_valid[:, None, :], pos.shape[:2] + s.obstacle_valid.shape[1:]),
-                             radius + p.obstacle_radius, rng),
-            obs.entity_block(pos, s.terrain_pos, np.broadcast_to(s.terrain_valid[:, None, :], pos.shape[:2] + s.terrain_valid.shape[1:]),
-                             radius + p.terrain_radius, rng),
-            obs.others_block(pos, active, 2 * radius, rng),
+            obs.assigned_block(*to_targets, target_index, touch_target, sensing),
+            obs.target_block(*to_targets, target_valid, target_reached, touch_target, sensing),
+            obs.entity_block(*rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius, sensing),
+            obs.entity_block(*rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius, sensing),
+            obs.others_block(*rel(kind, kind), active, 2 * radius, sensing),
             *extra,
         ]
         return obs.concat(blocks)
+
+    def _static_distances(self, kind: str) -> np.ndarray:
+        """``[B, n, O + K]`` distances to obstacles then terrain, ``inf`` for absent discs."""
+        s, rel = self.state, self.world.relations
+        return np.concatenate([np.where(s.obstacle_valid[:, None, :], rel.dist(kind, "obstacle"), np.inf),
+                               np.where(s.terrain_valid[:, None, :], rel.dist(kind, "terrain"), np.inf)], axis=2)
 
 
 def _min_count(name: str, spec, minimum: int, task: str) -> None:
@@ -163,19 +168,20 @@ class UGVTask(Task):
 
     def _observe_ugv(self) -> np.ndarray:
         s, p = self.state, self.physics
-        return self._observe_vehicle(s.ugv_pos, s.ugv_vel, s.ugv_anchor, p.ugv_max_speed, p.ugv_radius, s.ground_pos,
-                                     s.ground_valid, s.ground_reached, s.ugv_target, np.ones(s.ugv_target.shape, bool), aerial=False)
+        return self._observe_vehicle("ugv", "ground", s.ugv_vel, s.ugv_anchor, p.ugv_max_speed, p.ugv_radius,
+                                     s.ground_valid, s.ground_reached, s.ugv_target, np.ones(s.ugv_target.shape, bool))
 
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
-        s, p, cfg = self.state, self.physics, self.reward_config
+        s, p, cfg, rel = self.state, self.physics, self.reward_config, self.world.relations
         everyone = np.ones(s.ugv_target.shape, bool)
         touch_static = np.concatenate([
             np.full(s.obstacle_pos.shape[1], p.ugv_radius + p.obstacle_radius),
             np.full(s.terrain_pos.shape[1], p.ugv_radius + p.terrain_radius)])
+        static_contact = np.concatenate([s.contact_ugv_obstacle, s.contact_ugv_terrain], axis=2)
         reward = (
-            rewards.target_distance_term(s.ugv_pos, s.ground_pos, s.ground_valid & ~s.ground_reached, cfg.distance_coef)
-            + rewards.vehicle_danger_term(outcome.ugv_ugv_dist, s.contact_ugv_ugv, everyone, 2 * p.ugv_radius, cfg)
-            + rewards.obstacle_danger_term(outcome.ugv_static_dist, outcome.ugv_static_contact, everyone, touch_static, cfg)
+            rewards.target_distance_term(rel.dist("ugv", "ground"), s.ground_valid & ~s.ground_reached, cfg.distance_coef)
+            + rewards.vehicle_danger_term(rel.dist("ugv", "ugv"), s.contact_ugv_ugv, everyone, 2 * p.ugv_radius, cfg)
+            + rewards.obstacle_danger_term(self._static_distances("ugv"), static_contact, everyone, touch_static, cfg)
             + rewards.progress_term(outcome.ugv_progress, cfg.progress_coef)
         )
         return {"ugv": reward.astype(np.float32)}
@@ -260,28 +266,25 @@ class UAVTask(Task):
         flying = s.uav_status == FLYING
         land_index, land_dist = self.world.landing_ugv()
         has_ugv = np.isfinite(land_dist)
-        ugv = np.take_along_axis(s.ugv_pos, land_index[..., None], axis=1)
-        offset = ugv - s.uav_pos
-        dist = norm(offset)
-        direction = offset / np.maximum(dist, 1e-9)[..., None]
-        gap = np.clip((dist - p.landing_distance) / p.sensing_range, 0.0, 1.0)
-        nearest_ugv = np.concatenate([direction * has_ugv[..., None], np.where(has_ugv, gap, 1.0)[..., None], has_ugv[..., None]], -1)
-        status = np.stack([s.uav_returning, s.uav_battery / p.uav_battery, flying], axis=-1).astype(np.float64)
+        offset = np.take_along_axis(self.world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
+        direction, gap = obs._encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
+        nearest_ugv = np.concatenate([direction, gap[..., None], has_ugv[..., None]], -1)
+        status = np.stack([s.uav_returning, s.uav_battery / p.uav_battery, flying], axis=-1)
         return self._observe_vehicle(
-            s.uav_pos, s.uav_vel, s.uav_anchor, p.uav_max_speed, p.uav_radius, s.aerial_pos, s.aerial_valid, s.aerial_reached,
-            s.uav_target, flying, aerial=True, extra=(nearest_ugv[:, :, None, :], status[:, :, None, :]))
+            "uav", "aerial", s.uav_vel, s.uav_anchor, p.uav_max_speed, p.uav_radius, s.aerial_valid, s.aerial_reached,
+            s.uav_target, flying, extra=(nearest_ugv[:, :, None, :], status[:, :, None, :]))
 
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
-        s, p, cfg = self.state, self.physics, self.reward_config
+        s, p, cfg, rel = self.state, self.physics, self.reward_config, self.world.relations
         flying = s.uav_status == FLYING
         has_target = s.uav_target >= 0
         target_dist = distance_to(s.uav_pos, s.aerial_pos, s.uav_target)
-        land_dist = self.world.landing_ugv()[1]
+        obstacle_dist = np.where(s.obstacle_valid[:, None, :], rel.dist("uav", "obstacle"), np.inf)
         reward = (
             rewards.assigned_target_term(target_dist, has_target, cfg.distance_coef)
-            + rewards.vehicle_danger_term(outcome.uav_uav_dist, s.contact_uav_uav, flying, 2 * p.uav_radius, cfg)
-            + rewards.obstacle_danger_term(outcome.uav_obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg)
-            + rewards.return_term(has_target, s.uav_returning & flying, land_dist, cfg)
+            + rewards.vehicle_danger_term(rel.dist("uav", "uav"), s.contact_uav_uav, flying, 2 * p.uav_radius, cfg)
+            + rewards.obstacle_danger_term(obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg)
+            + rewards.return_term(has_target, s.uav_returning & flying, self.world.landing_ugv()[1], cfg)
             + rewards.progress_term(outcome.uav_progress, cfg.progress_coef)
             - cfg.lost_penalty * outcome.newly_lost
         )
