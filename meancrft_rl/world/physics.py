@@ -27,22 +27,26 @@ def clamp_to_arena(pos: np.ndarray, half_size: float, radius: float) -> np.ndarr
 
 def separate_pairs(pos: np.ndarray, active: np.ndarray, touch: float) -> tuple[np.ndarray, np.ndarray]:
     """Push overlapping active discs apart symmetrically (one pass), returning new positions and
-    the contact matrix ``[B, N, N]`` measured before separation."""
+    the contact matrix ``[B, N, N]`` measured before separation.
+
+    Only the envs with a contact pay for the correction.
+    """
     offset, dist = pairwise(pos, pos)
-    pair = active[:, :, None] & active[:, None, :]
     n = pos.shape[1]
-    pair &= ~np.eye(n, dtype=bool)
-    contact = pair & (dist <= touch + CONTACT_TOLERANCE)
-    overlap = np.where(contact, np.maximum(touch - dist, 0.0), 0.0)
+    contact = (dist <= touch + CONTACT_TOLERANCE) & active[:, :, None] & active[:, None, :] & ~np.eye(n, dtype=bool)
+    rows = np.flatnonzero(contact.any(axis=(1, 2)))
+    if rows.size == 0:
+        return pos, contact
+    offset, dist, hit = offset[rows], dist[rows], contact[rows]
+    overlap = np.where(hit, np.maximum(touch - dist, 0.0), 0.0)
     # offset[b, i, j] points from i to j: i moves away from j by half the overlap.
     direction = offset / np.maximum(dist, EPS)[..., None]
     # Coincident discs have no direction: separate them along x, by index order.
-    coincident = contact & (dist < EPS)
-    if coincident.any():
-        index = np.arange(n)
-        direction[..., 0] = np.where(coincident, np.sign(index[None, :] - index[:, None]), direction[..., 0])
-    push = -(direction * (0.5 * overlap)[..., None]).sum(axis=2)
-    return pos + push, contact
+    index = np.arange(n)
+    direction[..., 0] = np.where(hit & (dist < EPS), np.sign(index[None, :] - index[:, None]), direction[..., 0])
+    pos = pos.copy()
+    pos[rows] -= (direction * (0.5 * overlap)[..., None]).sum(axis=2)
+    return pos, contact
 
 
 def push_out_of_discs(
@@ -54,17 +58,21 @@ def push_out_of_discs(
     keeps static discs far enough apart that a vehicle touches at most one, so summing the
     corrections is exact. Returns new positions and contacts ``[B, N, M]`` (decided on ``pos``).
     """
-    offset, dist = pairwise(disc_pos, pos)  # offset[b, m, n]: from disc m to vehicle n
-    offset, dist = offset.transpose(0, 2, 1, 3), dist.transpose(0, 2, 1)
-    contact = active[:, :, None] & disc_valid[:, None, :] & (dist <= touch + CONTACT_TOLERANCE)
-    depth = np.where(contact, np.maximum(touch - dist, 0.0), 0.0)
-    direction = offset / np.maximum(dist, EPS)[..., None]
+    offset, dist = pairwise(pos, disc_pos)  # offset[b, n, m]: from vehicle n to disc m
+    contact = (dist <= touch + CONTACT_TOLERANCE) & active[:, :, None] & disc_valid[:, None, :]
+    rows = np.flatnonzero(contact.any(axis=(1, 2)))
+    if rows.size == 0:
+        return pos, contact
+    offset, dist = offset[rows], dist[rows]
+    depth = np.where(contact[rows], np.maximum(touch - dist, 0.0), 0.0)
+    outward = -offset / np.maximum(dist, EPS)[..., None]
     # A vehicle exactly at a disc's centre has no outward direction: push it along +x.
-    direction[..., 0] = np.where(dist < EPS, 1.0, direction[..., 0])
-    return pos + (direction * depth[..., None]).sum(axis=2), contact
+    outward[..., 0] = np.where(dist < EPS, 1.0, outward[..., 0])
+    pos = pos.copy()
+    pos[rows] += (outward * depth[..., None]).sum(axis=2)
+    return pos, contact
 
 
-def touching(pos: np.ndarray, active: np.ndarray, disc_pos: np.ndarray, disc_valid: np.ndarray, touch: float) -> np.ndarray:
-    """``[B, M]``: whether any active vehicle touches each valid disc (used for targets)."""
-    _, dist = pairwise(pos, disc_pos)
+def touching(dist: np.ndarray, active: np.ndarray, disc_valid: np.ndarray, touch: float) -> np.ndarray:
+    """``[B, M]``: whether any active vehicle touches each valid disc, from ``dist [B, N, M]`` (targets)."""
     return (active[:, :, None] & (dist <= touch + CONTACT_TOLERANCE)).any(axis=1) & disc_valid

@@ -217,16 +217,20 @@ class World:
         s.uavs_lost += newly_lost.sum(axis=1)
         flying &= ~newly_lost
 
+        # Positions are final now (but for landing UAVs): geometry from here on comes from relations.
+        self.refresh()
+        rel = self.relations
+
         # Targets reached (only by the right kind of vehicle; reached stays reached).
         reached_ground = s.ground_reached | physics.touching(
-            s.ugv_pos, all_ugvs, s.ground_pos, s.ground_valid, p.ugv_radius + p.target_radius)
+            rel.dist("ugv", "ground"), all_ugvs, s.ground_valid, p.ugv_radius + p.target_radius)
         reached_aerial = s.aerial_reached | physics.touching(
-            s.uav_pos, flying, s.aerial_pos, s.aerial_valid, p.uav_radius + p.target_radius)
+            rel.dist("uav", "aerial"), flying, s.aerial_valid, p.uav_radius + p.target_radius)
         target_event = (reached_ground != s.ground_reached).any(axis=1) | (reached_aerial != s.aerial_reached).any(axis=1)
         s.ground_reached, s.aerial_reached = reached_ground, reached_aerial
 
         # Return rule: no task left, or not enough battery to reach the nearest UGV with room.
-        landing_index, landing_dist = self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])
+        landing_index, landing_dist = self.landing_ugv()
         task_done = (s.uav_target < 0) | (
             np.take_along_axis(reached_aerial, np.maximum(s.uav_target, 0), axis=1) if reached_aerial.shape[1] else True)
         critical = s.uav_battery < landing_dist - p.landing_distance + p.battery_margin
@@ -243,10 +247,12 @@ class World:
         s.uav_vel[landed] = 0.0
         s.uav_battery[landed] = p.uav_battery
         s.uav_returning[landed] = False
+        if landed.any():
+            self.refresh()
+            landing_index, landing_dist = self.landing_ugv()
 
         # Landing pause: a UGV waits while a returning UAV that will land on it is close.
         flying = s.uav_status == FLYING
-        landing_index, landing_dist = self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])
         approaching = flying & s.uav_returning & (landing_dist <= p.approach_distance)
         s.ugv_paused = (approaching[..., None] & (landing_index[..., None] == np.arange(G))).any(axis=1)
 
@@ -278,5 +284,4 @@ class World:
         # Reassign where the pool of targets or free agents changed.
         self._reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
 
-        self.refresh()
         return StepOutcome(ugv_progress, uav_progress, new_collisions, newly_lost, landed)

@@ -1,0 +1,126 @@
+"""Agent-steps per second of ``UGVEnv``/``UAVEnv`` against VMAS and PettingZoo MPE ``simple_spread``.
+
+Measured in one run, side by side, with random actions:
+
+* ``UGVEnv.rollout`` / ``UAVEnv.rollout`` (TorchRL, stacking the whole rollout, as training does);
+* the raw numpy task step, without TorchRL;
+* VMAS ``simple_spread`` on the CPU, stepped natively and through TorchRL's ``VmasEnv.rollout``;
+* PettingZoo MPE ``simple_spread`` (mpe2, continuous actions), one env in a Python loop.
+
+Usage::
+
+    python benchmarks/env_throughput.py            # prints the table and writes docs/benchmarks.md
+    python benchmarks/env_throughput.py --quick    # fewer steps, prints only
+
+Needs the ``bench`` extra (``pip install -e ".[bench]"``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks import baselines  # noqa: E402
+from benchmarks.report import machine, update_section  # noqa: E402
+from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
+
+NUM_ENVS = (1, 64, 1024)
+AGENTS = (4, 8)
+COMMAND = "python benchmarks/env_throughput.py"
+
+
+def _steps(num_envs: int, quick: bool) -> int:
+    steps = {1: 2000, 64: 400, 1024: 60}[num_envs]
+    return max(steps // 5, 20) if quick else steps
+
+
+def _make(kind: str, num_envs: int, n_agents: int):
+    if kind == "UGVEnv":
+        return UGVEnv(num_envs=num_envs, n_ugvs=n_agents, n_targets=n_agents, n_obstacles=3, n_terrain=1, seed=0)
+    return UAVEnv(num_envs=num_envs, n_ugvs=2, n_uavs=n_agents, n_targets=n_agents, n_obstacles=3, seed=0)
+
+
+def rollout_rate(env, n_agents: int, steps: int) -> float:
+    env.rollout(5, break_when_any_done=False)
+    start = time.perf_counter()
+    env.rollout(steps, break_when_any_done=False)
+    return env.batch_size[0] * n_agents * steps / (time.perf_counter() - start)
+
+
+def raw_rate(env, n_agents: int, steps: int) -> float:
+    task, group = env.task, env.groups[0]
+    pool = np.random.default_rng(0).uniform(-1, 1, (16, task.num_envs, n_agents, 2))
+
+    def step(i):
+        out = task.step({group: pool[i % 16]})
+        ended = out.terminated | out.truncated
+        if ended.any():
+            task.reset(ended)
+
+    seconds = baselines.time_loop(step, steps, warmup=5)
+    return task.num_envs * n_agents * steps / seconds
+
+
+def vmas_torchrl_rate(n_agents: int, num_envs: int, steps: int) -> float:
+    from torchrl.envs.libs.vmas import VmasEnv
+
+    env = VmasEnv("simple_spread", num_envs=num_envs, n_agents=n_agents, continuous_actions=True, max_steps=25,
+                  device="cpu", seed=0)
+    with torch.no_grad():
+        env.rollout(5, break_when_any_done=False)
+        start = time.perf_counter()
+        env.rollout(steps, break_when_any_done=False)
+    return num_envs * n_agents * steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer steps; print only, do not write docs")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    rows = []
+    results = {}
+    for n in AGENTS:
+        mpe = baselines.mpe_simple_spread_agent_steps_per_second(n, 400 if args.quick else 2000)
+        for num_envs in NUM_ENVS:
+            steps = _steps(num_envs, args.quick)
+            r = {
+                "UGVEnv.rollout": rollout_rate(_make("UGVEnv", num_envs, n), n, steps),
+                "UAVEnv.rollout": rollout_rate(_make("UAVEnv", num_envs, n), n, steps),
+                "UGV numpy step": raw_rate(_make("UGVEnv", num_envs, n), n, steps),
+                "VMAS native": baselines.vmas_simple_spread_agent_steps_per_second(n, num_envs, steps),
+                "VMAS TorchRL rollout": vmas_torchrl_rate(n, num_envs, steps),
+                "MPE (1 env)": mpe,
+            }
+            results[(n, num_envs)] = r
+            rows.append(f"| {n} | {num_envs} | " + " | ".join(f"{v:,.0f}" for v in r.values()) + " |")
+            print(rows[-1], flush=True)
+    header = "| agents | num_envs | " + " | ".join(results[(AGENTS[0], NUM_ENVS[0])]) + " |"
+    table = "\n".join([header, "|" + "---:|" * (len(results[(AGENTS[0], NUM_ENVS[0])]) + 2), *rows])
+    best = results[(8, 1024)]
+    summary = (
+        f"At 1024 envs and 8 agents `UGVEnv.rollout` runs {best['UGVEnv.rollout'] / best['VMAS TorchRL rollout']:.1f}x "
+        f"VMAS through the same TorchRL rollout, {best['UGVEnv.rollout'] / best['VMAS native']:.1f}x VMAS's native "
+        f"step loop and {best['UGVEnv.rollout'] / best['MPE (1 env)']:.0f}x MPE; the numpy step alone runs "
+        f"{best['UGV numpy step'] / best['VMAS native']:.1f}x VMAS native.")
+    print(table, "\n", summary, sep="")
+    if not args.quick:
+        body = (
+            "## Environment throughput (agent-steps per second, random actions)\n\n"
+            f"Command: `{COMMAND}` (needs `pip install -e \".[bench]\"`). Machine: {machine()}.\n"
+            "UGVEnv: n UGVs, n ground targets, 3 obstacles, 1 rough-terrain patch; UAVEnv: 2 UGVs on a scripted path, "
+            "n UAVs, n aerial targets, 3 obstacles. Episodes of at most 100 steps (ours) and 25 steps (VMAS, MPE), "
+            "reset inside the timed loop. MPE is one env in a Python loop, so its column repeats per agent count.\n\n"
+            f"{table}\n\n{summary}\n")
+        update_section("env_throughput", body)
+
+
+if __name__ == "__main__":
+    main()
