@@ -73,6 +73,13 @@ _MILP_MAX_POINTS = 128
 _MILP_NODE_LIMIT = 2_000
 _MILP_TIME_LIMIT = 10.0  # safety net only; not expected to be reached
 
+# Local search of the cover method, for inputs too large for one ILP.
+_LNS_MAX_POINTS = 5_000  # distinct targets; beyond, greedy only (10^4 in < 1 s)
+_LNS_ZONES = 6  # zones re-solved together
+_LNS_MAX_TARGETS = 150  # skip a neighbourhood serving more targets
+_LNS_NODE_LIMIT = 200
+_LNS_PASSES = 3
+
 # Tours of up to this many zones are solved exactly (Held-Karp), longer ones by
 # nearest neighbour + 2-opt.
 _EXACT_TOUR = 9
@@ -570,7 +577,10 @@ def _set_cover_milp(a_dense: np.ndarray, node_limit, time_limit):
 
     Returns (selected candidate indices or None, proved optimal).
     """
-    cols = _maximal_rows(a_dense)
+    # Identical columns go; HiGHS' presolve removes dominated ones faster than
+    # an O(C^2) subset test here would.
+    _, cols = np.unique(_pack(a_dense), axis=0, return_index=True)
+    cols = np.sort(cols)
     m = a_dense[cols].T.astype(float)  # targets x candidates
     options = {"time_limit": float(time_limit), "presolve": True}
     if node_limit is not None:
@@ -603,6 +613,49 @@ def _lower_bound(u: np.ndarray, radius: float) -> int:
     return int(chosen.sum())
 
 
+def _local_search(a: sparse.csr_matrix, cands: np.ndarray, u: np.ndarray, picks: np.ndarray,
+                  radius: float) -> np.ndarray:
+    """Large-neighbourhood search: re-solve exactly the targets served only by
+    a zone and its nearest neighbours; accept when fewer zones do.
+
+    Deterministic (zones visited in order, ILP with a node limit); every
+    accepted move removes a zone, so it terminates.
+    """
+    at = a.T.tocsr()
+    sel = [int(p) for p in picks]
+    for _ in range(_LNS_PASSES):
+        improved = False
+        i = 0
+        while i < len(sel):
+            s_arr = np.asarray(sel)
+            held = a[s_arr]
+            times = np.bincount(held.indices, minlength=a.shape[1])
+            k = min(_LNS_ZONES, len(sel))
+            d = np.hypot(*(cands[s_arr] - cands[s_arr[i]]).T)
+            nb = np.argsort(d, kind="stable")[:k]
+            local = np.bincount(held[nb].indices, minlength=a.shape[1])
+            t = np.flatnonzero((local > 0) & (local == times))  # served by nb only
+            if len(t) == 0:  # nb are all redundant
+                sel = [x for j, x in enumerate(sel) if j not in set(nb.tolist())]
+                improved = True
+                continue
+            if len(t) > _LNS_MAX_TARGETS or _lower_bound(u[t], radius) >= k:
+                i += 1
+                continue
+            ids = np.unique(at[t].indices)
+            sub = a[ids][:, t].toarray().astype(bool)
+            sol, _ = _set_cover_milp(sub, _LNS_NODE_LIMIT, _MILP_TIME_LIMIT)
+            if sol is not None and len(sol) < k:
+                drop = set(nb.tolist())
+                sel = [x for j, x in enumerate(sel) if j not in drop] + ids[sol].tolist()
+                improved = True
+            else:
+                i += 1
+        if not improved:
+            break
+    return np.asarray(sel, dtype=np.intp)
+
+
 def _cover_centres(u: np.ndarray, wu: np.ndarray, radius: float, refine: bool,
                    exact: bool) -> np.ndarray:
     """Near-minimum (or, with ``exact``, minimum) cover; centres in found order."""
@@ -626,6 +679,10 @@ def _cover_centres(u: np.ndarray, wu: np.ndarray, radius: float, refine: bool,
         sel, _ = _set_cover_milp(a.toarray().astype(bool), _MILP_NODE_LIMIT, _MILP_TIME_LIMIT)
         if sel is not None and len(sel) < len(picks):
             return _density_first(cands[sel], u, wu, radius)
+    elif refine and len(u) <= _LNS_MAX_POINTS:
+        better = _local_search(a, cands, u, picks, radius)
+        if len(better) < len(picks):
+            return _density_first(cands[better], u, wu, radius)
     return cands[picks]
 
 

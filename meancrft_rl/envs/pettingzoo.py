@@ -4,11 +4,8 @@ Agents are named ``<group>_<index>`` (``ugv_0``, ``uav_3``, ...) in group order.
 of a task ends its episode at the same step (the task terminates or truncates per env), after
 which ``agents`` is empty until the next :meth:`MeancrftParallelEnv.reset`.
 
-Observation spaces are ``Box(-inf, inf, (obs_dim,), float32)``: every block of the
-observation lies in ``[-1, 1]`` except ``self_velocity``, which is the displacement of the
-last step over ``max_speed`` and exceeds 1 when a vehicle is pushed by another one or out
-of an obstacle. (A Box with per-column infinite bounds would be converted by TorchRL's
-``PettingZooWrapper`` into a ``Bounded`` spec that cannot be sampled, hence one unbounded box.)
+Observation spaces are ``Box(-1, 1, (obs_dim,), float32)``: every entry of the observation is
+scaled and clipped (see ``docs/environments.md``).
 
 >>> env = ugv_parallel_env(n_ugvs=2, max_steps=50)
 >>> observations, infos = env.reset(seed=0)
@@ -18,7 +15,6 @@ of an obstacle. (A Box with per-column infinite bounds would be converted by Tor
 
 from __future__ import annotations
 
-import functools
 from typing import Any, Optional, Union
 
 import gymnasium
@@ -76,10 +72,10 @@ class MeancrftParallelEnv(ParallelEnv):
         self.possible_agents: list[str] = list(self._slots)
         self.agents: list[str] = []
         self.observation_spaces = {
-            a: gymnasium.spaces.Box(-np.inf, np.inf, (task.layouts[g].dim,), np.float32) for a, (g, _) in self._slots.items()}
+            a: gymnasium.spaces.Box(-1.0, 1.0, (task.layouts[g].dim,), np.float32) for a, (g, _) in self._slots.items()}
         self.action_spaces = {a: gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32) for a in self._slots}
         dim = sum(task.layouts[g].dim * task.n_agents(g) for g in task.groups)
-        self.state_space = gymnasium.spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+        self.state_space = gymnasium.spaces.Box(-1.0, 1.0, (dim,), np.float32)
         self._observation: dict[str, np.ndarray] = {}
         self._recorder = None
         self._renderer = None

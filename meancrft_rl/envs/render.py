@@ -249,7 +249,8 @@ def _check_env_index(state: WorldState, env_index: int) -> int:
     return env_index % state.batch_size
 
 
-def _draw_static(ax, s: WorldState, b: int, p: PhysicsConfig, h: float, zones: tuple[np.ndarray, np.ndarray], legend: bool) -> None:
+def _draw_static(ax, s: WorldState, b: int, p: PhysicsConfig, h: float, zones: tuple[np.ndarray, np.ndarray], legend: bool,
+                 legend_outside: bool = True) -> None:
     """What does not change within an episode: walls, zones, obstacles, terrain, axes, legend."""
 
     def add(patch, gid):
@@ -276,8 +277,11 @@ def _draw_static(ax, s: WorldState, b: int, p: PhysicsConfig, h: float, zones: t
     ax.set_ylabel("y (m)", fontsize=8, labelpad=1)
     if legend:
         handles, labels = _legend_handles(s, len(centers) > 0)
-        ax.figure.legend(handles, labels, handler_map={tuple: HandlerTuple(ndivide=1, pad=0.0)}, loc="center left", bbox_to_anchor=(0.73, 0.5), fontsize=8,
-                         frameon=False, handlelength=1.6, borderaxespad=0.0)
+        kw = dict(handler_map={tuple: HandlerTuple(ndivide=1, pad=0.0)}, frameon=False, handlelength=1.6)
+        if legend_outside:  # our own figure: the legend sits right of the axes
+            ax.figure.legend(handles, labels, loc="center left", bbox_to_anchor=(0.73, 0.5), fontsize=8, borderaxespad=0.0, **kw)
+        else:  # the caller's axes: the legend goes just right of them
+            ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0.0, **kw)
 
 
 def _draw_dynamic(ax, s: WorldState, b: int, p: PhysicsConfig, h: float, trails) -> list:
@@ -385,8 +389,8 @@ def render_state(
         ``{"ugv": [T, G, 2], "uav": [T, A, 2]}`` past positions (NaN breaks a line), e.g.
         :func:`trails_from_frames` or :meth:`EpisodeRecorder.trails`.
     ax / figure:
-        Draw into an existing axes (no legend is added to its figure unless ``legend``), or
-        clear and reuse ``figure``; by default a new figure.
+        Draw into an existing axes (its legend then goes just right of it), or clear and reuse
+        ``figure``; by default a new figure.
     title:
         A first title line above the step / targets / collisions summary.
     """
@@ -395,11 +399,12 @@ def render_state(
     if not (np.isfinite(h) and h > 0):
         raise ValueError(f"half_size must be a positive finite number, got {half_size!r}")
     circles = _zone_circles(zones, zone_radius)
-    if ax is None:
+    own_axes = ax is None
+    if own_axes:
         fig = figure if figure is not None else new_figure()
         fig.clear()
         ax = fig.add_axes(_axes_rect(legend))
-    _draw_static(ax, state, b, physics, h, circles, legend)
+    _draw_static(ax, state, b, physics, h, circles, legend, legend_outside=own_axes)
     _draw_dynamic(ax, state, b, physics, h, trails)
     ax.set_title(_summary(state, b, title), fontsize=9)
     return ax.figure

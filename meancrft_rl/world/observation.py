@@ -84,7 +84,7 @@ def vehicle_layout(n_targets: int, n_obstacles: int, n_terrain: int, n_others: i
     """The layout of a UGV's (``aerial=False``) or a UAV's observation."""
     layout = ObservationLayout()
     layout.add("self_position", 1, ("x", "y"), "own position relative to the zone centre, / sensing range, clipped to the unit disk")
-    layout.add("self_velocity", 1, ("vx", "vy"), "own velocity / max speed")
+    layout.add("self_velocity", 1, ("vx", "vy"), "own velocity of the last step / max speed, clipped to the unit disk (pushes add to it)")
     layout.add("assigned_target", 1, ASSIGNED_FIELDS, "the target assigned to this agent (zeros and has_target=0 when none)")
     layout.add("targets", n_targets, TARGET_FIELDS, "all targets of this agent's kind, unreached first, then nearest first")
     layout.add("obstacles", n_obstacles, ENTITY_FIELDS, "obstacles nearest first; gap = clearance to contact")
@@ -163,9 +163,9 @@ def others_block(offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch
     return entity_block(offset[:, rows, others], dist[:, rows, others], active[:, others], touch, sensing_range)
 
 
-def position_block(pos: np.ndarray, anchor: np.ndarray, sensing_range: float) -> np.ndarray:
-    """``[B, n, 1, 2]``: position relative to the anchor, / sensing range, clipped to the unit disk."""
-    rel = (pos - anchor) / sensing_range
+def scaled_vector_block(vector: np.ndarray, scale: float) -> np.ndarray:
+    """``[B, n, 1, 2]``: ``vector / scale`` clipped to the unit disk (own position and velocity)."""
+    rel = vector * (1.0 / scale)
     length = np.sqrt((rel**2).sum(-1, keepdims=True))
     return (rel / np.maximum(length, 1.0))[:, :, None, :]
 

@@ -208,14 +208,8 @@ class World:
         s.uav_vel = np.where(flying[..., None], (proposed - s.uav_pos) / p.dt, 0.0)
         s.uav_pos = proposed
 
-        # Battery: flying costs max_speed * dt per step, moving or hovering; empty in the air is lost.
-        s.uav_battery = np.where(flying, s.uav_battery - p.uav_max_speed * p.dt, s.uav_battery)
-        newly_lost = flying & (s.uav_battery <= 0.0)
-        s.uav_battery = np.maximum(s.uav_battery, 0.0)
-        s.uav_status[newly_lost] = LOST
-        s.uav_vel[newly_lost] = 0.0
-        s.uavs_lost += newly_lost.sum(axis=1)
-        flying &= ~newly_lost
+        # Battery: flying costs max_speed * dt per step, moving or hovering (empty: see landing).
+        s.uav_battery = np.where(flying, np.maximum(s.uav_battery - p.uav_max_speed * p.dt, 0.0), s.uav_battery)
 
         # Positions are final now (but for landing UAVs): geometry from here on comes from relations.
         self.refresh()
@@ -247,6 +241,12 @@ class World:
         s.uav_vel[landed] = 0.0
         s.uav_battery[landed] = p.uav_battery
         s.uav_returning[landed] = False
+        # Still in the air with an empty battery (a landing this step came first): lost.
+        newly_lost = flying & ~landed & (s.uav_battery <= 0.0)
+        s.uav_status[newly_lost] = LOST
+        s.uav_vel[newly_lost] = 0.0
+        s.uav_returning[newly_lost] = False
+        s.uavs_lost += newly_lost.sum(axis=1)
         if landed.any():
             self.refresh()
             landing_index, landing_dist = self.landing_ugv()

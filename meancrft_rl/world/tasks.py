@@ -103,13 +103,15 @@ class Task:
         s = self.state
         c = s.collisions
         kind = {k: c[:, i] for i, k in enumerate(COLLISION_KINDS)}
+        # The aggregates count the learning groups only (UAVEnv's UGVs replay recorded paths).
+        learners = {k: v if k.split("_")[0] in self.groups else 0 * v for k, v in kind.items()}
         reached = (s.ground_reached & s.ground_valid).sum(1) + (s.aerial_reached & s.aerial_valid).sum(1)
         info = {
             "targets_reached": reached,
             "targets_total": s.ground_valid.sum(1) + s.aerial_valid.sum(1),
             **{f"collisions_{k}": v for k, v in kind.items()},
-            "collisions_agent_agent": kind["ugv_ugv"] + kind["uav_uav"],
-            "collisions_agent_obstacle": kind["ugv_obstacle"] + kind["ugv_terrain"] + kind["uav_obstacle"],
+            "collisions_agent_agent": learners["ugv_ugv"] + learners["uav_uav"],
+            "collisions_agent_obstacle": learners["ugv_obstacle"] + learners["ugv_terrain"] + learners["uav_obstacle"],
             "uavs_lost": s.uavs_lost.copy(),
             "uavs_landed": (s.uav_status == CARRIED).sum(1),
             "steps": s.steps.copy(),
@@ -129,8 +131,8 @@ class Task:
         touch_target = radius + p.target_radius
         to_targets = rel(kind, target_kind)
         blocks = [
-            obs.position_block(getattr(s, f"{kind}_pos"), anchor, sensing),
-            (vel / max_speed)[:, :, None, :],
+            obs.scaled_vector_block(getattr(s, f"{kind}_pos") - anchor, sensing),
+            obs.scaled_vector_block(vel, max_speed),
             obs.assigned_block(*to_targets, target_index, touch_target, sensing),
             obs.target_block(*to_targets, target_valid, target_reached, touch_target, sensing),
             obs.entity_block(*rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius, sensing),
