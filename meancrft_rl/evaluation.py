@@ -1,0 +1,78 @@
+"""Run whole episodes of a batched TorchRL environment and summarise them.
+
+Episodes are collected in rounds: every env of the batch starts one episode together and the
+round ends when all have finished, so short episodes are not over-represented (stopping at the
+first N finished episodes would favour them).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Optional
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs.utils import step_mdp
+
+Policy = Callable[[TensorDictBase], TensorDictBase]
+RoundCallback = Callable[[TensorDictBase], None]
+
+
+@torch.no_grad()
+def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Optional[RoundCallback] = None) -> dict[str, np.ndarray]:
+    """Run ``n_episodes`` episodes of ``policy`` (random actions when ``None``) in ``env``.
+
+    Returns per-episode arrays: every ``("info", k)`` entry of shape ``[B, 1]`` at the step the
+    episode ended, and ``return_<group>``: the undiscounted return, summed over time and averaged
+    over the group's agents. ``on_step(td)`` is called after every step (e.g. to record frames).
+    """
+    if not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
+    B = env.batch_size[0]
+    groups = list(env.group_map) if hasattr(env, "group_map") else []
+    results: dict[str, list[np.ndarray]] = {}
+    while sum(len(v) for v in results.get("steps", [])) < n_episodes:
+        td = env.reset()
+        finished = torch.zeros(B, dtype=torch.bool)
+        returns = {g: torch.zeros(B) for g in groups}
+        ended_info: dict[str, torch.Tensor] = {}
+        while not finished.all():
+            td = policy(td) if policy is not None else env.rand_action(td)
+            td = env.step(td)
+            nxt = td["next"]
+            if on_step is not None:
+                on_step(td)
+            running = ~finished
+            for g in groups:
+                returns[g] += torch.where(running, nxt[g, "reward"].mean(dim=(-2, -1)), 0.0)
+            done = nxt["done"].reshape(B) & running
+            for key, value in nxt["info"].items():
+                if value.shape == (B, 1):
+                    ended_info.setdefault(key, torch.zeros_like(value[:, 0]))
+                    ended_info[key] = torch.where(done, value[:, 0], ended_info[key])
+            finished |= done
+            td = step_mdp(td)
+        for key, value in ended_info.items():
+            results.setdefault(key, []).append(value.numpy())
+        for g in groups:
+            results.setdefault(f"return_{g}", []).append(returns[g].numpy())
+    return {k: np.concatenate(v)[:n_episodes] for k, v in results.items()}
+
+
+def summarise(episodes: dict[str, np.ndarray]) -> dict[str, float]:
+    """Success rate, collisions per 1,000 episodes, mean steps and returns of collected episodes."""
+    n = len(episodes["steps"])
+    summary = {
+        "episodes": n,
+        "success_rate": float(episodes["success"].mean()),
+        "collisions_per_1k": float(1000 * (episodes["collisions_agent_agent"] + episodes["collisions_agent_obstacle"]).mean()),
+        "agent_agent_per_1k": float(1000 * episodes["collisions_agent_agent"].mean()),
+        "agent_obstacle_per_1k": float(1000 * episodes["collisions_agent_obstacle"].mean()),
+        "mean_steps": float(episodes["steps"].mean()),
+        "targets_reached_rate": float(episodes["targets_reached"].sum() / max(episodes["targets_total"].sum(), 1)),
+        "uavs_lost_per_episode": float(episodes["uavs_lost"].mean()),
+    }
+    for key, value in episodes.items():
+        if key.startswith("return_"):
+            summary[f"mean_{key}"] = float(value.mean())
+    return summary
