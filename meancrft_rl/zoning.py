@@ -27,6 +27,7 @@ See ``docs/zoning.md`` for the design decisions and measured quality.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,13 +73,14 @@ _CHUNK_PAIRS = 4_000_000  # pairs enumerated at once by the window sums
 _MILP_MAX_POINTS = 128
 _MILP_NODE_LIMIT = 2_000
 _MILP_TIME_LIMIT = 10.0  # safety net only; not expected to be reached
+_EXACT_TIME_LIMIT = 3600.0  # method="exact": warn if reached
 
 # Local search of the cover method, for inputs too large for one ILP.
-_LNS_MAX_POINTS = 5_000  # distinct targets; beyond, greedy only (10^4 in < 1 s)
-_LNS_ZONES = 6  # zones re-solved together
-_LNS_MAX_TARGETS = 150  # skip a neighbourhood serving more targets
+_LNS_MAX_POINTS = 2_000  # distinct targets; beyond, greedy only (10^4 in < 1 s)
+_LNS_ZONES = 4  # zones re-solved together
+_LNS_MAX_TARGETS = 80  # skip a neighbourhood serving more targets
 _LNS_NODE_LIMIT = 200
-_LNS_PASSES = 3
+_LNS_PASSES = 2
 
 # Tours of up to this many zones are solved exactly (Held-Karp), longer ones by
 # nearest neighbour + 2-opt.
@@ -555,23 +557,6 @@ def _pack(a_dense: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(bits).view(np.uint64)
 
 
-def _maximal_rows(a_dense: np.ndarray) -> np.ndarray:
-    """Indices of candidates whose covered set is not inside another's (ties: first)."""
-    bits = _pack(a_dense)
-    _, first = np.unique(bits, axis=0, return_index=True)
-    first = np.sort(first)
-    bits = bits[first]
-    m, words = bits.shape
-    keep = np.ones(m, bool)
-    block = max(1, int(2e6 // max(1, m * words)))
-    for s in range(0, m, block):
-        sub = bits[s:s + block]
-        inside = ((sub[:, None, :] & ~bits[None, :, :]) == 0).all(axis=2)
-        inside[np.arange(len(sub)), np.arange(s, s + len(sub))] = False
-        keep[s:s + block] = ~inside.any(axis=1)  # rows are distinct: strict subset
-    return first[keep]
-
-
 def _set_cover_milp(a_dense: np.ndarray, node_limit, time_limit):
     """Minimum set cover by integer programming.
 
@@ -615,45 +600,57 @@ def _lower_bound(u: np.ndarray, radius: float) -> int:
 
 def _local_search(a: sparse.csr_matrix, cands: np.ndarray, u: np.ndarray, picks: np.ndarray,
                   radius: float) -> np.ndarray:
-    """Large-neighbourhood search: re-solve exactly the targets served only by
-    a zone and its nearest neighbours; accept when fewer zones do.
+    """Large-neighbourhood search over a cover given as candidate indices.
 
-    Deterministic (zones visited in order, ILP with a node limit); every
-    accepted move removes a zone, so it terminates.
+    For each zone in turn, take it and its nearest ``_LNS_ZONES - 1`` zones,
+    collect the targets only they serve and re-solve that small set cover
+    exactly (ILP over the candidates holding those targets); accept when it
+    needs fewer zones.  Deterministic (fixed visiting order, ILP node limit);
+    every accepted move removes a zone, so it terminates.
     """
     at = a.T.tocsr()
-    sel = [int(p) for p in picks]
+    alive = np.zeros(a.shape[0], bool)
+    alive[picks] = True
+    times = np.bincount(a[picks].indices, minlength=a.shape[1])
     for _ in range(_LNS_PASSES):
         improved = False
-        i = 0
-        while i < len(sel):
-            s_arr = np.asarray(sel)
-            held = a[s_arr]
-            times = np.bincount(held.indices, minlength=a.shape[1])
+        order = np.flatnonzero(alive)  # visiting order of this pass
+        sel = order
+        tree = cKDTree(cands[sel])
+        stale = False
+        for zone in order:
+            if not alive[zone]:
+                continue
+            if stale:  # the zone set changed: refresh the neighbour index
+                sel = np.flatnonzero(alive)
+                tree = cKDTree(cands[sel])
+                stale = False
             k = min(_LNS_ZONES, len(sel))
-            d = np.hypot(*(cands[s_arr] - cands[s_arr[i]]).T)
-            nb = np.argsort(d, kind="stable")[:k]
-            local = np.bincount(held[nb].indices, minlength=a.shape[1])
-            t = np.flatnonzero((local > 0) & (local == times))  # served by nb only
-            if len(t) == 0:  # nb are all redundant
-                sel = [x for j, x in enumerate(sel) if j not in set(nb.tolist())]
-                improved = True
+            _, nb = tree.query(cands[zone], k=k)
+            nb = sel[np.atleast_1d(nb)]
+            held = np.concatenate([a.indices[a.indptr[c]:a.indptr[c + 1]] for c in nb])
+            tgt, cnt = np.unique(held, return_counts=True)
+            t = tgt[cnt == times[tgt]]  # served by these zones only
+            if len(t) > _LNS_MAX_TARGETS or (len(t) and _lower_bound(u[t], radius) >= k):
                 continue
-            if len(t) > _LNS_MAX_TARGETS or _lower_bound(u[t], radius) >= k:
-                i += 1
-                continue
-            ids = np.unique(at[t].indices)
-            sub = a[ids][:, t].toarray().astype(bool)
-            sol, _ = _set_cover_milp(sub, _LNS_NODE_LIMIT, _MILP_TIME_LIMIT)
-            if sol is not None and len(sol) < k:
-                drop = set(nb.tolist())
-                sel = [x for j, x in enumerate(sel) if j not in drop] + ids[sol].tolist()
-                improved = True
+            ids = np.unique(at[t].indices) if len(t) else np.empty(0, np.intp)
+            if len(t):
+                sol, _ = _set_cover_milp(a[ids][:, t].toarray().astype(bool), _LNS_NODE_LIMIT,
+                                         _MILP_TIME_LIMIT)
+                if sol is None or len(sol) >= k:
+                    continue
+                new = ids[sol]
             else:
-                i += 1
+                new = ids  # the zones were all redundant
+            alive[nb] = False
+            np.subtract.at(times, held, 1)
+            alive[new] = True
+            for c in new:
+                times[a.indices[a.indptr[c]:a.indptr[c + 1]]] += 1
+            improved = stale = True
         if not improved:
             break
-    return np.asarray(sel, dtype=np.intp)
+    return np.flatnonzero(alive)
 
 
 def _cover_centres(u: np.ndarray, wu: np.ndarray, radius: float, refine: bool,
@@ -669,20 +666,26 @@ def _cover_centres(u: np.ndarray, wu: np.ndarray, radius: float, refine: bool,
         cands = np.concatenate([cands, u[lonely]])
         a = _coverage(cands, tree, radius)
     if exact:
-        sel, optimal = _set_cover_milp(a.toarray().astype(bool), None, 3600.0)
+        sel, optimal = _set_cover_milp(a.toarray().astype(bool), None, _EXACT_TIME_LIMIT)
         if sel is None:
             raise RuntimeError("exact zoning: the set-cover ILP found no solution")
+        if not optimal:
+            warnings.warn("exact zoning: ILP time limit reached; the zone count may not be "
+                          "minimal", RuntimeWarning, stacklevel=3)
         return _density_first(cands[sel], u, wu, radius)
     # Unit weights: the count of zones is the objective, not the targets held.
     picks = _drop_redundant(a, _greedy(a, np.ones(len(u), np.int64)))
-    if refine and len(u) <= _MILP_MAX_POINTS and len(picks) > _lower_bound(u, radius):
-        sel, _ = _set_cover_milp(a.toarray().astype(bool), _MILP_NODE_LIMIT, _MILP_TIME_LIMIT)
-        if sel is not None and len(sel) < len(picks):
-            return _density_first(cands[sel], u, wu, radius)
+    better = picks
+    if refine and len(u) <= _MILP_MAX_POINTS:
+        if len(picks) > _lower_bound(u, radius):  # else greedy is provably optimal
+            sel, _ = _set_cover_milp(a.toarray().astype(bool), _MILP_NODE_LIMIT,
+                                     _MILP_TIME_LIMIT)
+            if sel is not None:
+                better = sel
     elif refine and len(u) <= _LNS_MAX_POINTS:
         better = _local_search(a, cands, u, picks, radius)
-        if len(better) < len(picks):
-            return _density_first(cands[better], u, wu, radius)
+    if len(better) < len(picks):
+        return _density_first(cands[better], u, wu, radius)
     return cands[picks]
 
 

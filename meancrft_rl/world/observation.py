@@ -104,31 +104,36 @@ def _encode(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, se
     return offset * scale[..., None], gap
 
 
-def _sorted(key: np.ndarray, packed: np.ndarray) -> np.ndarray:
-    """Reorder ``packed [B, n, M, F]`` along M by increasing ``key [B, n, M]``.
+def _features(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float,
+              *flags: np.ndarray) -> np.ndarray:
+    """``[B, n, M, 3 + len(flags)]`` float32: direction, gap, then the flags (unsorted)."""
+    out = np.empty(dist.shape + (3 + len(flags),), dtype=np.float32)
+    direction, out[..., 2] = _encode(offset, dist, present, touch, sensing_range)
+    out[..., :2] = direction
+    for i, flag in enumerate(flags):
+        out[..., 3 + i] = flag
+    return out
+
+
+def _sorted(key: np.ndarray, features: np.ndarray) -> np.ndarray:
+    """Reorder ``features [B, n, M, F]`` along M by increasing ``key [B, n, M]``.
 
     One row-gather on the flattened array: far cheaper than ``take_along_axis`` per field.
     """
-    B, n, M, F = packed.shape
+    B, n, M, F = features.shape
+    if M < 2:
+        return features
     order = np.argsort(key, axis=-1, kind="stable").reshape(B * n, M)
     order += (np.arange(B * n) * M)[:, None]
-    return packed.reshape(B * n * M, F)[order.ravel()].reshape(B, n, M, F)
-
-
-def _pack(offset: np.ndarray, dist: np.ndarray, *flags: np.ndarray) -> np.ndarray:
-    return np.concatenate([offset, dist[..., None], *(f[..., None] for f in flags)], axis=-1)
+    return features.reshape(B * n * M, F)[order.ravel()].reshape(B, n, M, F)
 
 
 def entity_block(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float) -> np.ndarray:
     """``[B, n, M, 4]`` (direction, gap, present) nearest first, from observer-to-entity ``offset [B, n, M, 2]``
     and ``dist [B, n, M]``; ``present`` broadcasts to ``[B, n, M]``."""
     present = np.broadcast_to(present, dist.shape)
-    packed = _pack(offset, dist, present)
-    if dist.shape[-1] > 1:
-        packed = _sorted(np.where(present, dist, ABSENT_KEY), packed)
-    present = packed[..., 3] > 0.5
-    direction, gap = _encode(packed[..., :2], packed[..., 2], present, touch, sensing_range)
-    return np.concatenate([direction, gap[..., None], packed[..., 3:4]], axis=-1)
+    features = _features(offset, dist, present, touch, sensing_range, present)
+    return _sorted(np.where(present, dist, ABSENT_KEY), features)
 
 
 def target_block(offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reached: np.ndarray, touch,
@@ -136,11 +141,8 @@ def target_block(offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reache
     """``[B, n, M, 5]`` (direction, gap, reached, present): unreached first, then nearest first."""
     valid = np.broadcast_to(valid[:, None, :], dist.shape)
     reached = np.broadcast_to(reached[:, None, :], dist.shape) & valid
-    packed = _pack(offset, dist, reached, valid)
-    if dist.shape[-1] > 1:
-        packed = _sorted(dist + REACHED_KEY * reached + ABSENT_KEY * ~valid, packed)
-    direction, gap = _encode(packed[..., :2], packed[..., 2], packed[..., 4] > 0.5, touch, sensing_range)
-    return np.concatenate([direction, gap[..., None], packed[..., 3:5]], axis=-1)
+    features = _features(offset, dist, valid, touch, sensing_range, reached, valid)
+    return _sorted(dist + REACHED_KEY * reached + ABSENT_KEY * ~valid, features)
 
 
 def assigned_block(offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touch, sensing_range: float) -> np.ndarray:
@@ -158,9 +160,9 @@ def others_block(offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch
     """``[B, n, n-1, 4]``: the other vehicles of the group nearest first, from the group's square
     ``offset``/``dist``; inactive ones (carried or lost UAVs) are absent."""
     n = dist.shape[1]
-    others = np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=np.int64).reshape(n, n - 1)
-    rows = np.arange(n)[:, None]
-    return entity_block(offset[:, rows, others], dist[:, rows, others], active[:, others], touch, sensing_range)
+    # Each agent is absent from its own row, so after sorting it sits last and is cut off.
+    present = active[:, None, :] & ~np.eye(n, dtype=bool)
+    return entity_block(offset, dist, present, touch, sensing_range)[:, :, : n - 1]
 
 
 def scaled_vector_block(vector: np.ndarray, scale: float) -> np.ndarray:

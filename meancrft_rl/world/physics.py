@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import EPS, clip_to_unit_disk, pairwise
+from .geometry import EPS, clip_to_unit_disk
 
 CONTACT_TOLERANCE = 1e-6
 """Metres; a disc resting exactly on another's boundary after push-out counts as touching."""
@@ -31,13 +31,14 @@ def separate_pairs(pos: np.ndarray, active: np.ndarray, touch: float) -> tuple[n
 
     Only the envs with a contact pay for the correction.
     """
-    offset, dist = pairwise(pos, pos)
+    offset = pos[:, None, :, :] - pos[:, :, None, :]
+    squared = np.einsum("...i,...i->...", offset, offset)  # no square root until a contact needs one
     n = pos.shape[1]
-    contact = (dist <= touch + CONTACT_TOLERANCE) & active[:, :, None] & active[:, None, :] & ~np.eye(n, dtype=bool)
+    contact = (squared <= (touch + CONTACT_TOLERANCE) ** 2) & active[:, :, None] & active[:, None, :] & ~np.eye(n, dtype=bool)
     rows = np.flatnonzero(contact.any(axis=(1, 2)))
     if rows.size == 0:
         return pos, contact
-    offset, dist, hit = offset[rows], dist[rows], contact[rows]
+    offset, dist, hit = offset[rows], np.sqrt(squared[rows]), contact[rows]
     overlap = np.where(hit, np.maximum(touch - dist, 0.0), 0.0)
     # offset[b, i, j] points from i to j: i moves away from j by half the overlap.
     direction = offset / np.maximum(dist, EPS)[..., None]
@@ -58,12 +59,13 @@ def push_out_of_discs(
     keeps static discs far enough apart that a vehicle touches at most one, so summing the
     corrections is exact. Returns new positions and contacts ``[B, N, M]`` (decided on ``pos``).
     """
-    offset, dist = pairwise(pos, disc_pos)  # offset[b, n, m]: from vehicle n to disc m
-    contact = (dist <= touch + CONTACT_TOLERANCE) & active[:, :, None] & disc_valid[:, None, :]
+    offset = disc_pos[:, None, :, :] - pos[:, :, None, :]  # offset[b, n, m]: from vehicle n to disc m
+    squared = np.einsum("...i,...i->...", offset, offset)
+    contact = (squared <= (touch + CONTACT_TOLERANCE) ** 2) & active[:, :, None] & disc_valid[:, None, :]
     rows = np.flatnonzero(contact.any(axis=(1, 2)))
     if rows.size == 0:
         return pos, contact
-    offset, dist = offset[rows], dist[rows]
+    offset, dist = offset[rows], np.sqrt(squared[rows])
     depth = np.where(contact[rows], np.maximum(touch - dist, 0.0), 0.0)
     outward = -offset / np.maximum(dist, EPS)[..., None]
     # A vehicle exactly at a disc's centre has no outward direction: push it along +x.
