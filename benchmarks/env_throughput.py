@@ -3,6 +3,7 @@
 Measured in one run, side by side, with random actions:
 
 * ``UGVEnv.rollout`` / ``UAVEnv.rollout`` (TorchRL, stacking the whole rollout, as training does);
+* ``UGVEnv`` stepped by TorchRL's ``step_and_maybe_reset`` in a loop (no stacking of the rollout);
 * the raw numpy task step, without TorchRL;
 * VMAS ``simple_spread`` on the CPU, stepped natively and through TorchRL's ``VmasEnv.rollout``;
 * PettingZoo MPE ``simple_spread`` (mpe2, continuous actions), one env in a Python loop.
@@ -54,6 +55,18 @@ def rollout_rate(env, n_agents: int, steps: int) -> float:
     return env.batch_size[0] * n_agents * steps / (time.perf_counter() - start)
 
 
+def step_loop_rate(env, n_agents: int, steps: int) -> float:
+    """TorchRL ``step_and_maybe_reset`` in a loop: the env's cost without the rollout's stacking."""
+    td = env.reset()
+
+    def step(i):
+        nonlocal td
+        _, td = env.step_and_maybe_reset(env.rand_action(td))
+
+    seconds = baselines.time_loop(step, steps, warmup=5)
+    return env.batch_size[0] * n_agents * steps / seconds
+
+
 def raw_rate(env, n_agents: int, steps: int) -> float:
     task, group = env.task, env.groups[0]
     pool = np.random.default_rng(0).uniform(-1, 1, (16, task.num_envs, n_agents, 2))
@@ -94,6 +107,7 @@ def main() -> None:
             r = {
                 "UGVEnv.rollout": rollout_rate(_make("UGVEnv", num_envs, n), n, steps),
                 "UAVEnv.rollout": rollout_rate(_make("UAVEnv", num_envs, n), n, steps),
+                "UGVEnv step loop": step_loop_rate(_make("UGVEnv", num_envs, n), n, steps),
                 "UGV numpy step": raw_rate(_make("UGVEnv", num_envs, n), n, steps),
                 "VMAS native": baselines.vmas_simple_spread_agent_steps_per_second(n, num_envs, steps),
                 "VMAS TorchRL rollout": vmas_torchrl_rate(n, num_envs, steps),

@@ -31,7 +31,8 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
     B = env.batch_size[0]
     groups = list(env.group_map) if hasattr(env, "group_map") else []
     results: dict[str, list[np.ndarray]] = {}
-    while sum(len(v) for v in results.get("steps", [])) < n_episodes:
+    collected = 0
+    while collected < n_episodes:
         td = env.reset()
         finished = torch.zeros(B, dtype=torch.bool)
         returns = {g: torch.zeros(B) for g in groups}
@@ -46,7 +47,8 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
             for g in groups:
                 returns[g] += torch.where(running, nxt[g, "reward"].mean(dim=(-2, -1)), 0.0)
             done = nxt["done"].reshape(B) & running
-            for key, value in nxt["info"].items():
+            info = nxt.get("info", None)
+            for key, value in (info.items() if info is not None else ()):
                 if value.shape == (B, 1):
                     ended_info.setdefault(key, torch.zeros_like(value[:, 0]))
                     ended_info[key] = torch.where(done, value[:, 0], ended_info[key])
@@ -56,6 +58,7 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
             results.setdefault(key, []).append(value.numpy())
         for g in groups:
             results.setdefault(f"return_{g}", []).append(returns[g].numpy())
+        collected += B
     return {k: np.concatenate(v)[:n_episodes] for k, v in results.items()}
 
 

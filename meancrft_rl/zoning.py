@@ -9,9 +9,10 @@ Two methods share one interface, :func:`assign_zones`:
 ``"cover"`` (default)
     A near-minimum disc cover: greedy maximum coverage over a candidate set
     that contains an optimal solution (the targets plus the pairwise
-    intersections of the radius-``R`` circles around them), refined exactly
-    with a set-cover integer programme (``scipy.optimize.milp``) for small
-    inputs.
+    intersections of the radius-``R`` circles around them), refined with a
+    set-cover integer programme (``scipy.optimize.milp``) up to 128 distinct
+    targets, or a large-neighbourhood search of small exact re-solves up to
+    2,000.
 ``"exact"``
     The set-cover integer programme alone (the minimum over the candidate set;
     exponential in the worst case, meant for small inputs and benchmarks).
@@ -912,8 +913,9 @@ def assign_zones(points, radius, method: str = "cover", order: str = "tour", sta
         Zone radius ``R`` > 0 (paper: 10-25 m).
     method : {"cover", "meanshift", "exact"}
         ``"cover"`` (default): near-minimum number of zones (greedy maximum
-        coverage over a candidate set containing an optimum, refined by a
-        set-cover ILP for up to 64 distinct targets).  ``"meanshift"``: the
+        coverage over a candidate set containing an optimum; refined by a
+        set-cover ILP up to 128 distinct targets, by local search up to
+        2,000).  ``"meanshift"``: the
         paper's Algorithms 1 and 2.  ``"exact"``: the set-cover ILP alone
         (minimum; small inputs only).
     order : {"tour", "density", "found"}
@@ -923,7 +925,8 @@ def assign_zones(points, radius, method: str = "cover", order: str = "tour", sta
         Start of the tour (e.g. the coalitions' start); default the centroid
         of the targets.
     refine : bool
-        ``"cover"`` only: allow the ILP refinement for small inputs.
+        ``"cover"`` only: allow the ILP refinement / local search (False:
+        greedy only).
     tol, max_iter, merge_tol : float, int, float
         ``"meanshift"`` only: stop when the mean shift magnitude is
         ``<= tol * R`` or after ``max_iter`` rounds; merge modes closer than

@@ -1,0 +1,66 @@
+"""Where the time of one batched step goes (UGVEnv, 1024 envs, 8 UGVs, random actions).
+
+Usage: ``python benchmarks/step_profile.py`` (writes its section of docs/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.report import machine, update_section  # noqa: E402
+from meancrft_rl.envs import UGVEnv  # noqa: E402
+
+REPEATS = 40
+
+
+def per_call_ms(fn) -> float:
+    fn()
+    start = time.perf_counter()
+    for _ in range(REPEATS):
+        fn()
+    return (time.perf_counter() - start) / REPEATS * 1e3
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    env = UGVEnv(num_envs=1024, n_ugvs=8, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
+    task = env.task
+    actions = np.random.default_rng(0).uniform(-1, 1, (1024, 8, 2))
+    outcome = task.world.step(actions)
+    td = env.reset()
+    td["ugv", "action"] = torch.as_tensor(actions, dtype=torch.float32)
+    rows = {
+        "world physics and rules (`World.step`)": per_call_ms(lambda: task.world.step(actions)),
+        "observations (`Task.observe`, fresh geometry)": per_call_ms(lambda: (task.world.refresh(), task.observe())),
+        "rewards r1-r3 + progress": per_call_ms(lambda: task._reward(outcome)),
+        "episode info": per_call_ms(task.info),
+        "whole numpy task step": per_call_ms(lambda: task.step({"ugv": actions})),
+        "TorchRL `env.step` (numpy step + conversion + TensorDicts)": per_call_ms(lambda: env.step(td.clone(False))),
+    }
+    env.rollout(5, break_when_any_done=False)
+    start = time.perf_counter()
+    env.rollout(REPEATS, break_when_any_done=False)
+    rows["`env.rollout`, per step (includes stacking the rollout)"] = (time.perf_counter() - start) / REPEATS * 1e3
+    table = "\n".join(["| part | ms per batched step |", "|---|---:|", *(f"| {k} | {v:.2f} |" for k, v in rows.items())])
+    print(table)
+    body = (
+        "## Where a step's time goes (UGVEnv, 1024 envs, 8 UGVs, 8 targets, 3 obstacles, random actions)\n\n"
+        f"Command: `python benchmarks/step_profile.py`. Machine: {machine()}.\n\n{table}\n\n"
+        "What was removed after profiling: `take_along_axis` per feature (replaced by one row gather of packed "
+        "features per sorted block), pairwise distances computed several times per step (now once, in "
+        "`Relations`, in float32), square roots and corrections for envs without any contact (contacts are "
+        "decided on squared distances and corrected only in the envs that have one). What remains is mostly "
+        "memory traffic of arrays of `1024 x 8 x M`, and, in `env.rollout`, TorchRL stacking the rollout into "
+        "freshly allocated memory (first-touch page faults on this VM make that cost as much as the step itself).\n")
+    update_section("step_profile", body)
+
+
+if __name__ == "__main__":
+    main()
