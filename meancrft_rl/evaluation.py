@@ -28,8 +28,13 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
     """
     if not isinstance(n_episodes, int) or n_episodes < 1:
         raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
-    B = env.batch_size[0]
-    groups = list(env.group_map) if hasattr(env, "group_map") else []
+    from .algos.base import group_names
+
+    if len(env.batch_size) > 1:
+        raise ValueError(f"collect_episodes needs an env with one batch dimension, got batch_size {tuple(env.batch_size)}")
+    unbatched = len(env.batch_size) == 0
+    B = 1 if unbatched else env.batch_size[0]
+    groups = group_names(env)
     results: dict[str, list[np.ndarray]] = {}
     collected = 0
     while collected < n_episodes:
@@ -40,7 +45,7 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
         while not finished.all():
             td = policy(td) if policy is not None else env.rand_action(td)
             td = env.step(td)
-            nxt = td["next"]
+            nxt = td["next"].unsqueeze(0) if unbatched else td["next"]
             if on_step is not None:
                 on_step(td)
             running = ~finished

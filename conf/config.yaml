@@ -1,0 +1,27 @@
+# python train.py [algo=maddpg|mappo] [group=ugv|uav|all] [env=fast|paper] [logger=csv|wandb] [seed=0] ...
+defaults:
+  - train_schema
+  - algo: maddpg
+  - group: all
+  - env: fast
+  - logger: csv
+  - _self_
+
+seed: 0
+total_timesteps: null   # when set, bounds the training of each stage (env frames)
+threads: 1              # torch threads; 1 is fastest on 2 shared cores (docs/benchmarks.md)
+ugv_model: null         # group=uav: a trained UGV checkpoint to record demos with
+resume: null            # a checkpoint to continue training from (its group's stage)
+demo_episodes: 512      # UGV demo episodes recorded for the UAV stage
+eval_episodes: 500      # fresh episodes of the final evaluation of each stage
+eval_freq: 50000        # frames between evaluations during training (best model kept)
+progress_bar: true
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,18 @@
+"""Multi-agent algorithms behind a Stable-Baselines3-style API, learning with TorchRL losses.
+
+The algorithms know TorchRL specs and keys, nothing of UAVs or UGVs: they train the agents of
+one group of any TorchRL multi-agent environment (or PettingZoo ``ParallelEnv``).
+"""
+
+from .base import FrozenPolicy, GroupSpec, MultiAgentAlgorithm, as_torchrl_env, group_names
+from .callbacks import (BaseCallback, CallbackList, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger,
+                        ProgressBarCallback, StopTrainingOnSuccessRate)
+from .evaluation import evaluate_policy
+from .maddpg import MADDPG, MADDPGConfig
+from .mappo import MAPPO, MAPPOConfig
+
+__all__ = [
+    "BaseCallback", "CallbackList", "CheckpointCallback", "EvalCallback", "FrozenPolicy", "GroupSpec", "LambdaCallback",
+    "MADDPG", "MADDPGConfig", "MAPPO", "MAPPOConfig", "MetricsLogger", "MultiAgentAlgorithm", "ProgressBarCallback",
+    "StopTrainingOnSuccessRate", "as_torchrl_env", "evaluate_policy", "group_names",
+]

@@ -1,0 +1,343 @@
+"""The SB3-style surface shared by the algorithms: construction, ``learn``, ``predict``,
+``save``/``load``, parameters and the spec signature.
+
+An algorithm trains the agents of one *group* (``"ugv"`` or ``"uav"``, or any group of a
+TorchRL multi-agent environment); the actions of other groups come from fixed policies
+(``other_policies``), which act deterministically. Subclasses build the networks and the
+TorchRL loss (``_build``), give the policy used for collection (``_exploration_policy``) and
+the deterministic one (``deterministic_policy``), and turn a collected batch into gradient
+updates (``_train``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any, Iterator, Mapping, Optional, Union
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+from torchrl.collectors import Collector
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from ..io import PathType, atomic_path
+from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callback
+from .episode_stats import EpisodeStats
+
+FORMAT_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class GroupSpec:
+    """What a trained model depends on in its environment."""
+
+    group: str
+    n_agents: int
+    observation_dim: int
+    action_dim: int
+    action_low: float
+    action_high: float
+
+    @classmethod
+    def of(cls, env: EnvBase, group: str) -> "GroupSpec":
+        groups = group_names(env)
+        if group not in groups:
+            raise ValueError(f"unknown group {group!r}; the environment's groups are {groups}")
+        obs = env.full_observation_spec[group, "observation"]
+        act = env.full_action_spec[group, "action"]
+        if obs.ndim < 2 or act.ndim < 2:
+            raise ValueError(f"group {group!r} needs observations and actions shaped [..., n_agents, dim]")
+        low, high = getattr(act.space, "low", None), getattr(act.space, "high", None)
+        if low is None or high is None:
+            raise ValueError(f"group {group!r}: the algorithms need a bounded continuous action spec, got {type(act).__name__}")
+        return cls(group, int(obs.shape[-2]), int(obs.shape[-1]), int(act.shape[-1]),
+                   float(low.min()), float(high.max()))
+
+    def differences(self, other: "GroupSpec") -> list[str]:
+        return [f"{f.name}: model has {getattr(self, f.name)!r}, environment has {getattr(other, f.name)!r}"
+                for f in dataclasses.fields(self) if getattr(self, f.name) != getattr(other, f.name)]
+
+
+def group_names(env: EnvBase) -> list[str]:
+    """Agent groups of a TorchRL env: nested action entries (``env.group_map`` when it has one)."""
+    if hasattr(env, "group_map"):
+        return list(env.group_map)
+    return [key[0] for key in env.full_action_spec.keys(True, True) if isinstance(key, tuple) and len(key) == 2]
+
+
+def as_torchrl_env(env) -> EnvBase:
+    """Our envs and any TorchRL env pass through; a PettingZoo ``ParallelEnv`` is wrapped with
+    TorchRL's ``PettingZooWrapper`` (agents grouped by name prefix, ``ugv_0`` -> ``"ugv"``)."""
+    if isinstance(env, EnvBase):
+        return env
+    from pettingzoo.utils.env import ParallelEnv
+
+    if isinstance(env, ParallelEnv):
+        from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+
+        return PettingZooWrapper(env, use_mask=False, categorical_actions=False)
+    raise TypeError(f"expected a TorchRL EnvBase or a pettingzoo ParallelEnv, got {type(env).__name__}")
+
+
+class FrozenPolicy(TensorDictModuleBase):
+    """A fixed policy for another group: deterministic, no gradients, whatever exploration mode
+    the collector sets."""
+
+    def __init__(self, policy: TensorDictModuleBase):
+        super().__init__()
+        self.policy = policy
+        self.in_keys = list(policy.in_keys)
+        self.out_keys = list(policy.out_keys)
+
+    @torch.no_grad()
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            return self.policy(tensordict)
+
+
+def _frozen(policy) -> TensorDictModuleBase:
+    if isinstance(policy, MultiAgentAlgorithm):
+        return FrozenPolicy(policy.deterministic_policy())
+    if isinstance(policy, TensorDictModuleBase):
+        return FrozenPolicy(policy)
+    raise TypeError(f"other_policies values must be trained models or TensorDict modules, got {type(policy).__name__}")
+
+
+class MultiAgentAlgorithm:
+    """Base class of :class:`~meancrft_rl.algos.MADDPG` and :class:`~meancrft_rl.algos.MAPPO`.
+
+    Parameters
+    ----------
+    env:
+        A TorchRL multi-agent environment with per-group specs (``UGVEnv``, ``UAVEnv``, ...) or a
+        PettingZoo ``ParallelEnv``. ``None`` only when loading a model for ``predict``.
+    group:
+        The group whose agents learn.
+    other_policies:
+        ``{group: model or TensorDict module}`` acting for the other groups, deterministically.
+    seed, device, verbose:
+        Seed of torch and of the environment; torch device; 0 silent, 1 progress messages.
+    **hyperparameters:
+        Fields of the algorithm's ``Config`` dataclass.
+    """
+
+    Config: type = None  # set by subclasses: a dataclass with a validate() method
+
+    def __init__(self, env, group: str = "ugv", *, other_policies: Optional[Mapping[str, Any]] = None,
+                 seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
+                 _spec: Optional[GroupSpec] = None, **hyperparameters):
+        unknown = set(hyperparameters) - {f.name for f in dataclasses.fields(self.Config)}
+        if unknown:
+            raise ValueError(f"unknown hyperparameter(s) {sorted(unknown)} for {type(self).__name__}; "
+                             f"valid ones are {sorted(f.name for f in dataclasses.fields(self.Config))}")
+        self.config = self.Config(**hyperparameters).validate()
+        if not isinstance(seed, int):
+            raise ValueError(f"seed must be an integer, got {seed!r}")
+        self.seed, self.device, self.verbose, self.group = seed, torch.device(device), verbose, group
+        self.env = None if env is None else as_torchrl_env(env)
+        if self.env is None and _spec is None:
+            raise ValueError("an environment is needed to build a new model")
+        self.spec = GroupSpec.of(self.env, group) if self.env is not None else _spec
+        self.other_policies = {g: _frozen(p) for g, p in (other_policies or {}).items()}
+        if self.env is not None:
+            self._check_other_groups()
+        torch.manual_seed(seed)
+        if self.env is not None:
+            self.env.set_seed(seed)
+        self.num_timesteps = 0
+        self.num_updates = 0
+        self._build()
+
+    # ------------------------------------------------------------------ subclass hooks
+    def _build(self) -> None:
+        raise NotImplementedError
+
+    def _exploration_policy(self) -> TensorDictModuleBase:
+        raise NotImplementedError
+
+    def deterministic_policy(self) -> TensorDictModuleBase:
+        """A TensorDict module reading ``(group, "observation")`` and writing ``(group, "action")``."""
+        raise NotImplementedError
+
+    def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
+        """Gradient updates on a collected batch; yields the losses of each update."""
+        raise NotImplementedError
+
+    def _after_batch(self, batch: TensorDictBase) -> None:
+        """Bookkeeping after each batch (e.g. annealing exploration noise)."""
+
+    def _modules(self) -> dict[str, torch.nn.Module]:
+        """Every network (and target network) whose state a checkpoint keeps."""
+        raise NotImplementedError
+
+    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        raise NotImplementedError
+
+    # -------------------------------------------------------------------------- keys
+    def key(self, name: str) -> tuple[str, str]:
+        return (self.group, name)
+
+    def _check_other_groups(self) -> None:
+        groups = group_names(self.env)
+        for g in self.other_policies:
+            if g not in groups or g == self.group:
+                raise ValueError(f"other_policies has group {g!r}, which is not another group of the environment {groups}")
+        missing = [g for g in groups if g != self.group and g not in self.other_policies]
+        if missing:
+            raise ValueError(f"the environment also has group(s) {missing}: give their actions with other_policies")
+
+    def _collection_policy(self) -> TensorDictModuleBase:
+        return TensorDictSequential(self._exploration_policy(), *self.other_policies.values())
+
+    # -------------------------------------------------------------------------- learn
+    def learn(self, total_timesteps: int, callback: Optional[Union[BaseCallback, list]] = None,
+              progress_bar: bool = False) -> "MultiAgentAlgorithm":
+        """Train for ``total_timesteps`` environment frames (one frame = one step of one env of
+        the batch, whatever the number of agents) and return ``self``.
+
+        Training stops early when a callback returns ``False``. Called again, it continues
+        from where it stopped (counters, optimiser state and replay buffer are kept).
+        """
+        if self.env is None:
+            raise ValueError("this model was loaded without an environment: pass env= to load() to train it")
+        if not isinstance(total_timesteps, int) or total_timesteps < 1:
+            raise ValueError(f"total_timesteps must be a positive integer, got {total_timesteps!r}")
+        frames_per_batch = self.frames_per_batch
+        total = math.ceil(total_timesteps / frames_per_batch) * frames_per_batch
+        callbacks = [as_callback(callback)] if callback is not None else []
+        if progress_bar:
+            callbacks.append(ProgressBarCallback())
+        callback = CallbackList(callbacks)
+        callback.init_callback(self)
+        collector = Collector(self.env, self._collection_policy(), frames_per_batch=frames_per_batch, total_frames=total,
+                              device=self.device, auto_register_policy_transforms=False)
+        self.episode_stats = EpisodeStats(self.group)
+        callback.on_training_start(total_timesteps)
+        start, stop = time.perf_counter(), False
+        try:
+            for batch in collector:
+                self.num_timesteps += batch.numel()
+                self.last_batch_stats = self.episode_stats.update(batch)
+                self._after_batch(batch)
+                if callback.on_batch(batch) is False:
+                    break
+                for losses in self._train(batch):
+                    self.num_updates += 1
+                    self.last_losses = losses
+                    if callback.on_update(losses) is False:
+                        stop = True
+                        break
+                self.fps = self.num_timesteps / max(time.perf_counter() - start, 1e-9)
+                if stop or callback.on_iteration_end() is False:
+                    break
+        finally:
+            collector.shutdown()
+            callback.on_training_end()
+        return self
+
+    @property
+    def frames_per_batch(self) -> int:
+        return self.config.frames_per_batch
+
+    # ------------------------------------------------------------------------ predict
+    @torch.no_grad()
+    def predict(self, observation, deterministic: bool = True):
+        """Actions for an observation.
+
+        ``observation`` is the environment's output TensorDict (the actions are written under
+        ``(group, "action")`` and the TensorDict is returned), or a numpy array
+        ``[n_agents, obs_dim]`` / ``[batch, n_agents, obs_dim]`` (a numpy array of actions
+        ``[..., n_agents, action_dim]`` is returned).
+        """
+        policy = self.deterministic_policy() if deterministic else self._exploration_policy()
+        mode = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
+        if isinstance(observation, TensorDictBase):
+            with set_exploration_type(mode):
+                return policy(observation)
+        obs = np.asarray(observation, dtype=np.float32)
+        expected = (self.spec.n_agents, self.spec.observation_dim)
+        if obs.ndim not in (2, 3) or obs.shape[-2:] != expected:
+            raise ValueError(f"observation must have shape {expected} or (batch, *{expected}), got {obs.shape}")
+        if not np.isfinite(obs).all():
+            raise ValueError("observation contains NaN or infinite values")
+        single = obs.ndim == 2
+        batch = torch.as_tensor(obs[None] if single else obs, device=self.device)
+        td = TensorDict({self.group: TensorDict({"observation": batch}, batch_size=batch.shape[:2])},
+                        batch_size=batch.shape[:1], device=self.device)
+        with set_exploration_type(mode):
+            action = policy(td).get(self.key("action")).cpu().numpy()
+        return action[0] if single else action
+
+    # --------------------------------------------------------------------- save / load
+    def get_parameters(self) -> dict[str, dict[str, torch.Tensor]]:
+        """State dicts of every network, target network and optimizer, by name."""
+        params = {f"module/{k}": m.state_dict() for k, m in self._modules().items()}
+        params.update({f"optimizer/{k}": o.state_dict() for k, o in self._optimizers().items()})
+        return params
+
+    def set_parameters(self, parameters: Mapping[str, Mapping[str, Any]], exact_match: bool = True) -> None:
+        expected = set(self.get_parameters())
+        if exact_match and set(parameters) != expected:
+            raise ValueError(f"parameters do not match this model: missing {sorted(expected - set(parameters))}, "
+                             f"unexpected {sorted(set(parameters) - expected)}")
+        modules, optimizers = self._modules(), self._optimizers()
+        for name, state in parameters.items():
+            kind, key = name.split("/", 1)
+            (modules if kind == "module" else optimizers)[key].load_state_dict(state)
+
+    def save(self, path: PathType) -> Path:
+        """Write one file with the hyperparameters, the spec signature, every network, target
+        network and optimizer state, and the counters (atomically)."""
+        payload = {
+            "format_version": FORMAT_VERSION,
+            "algorithm": type(self).__name__,
+            "config": dataclasses.asdict(self.config),
+            "group": self.group,
+            "spec": dataclasses.asdict(self.spec),
+            "seed": self.seed,
+            "num_timesteps": self.num_timesteps,
+            "num_updates": self.num_updates,
+            "parameters": self.get_parameters(),
+            "extra": self._extra_state(),
+        }
+        path = Path(path)
+        with atomic_path(path, suffix=path.suffix) as tmp:
+            torch.save(payload, tmp)
+        return path
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {}
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        pass
+
+    @classmethod
+    def load(cls, path: PathType, env=None, *, other_policies: Optional[Mapping[str, Any]] = None,
+             device: Union[str, torch.device] = "cpu", verbose: int = 1) -> "MultiAgentAlgorithm":
+        """Restore a model saved with :meth:`save`; with ``env``, check that its specs match."""
+        try:
+            payload = torch.load(path, map_location=device, weights_only=False)
+        except (OSError, RuntimeError, EOFError) as error:
+            raise ValueError(f"cannot read a checkpoint from {path}: {error}") from error
+        if not isinstance(payload, dict) or "algorithm" not in payload:
+            raise ValueError(f"{path} is not a meancrft_rl checkpoint")
+        if payload["algorithm"] != cls.__name__:
+            raise ValueError(f"{path} holds a {payload['algorithm']} model; load it with {payload['algorithm']}.load")
+        spec = GroupSpec(**payload["spec"])
+        if env is not None:
+            env = as_torchrl_env(env)
+            differences = spec.differences(GroupSpec.of(env, spec.group))
+            if differences:
+                raise ValueError(f"the checkpoint {path} was trained on other specs than this environment's: "
+                                 + "; ".join(differences))
+        model = cls(env, spec.group, other_policies=other_policies, seed=payload["seed"], device=device,
+                    verbose=verbose, _spec=spec, **payload["config"])
+        model.set_parameters(payload["parameters"])
+        model.num_timesteps, model.num_updates = payload["num_timesteps"], payload["num_updates"]
+        model._load_extra_state(payload["extra"])
+        return model

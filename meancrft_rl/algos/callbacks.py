@@ -1,0 +1,289 @@
+"""Callbacks in Stable-Baselines3's shape.
+
+Hooks: ``on_training_start``, ``on_batch`` (after each collected batch), ``on_update`` (after
+each gradient update), ``on_iteration_end`` (after the updates of a batch), ``on_training_end``.
+``on_batch``, ``on_update`` and ``on_iteration_end`` returning ``False`` stop training.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Callable, Optional, Sequence, Union
+
+from tensordict import TensorDictBase
+
+from ..io import PathType
+
+
+class BaseCallback:
+    """Subclass and override the ``_on_*`` methods; counters are kept here.
+
+    Attributes: ``model`` (the algorithm), ``n_batches``, ``n_updates``, ``num_timesteps``.
+    """
+
+    def __init__(self, verbose: int = 0):
+        self.verbose = verbose
+        self.model = None
+        self.n_batches = 0
+        self.n_updates = 0
+
+    @property
+    def num_timesteps(self) -> int:
+        return self.model.num_timesteps if self.model is not None else 0
+
+    def init_callback(self, model) -> None:
+        self.model = model
+        self._init_callback()
+
+    def on_training_start(self, total_timesteps: int) -> None:
+        self._on_training_start(total_timesteps)
+
+    def on_batch(self, batch: TensorDictBase) -> bool:
+        self.n_batches += 1
+        return self._on_batch(batch) is not False
+
+    def on_update(self, losses: dict[str, float]) -> bool:
+        self.n_updates += 1
+        return self._on_update(losses) is not False
+
+    def on_iteration_end(self) -> bool:
+        return self._on_iteration_end() is not False
+
+    def on_training_end(self) -> None:
+        self._on_training_end()
+
+    def _init_callback(self) -> None:
+        pass
+
+    def _on_training_start(self, total_timesteps: int) -> None:
+        pass
+
+    def _on_batch(self, batch: TensorDictBase) -> Optional[bool]:
+        return True
+
+    def _on_update(self, losses: dict[str, float]) -> Optional[bool]:
+        return True
+
+    def _on_iteration_end(self) -> Optional[bool]:
+        return True
+
+    def _on_training_end(self) -> None:
+        pass
+
+
+class CallbackList(BaseCallback):
+    """Runs several callbacks in order; training stops if any of them asks."""
+
+    def __init__(self, callbacks: Sequence[BaseCallback]):
+        super().__init__()
+        self.callbacks = list(callbacks)
+
+    def _init_callback(self) -> None:
+        for c in self.callbacks:
+            c.init_callback(self.model)
+
+    def _on_training_start(self, total_timesteps: int) -> None:
+        for c in self.callbacks:
+            c.on_training_start(total_timesteps)
+
+    def _on_batch(self, batch) -> bool:
+        return all([c.on_batch(batch) for c in self.callbacks])
+
+    def _on_update(self, losses) -> bool:
+        return all([c.on_update(losses) for c in self.callbacks])
+
+    def _on_iteration_end(self) -> bool:
+        return all([c.on_iteration_end() for c in self.callbacks])
+
+    def _on_training_end(self) -> None:
+        for c in self.callbacks:
+            c.on_training_end()
+
+
+def as_callback(callback: Union[BaseCallback, Sequence[BaseCallback]]) -> BaseCallback:
+    if isinstance(callback, BaseCallback):
+        return callback
+    if isinstance(callback, (list, tuple)) and all(isinstance(c, BaseCallback) for c in callback):
+        return CallbackList(callback)
+    raise TypeError(f"callback must be a BaseCallback or a list of them, got {type(callback).__name__}")
+
+
+class EvalCallback(BaseCallback):
+    """Every ``eval_freq`` timesteps, evaluate the model deterministically on ``eval_env`` over
+    ``n_eval_episodes`` episodes; keep the best model (highest success rate, then return) at
+    ``best_model_save_path/best_model.pt``.
+
+    ``callback_after_eval`` (e.g. :class:`StopTrainingOnSuccessRate`) runs after each evaluation
+    and may stop training. Results: ``last_result``, ``best_success_rate``, ``best_mean_reward``,
+    ``evaluations`` (a list of ``(timesteps, result)``).
+    """
+
+    def __init__(self, eval_env, n_eval_episodes: int = 100, eval_freq: int = 10_000,
+                 best_model_save_path: Optional[PathType] = None, callback_after_eval: Optional[BaseCallback] = None,
+                 deterministic: bool = True, verbose: int = 1):
+        super().__init__(verbose)
+        if eval_freq < 1 or n_eval_episodes < 1:
+            raise ValueError(f"eval_freq and n_eval_episodes must be positive, got {eval_freq} and {n_eval_episodes}")
+        self.eval_env, self.n_eval_episodes, self.eval_freq = eval_env, n_eval_episodes, eval_freq
+        self.best_model_save_path = None if best_model_save_path is None else Path(best_model_save_path)
+        self.callback_after_eval = callback_after_eval
+        self.deterministic = deterministic
+        self.best_success_rate, self.best_mean_reward = -math.inf, -math.inf
+        self.last_result: dict[str, Any] = {}
+        self.evaluations: list[tuple[int, dict[str, Any]]] = []
+        self._next_eval = eval_freq
+
+    def _init_callback(self) -> None:
+        if self.callback_after_eval is not None:
+            self.callback_after_eval.init_callback(self.model)
+        self._next_eval = self.model.num_timesteps + self.eval_freq
+
+    def _on_batch(self, batch) -> bool:
+        if self.num_timesteps < self._next_eval:
+            return True
+        self._next_eval += self.eval_freq * max(1, (self.num_timesteps - self._next_eval) // self.eval_freq + 1)
+        from .evaluation import evaluate_policy
+
+        result = evaluate_policy(self.model, self.eval_env, self.n_eval_episodes, self.deterministic)
+        self.last_result = result
+        self.evaluations.append((self.num_timesteps, result))
+        reward = result[self.model.group]["mean_reward"]
+        success = result["success_rate"] if not math.isnan(result["success_rate"]) else -math.inf
+        if (success, reward) > (self.best_success_rate, self.best_mean_reward):
+            self.best_success_rate, self.best_mean_reward = success, reward
+            if self.best_model_save_path is not None:
+                self.model.save(self.best_model_save_path / "best_model.pt")
+        if self.verbose:
+            print(f"eval at {self.num_timesteps} frames: success {result['success_rate']:.3f}, "
+                  f"return {reward:.2f}, collisions/1k {result['collisions_per_1k']:.0f}")
+        if self.callback_after_eval is not None:
+            self.callback_after_eval.parent = self
+            return self.callback_after_eval.on_batch(batch)
+        return True
+
+
+class StopTrainingOnSuccessRate(BaseCallback):
+    """Use as ``EvalCallback(callback_after_eval=...)``: stop once the evaluated success rate
+    reaches ``threshold``."""
+
+    def __init__(self, threshold: float, verbose: int = 1):
+        super().__init__(verbose)
+        if not 0.0 <= threshold <= 1.0:
+            raise ValueError(f"threshold must be a success rate in [0, 1], got {threshold}")
+        self.threshold = threshold
+        self.parent: Optional[EvalCallback] = None
+
+    def _on_batch(self, batch) -> bool:
+        if self.parent is None:
+            raise ValueError("StopTrainingOnSuccessRate must be used as EvalCallback(callback_after_eval=...)")
+        reached = self.parent.last_result.get("success_rate", -1.0) >= self.threshold
+        if reached and self.verbose:
+            print(f"stopping: success rate {self.parent.last_result['success_rate']:.3f} >= {self.threshold}")
+        return not reached
+
+
+class CheckpointCallback(BaseCallback):
+    """Save the model every ``save_freq`` timesteps to ``save_path/<name_prefix>_<timesteps>.pt``."""
+
+    def __init__(self, save_freq: int, save_path: PathType, name_prefix: str = "model", verbose: int = 0):
+        super().__init__(verbose)
+        if save_freq < 1:
+            raise ValueError(f"save_freq must be positive, got {save_freq}")
+        self.save_freq, self.save_path, self.name_prefix = save_freq, Path(save_path), name_prefix
+        self._next = save_freq
+
+    def _init_callback(self) -> None:
+        self._next = self.model.num_timesteps + self.save_freq
+
+    def _on_batch(self, batch) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next += self.save_freq
+            path = self.model.save(self.save_path / f"{self.name_prefix}_{self.num_timesteps}.pt")
+            if self.verbose:
+                print(f"saved {path}")
+        return True
+
+
+class ProgressBarCallback(BaseCallback):
+    """A tqdm bar over environment frames with frames per second."""
+
+    def _on_training_start(self, total_timesteps: int) -> None:
+        from tqdm.auto import tqdm
+
+        self._bar = tqdm(total=total_timesteps, unit="frame", dynamic_ncols=True)
+        self._start = self.num_timesteps
+
+    def _on_batch(self, batch) -> bool:
+        done = self.num_timesteps - self._start
+        self._bar.update(done - self._bar.n)
+        stats = getattr(self.model, "last_batch_stats", {})
+        if "success" in stats:
+            self._bar.set_postfix(success=f"{stats['success']:.2f}", ret=f"{stats['episode_return']:.1f}")
+        return True
+
+    def _on_training_end(self) -> None:
+        self._bar.close()
+
+
+class LambdaCallback(BaseCallback):
+    """Wrap plain functions ``on_batch(model, batch)`` / ``on_update(model, losses)``."""
+
+    def __init__(self, on_batch: Optional[Callable] = None, on_update: Optional[Callable] = None):
+        super().__init__()
+        self._batch_fn, self._update_fn = on_batch, on_update
+
+    def _on_batch(self, batch):
+        return None if self._batch_fn is None else self._batch_fn(self.model, batch)
+
+    def _on_update(self, losses):
+        return None if self._update_fn is None else self._update_fn(self.model, losses)
+
+
+class MetricsLogger(BaseCallback):
+    """One row per iteration: frames, frames per second, the finished episodes' statistics
+    (return, success, collisions, steps) and the mean losses of the iteration's updates.
+
+    Rows are kept in ``rows``, rewritten atomically to ``csv_path`` after every iteration, and
+    sent to ``sinks`` (callables ``sink(row: dict, step: int)``, e.g. a wandb run's ``log``).
+    """
+
+    def __init__(self, csv_path: Optional[PathType] = None, sinks: Sequence[Callable[[dict, int], None]] = (),
+                 prefix: str = ""):
+        super().__init__()
+        self.csv_path = None if csv_path is None else Path(csv_path)
+        self.sinks, self.prefix = list(sinks), prefix
+        self.rows: list[dict[str, float]] = []
+        self._losses: dict[str, list[float]] = {}
+
+    def _on_update(self, losses) -> bool:
+        for k, v in losses.items():
+            self._losses.setdefault(k, []).append(float(v))
+        return True
+
+    def _on_iteration_end(self) -> bool:
+        row = {"frames": self.num_timesteps, "updates": self.model.num_updates, "fps": round(self.model.fps, 1),
+               **{k: v for k, v in self.model.last_batch_stats.items()},
+               **{k: sum(v) / len(v) for k, v in self._losses.items()}}
+        self._losses = {}
+        self.rows.append(row)
+        if self.csv_path is not None:
+            write_csv(self.csv_path, self.rows)
+        for sink in self.sinks:
+            sink({f"{self.prefix}{k}": v for k, v in row.items()}, self.num_timesteps)
+        return True
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """Rows with possibly different keys, as one CSV (union of columns), written atomically."""
+    import csv
+    import io
+
+    from ..io import atomic_write_text
+
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=columns)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, buffer.getvalue())

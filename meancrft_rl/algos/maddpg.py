@@ -1,0 +1,442 @@
+"""MADDPG (paper Algorithm 3) on TorchRL: deterministic per-agent actors, one centralised critic
+with one output per agent, ``DDPGLoss`` with target actor and critic, a replay buffer, soft target
+updates.
+
+Wiring (TorchRL 0.14)
+---------------------
+- Actor: ``MultiAgentMLP(obs_dim [+ n_agents], action_dim, n_agents, centralized=False,
+  share_params=share_actor_params)`` writing ``(group, "param")``, then ``TanhModule`` scaling
+  to the action bounds and writing ``(group, "action")``. With ``share_actor_params`` one network
+  serves every agent and (``actor_agent_id``) a one-hot agent index is appended to its input.
+- Critic: :class:`CentralisedCritic`: every agent's observation and action, flattened over the
+  agents, through one MLP trunk with ``n_agents`` outputs: ``Q_i(x, a_1..a_N)`` written to
+  ``(group, "state_action_value")`` ``[..., n_agents, 1]``. TorchRL's centralised
+  ``MultiAgentMLP`` would give every agent the same value although rewards are individual.
+- ``DDPGLoss(actor, critic, delay_actor=True, delay_value=True)`` with the group's
+  ``state_action_value``, ``reward``, ``done``, ``terminated`` keys, a ``TD0`` value estimator
+  (``y = r_i + gamma * (1 - terminated) * Q'_i(x', mu'(o'))``, bootstrapping through truncation),
+  ``SoftUpdate(tau)`` after every gradient step. ``loss_actor + loss_value`` is back-propagated
+  once, then both optimizers step (the actor loss uses detached critic parameters).
+- ``policy_gradient="own"`` (paper eq. 3): agent i's actor follows ``grad_{a_i} Q_i`` only (the
+  critic sees the other agents' actions detached, one critic pass per agent in the actor loss);
+  ``"all"`` follows ``grad_{a_i} sum_j Q_j`` (one pass; what the plain DDPGLoss gives).
+- Exploration: ``AdditiveGaussianModule`` (``noise="gaussian"``) or
+  ``OrnsteinUhlenbeckProcessModule`` (``noise="ou"``; the environment is wrapped with
+  ``InitTracker`` so the process restarts with each episode). The noise scale is annealed
+  linearly from ``sigma_init`` to ``sigma_end`` over ``annealing_frames`` collected frames; for
+  OU, ``sigma`` is the stationary standard deviation of the (unit-normalised) process.
+- Warm-up: until ``warmup_frames`` frames are collected, no gradient updates; the actions are
+  uniform in the action bounds (``warmup_actions="random"``) or the noisy policy's
+  (``"policy"``). The switch happens at batch boundaries.
+- Replay: ``TensorDictReplayBuffer`` over ``LazyTensorStorage`` (``storage="memory"``) or
+  ``LazyMemmapStorage`` (``"memmap"``, files in ``memmap_dir`` or a temporary folder) with a
+  ``RandomSampler``. Only what the loss reads is stored: the group's observation and action and
+  ``("next", group, observation | reward | done | terminated)``. :meth:`MADDPG.transition_nbytes`
+  gives the bytes per transition (3-UGV ``UGVEnv``: 1,058 bytes, 1.06 GB for 10^6).
+
+Checkpoints (:meth:`save`) hold the actor, critic, both target networks, both optimizers and
+the noise annealing state. The replay buffer is not in them: save it with
+:meth:`MADDPG.save_replay_buffer` and restore it with :meth:`MADDPG.load_replay_buffer`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+from pathlib import Path
+from typing import Any, Iterator, Optional
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from torch import nn
+from torchrl.data import Bounded, Composite, Unbounded, LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import RandomSampler
+from torchrl.envs import Compose, InitTracker, TensorDictPrimer, TransformedEnv
+from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import MLP, AdditiveGaussianModule, MultiAgentMLP, OrnsteinUhlenbeckProcessModule, TanhModule
+from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
+
+from ..io import PathType, atomic_path
+from .base import MultiAgentAlgorithm
+
+__all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic"]
+
+_ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+_OU_IS_INIT = "is_init"
+BUFFER_FORMAT_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class MADDPGConfig:
+    """MADDPG hyperparameters (paper defaults where the paper gives one).
+
+    Learning: ``actor_lr`` 0.01, ``critic_lr`` 0.01, ``gamma`` 0.99, ``tau`` 0.01 (soft target
+    update per gradient step), ``batch_size`` 1024, ``buffer_size`` 10^6, ``hidden`` (64, 64)
+    for actor and critic, ``activation``, ``max_grad_norm`` (``None``: no clipping).
+    Cadence: ``frames_per_batch`` env frames per collected batch, then ``gradient_steps``
+    updates; none before ``warmup_frames`` frames (and before the buffer holds ``batch_size``).
+    Exploration: ``noise`` ("gaussian" | "ou"), ``sigma_init`` -> ``sigma_end`` over
+    ``annealing_frames``, ``ou_theta``; ``warmup_actions`` ("random" | "policy").
+    Networks: ``share_actor_params``, ``actor_agent_id``, ``policy_gradient`` ("own" | "all").
+    Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``.
+    """
+
+    actor_lr: float = 0.01
+    critic_lr: float = 0.01
+    gamma: float = 0.99
+    tau: float = 0.01
+    batch_size: int = 1024
+    buffer_size: int = 1_000_000
+    hidden: tuple[int, ...] = (64, 64)
+    activation: str = "relu"
+    max_grad_norm: Optional[float] = None
+    frames_per_batch: int = 1024
+    gradient_steps: int = 8
+    warmup_frames: int = 10_000
+    warmup_actions: str = "random"
+    noise: str = "gaussian"
+    sigma_init: float = 0.5
+    sigma_end: float = 0.05
+    annealing_frames: int = 1_000_000
+    ou_theta: float = 0.15
+    share_actor_params: bool = False
+    actor_agent_id: bool = True
+    policy_gradient: str = "own"
+    storage: str = "memory"
+    memmap_dir: Optional[str] = None
+
+    def validate(self) -> "MADDPGConfig":
+        def fail(name: str, why: str):
+            raise ValueError(f"MADDPG {name}={getattr(self, name)!r}: {why}")
+
+        def number(name: str) -> float:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                fail(name, "must be a finite number")
+            return value
+
+        def integer(name: str) -> int:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                fail(name, "must be an integer")
+            return value
+
+        for name in ("actor_lr", "critic_lr"):
+            if number(name) <= 0:
+                fail(name, "the learning rate must be positive")
+        for name in ("gamma", "tau"):
+            if not 0 < number(name) <= 1:
+                fail(name, "must be in (0, 1]")
+        for name in ("batch_size", "buffer_size", "frames_per_batch", "gradient_steps", "annealing_frames"):
+            if integer(name) < 1:
+                fail(name, "must be a positive integer")
+        if self.batch_size > self.buffer_size:
+            fail("batch_size", f"larger than buffer_size={self.buffer_size}")
+        if integer("warmup_frames") < 0:
+            fail("warmup_frames", "must be >= 0")
+        hidden = self.hidden
+        if (not isinstance(hidden, (tuple, list)) or not hidden
+                or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in hidden)):
+            fail("hidden", "must be a non-empty sequence of positive layer widths")
+        if self.activation not in _ACTIVATIONS:
+            fail("activation", f"must be one of {sorted(_ACTIVATIONS)}")
+        if self.max_grad_norm is not None and number("max_grad_norm") <= 0:
+            fail("max_grad_norm", "must be positive or None")
+        if self.warmup_actions not in ("random", "policy"):
+            fail("warmup_actions", "must be 'random' or 'policy'")
+        if self.noise not in ("gaussian", "ou"):
+            fail("noise", "unknown noise type; use 'gaussian' or 'ou'")
+        if number("sigma_init") < 0:
+            fail("sigma_init", "must be >= 0")
+        if not 0 <= number("sigma_end") <= self.sigma_init:
+            fail("sigma_end", f"must be in [0, sigma_init={self.sigma_init}]")
+        if not 0 < number("ou_theta") < 1:
+            fail("ou_theta", "must be in (0, 1) (mean reversion per step)")
+        for name in ("share_actor_params", "actor_agent_id"):
+            if not isinstance(getattr(self, name), bool):
+                fail(name, "must be True or False")
+        if self.policy_gradient not in ("own", "all"):
+            fail("policy_gradient", "must be 'own' (paper: grad of Q_i w.r.t. a_i) or 'all'")
+        if self.storage not in ("memory", "memmap"):
+            fail("storage", "must be 'memory' or 'memmap'")
+        if self.memmap_dir is not None and not isinstance(self.memmap_dir, str):
+            fail("memmap_dir", "must be a path string or None")
+        return self
+
+
+class CentralisedCritic(nn.Module):
+    """``Q_i(x, a_1..a_N)`` for every agent i: one trunk over all observations and actions
+    (flattened over the agents), one output per agent; returns ``[..., n_agents, 1]``.
+
+    With ``own_action_grad`` and actions that require a gradient (the actor loss), output i is
+    computed from a joint action where only ``a_i`` carries the gradient, so agent i's actor is
+    trained on ``grad_{a_i} Q_i`` alone (paper eq. 3). The values are unchanged.
+    """
+
+    def __init__(self, n_agents: int, observation_dim: int, action_dim: int, hidden, activation: type[nn.Module],
+                 own_action_grad: bool = True):
+        super().__init__()
+        self.n_agents = n_agents
+        self.own_action_grad = own_action_grad
+        self.net = MLP(in_features=n_agents * (observation_dim + action_dim), out_features=n_agents,
+                       num_cells=list(hidden), activation_class=activation)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        n = self.n_agents
+        obs = observation.flatten(-2)
+        if self.own_action_grad and n > 1 and action.requires_grad:
+            own = torch.eye(n, dtype=torch.bool, device=action.device).unsqueeze(-1)  # [copy, agent, 1]
+            joint = torch.where(own, action.unsqueeze(-3), action.detach().unsqueeze(-3))  # [..., copy, agent, A]
+            x = torch.cat([obs.unsqueeze(-2).expand(*obs.shape[:-1], n, obs.shape[-1]), joint.flatten(-2)], -1)
+            q = self.net(x).diagonal(dim1=-2, dim2=-1)  # copy i, head i
+        else:
+            q = self.net(torch.cat([obs, action.flatten(-2)], -1))
+        return q.unsqueeze(-1)
+
+
+class _Actor(nn.Module):
+    """Per-agent (or shared) MLP; with ``agent_id`` a one-hot agent index joins the input."""
+
+    def __init__(self, n_agents: int, observation_dim: int, action_dim: int, hidden, activation, share: bool,
+                 agent_id: bool):
+        super().__init__()
+        self.n_agents = n_agents
+        self.agent_id = share and agent_id
+        self.mlp = MultiAgentMLP(observation_dim + (n_agents if self.agent_id else 0), action_dim, n_agents,
+                                 centralized=False, share_params=share, depth=len(hidden), num_cells=list(hidden),
+                                 activation_class=activation)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        if self.agent_id:
+            eye = torch.eye(self.n_agents, dtype=observation.dtype, device=observation.device)
+            observation = torch.cat([observation, eye.expand(*observation.shape[:-1], self.n_agents)], -1)
+        return self.mlp(observation)
+
+
+class _WarmupActions(TensorDictModuleBase):
+    """Uniform random actions while the model has collected fewer than ``warmup_frames`` frames
+    (only when exploring, i.e. under the collector's RANDOM exploration type)."""
+
+    def __init__(self, algo: "MADDPG", action_key, observation_key):
+        super().__init__()
+        self.in_keys, self.out_keys = [observation_key], [action_key]
+        self._algo = [algo]  # a list: no module registration, no reference cycle in state_dict
+        self.action_key, self.observation_key = action_key, observation_key
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        algo = self._algo[0]
+        if (algo.config.warmup_actions == "random" and algo.num_timesteps < algo.config.warmup_frames
+                and exploration_type() in (ExplorationType.RANDOM, None)):
+            action = tensordict.get(self.action_key)
+            low, high = algo.spec.action_low, algo.spec.action_high
+            tensordict.set(self.action_key, low + (high - low) * torch.rand_like(action))
+        return tensordict
+
+
+class MADDPG(MultiAgentAlgorithm):
+    """Multi-agent DDPG (paper Algorithm 3) for one group of a TorchRL multi-agent environment.
+
+    >>> env = UGVEnv(num_envs=256, n_ugvs=3)
+    >>> model = MADDPG(env, group="ugv", seed=0).learn(200_000)
+    >>> action = model.predict(observation)        # [n_agents, obs_dim] -> [n_agents, 2]
+
+    Hyperparameters are the fields of :class:`MADDPGConfig` (see the module docstring for the
+    TorchRL wiring). ``learn`` collects ``frames_per_batch`` frames with the noisy policy, stores
+    them, then runs ``gradient_steps`` updates of ``batch_size`` transitions each.
+    """
+
+    Config = MADDPGConfig
+
+    # ------------------------------------------------------------------------- build
+    def _build(self) -> None:
+        c, s, g = self.config, self.spec, self.group
+        n, obs_dim, act_dim = s.n_agents, s.observation_dim, s.action_dim
+        activation = _ACTIVATIONS[c.activation]
+        obs_key, act_key = self.key("observation"), self.key("action")
+        self.actor = TensorDictSequential(
+            TensorDictModule(_Actor(n, obs_dim, act_dim, c.hidden, activation, c.share_actor_params, c.actor_agent_id),
+                             in_keys=[obs_key], out_keys=[self.key("param")]),
+            TanhModule(in_keys=[self.key("param")], out_keys=[act_key], low=s.action_low, high=s.action_high),
+        ).to(self.device)
+        self.critic = TensorDictModule(
+            CentralisedCritic(n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own"),
+            in_keys=[obs_key, act_key], out_keys=[self.key("state_action_value")]).to(self.device)
+
+        action_spec = Composite(
+            {g: Composite(action=Bounded(s.action_low, s.action_high, shape=(n, act_dim), device=self.device), shape=(n,))})
+        if c.noise == "gaussian":
+            self.noise = AdditiveGaussianModule(spec=action_spec, sigma_init=float(c.sigma_init), sigma_end=float(c.sigma_end),
+                                                annealing_num_steps=c.annealing_frames, action_key=act_key, device=self.device)
+        else:
+            theta = c.ou_theta  # dt = 1; sigma_ou normalises the stationary std to 1, eps scales it
+            self.noise = OrnsteinUhlenbeckProcessModule(
+                spec=action_spec, eps_init=float(c.sigma_init), eps_end=float(c.sigma_end),
+                annealing_num_steps=c.annealing_frames, theta=theta, mu=0.0,
+                sigma=math.sqrt(1 - (1 - theta) ** 2), dt=1.0, action_key=act_key, is_init_key=_OU_IS_INIT,
+                device=self.device)
+            if self.env is not None:
+                self.env = self._ou_env(self.env)
+        self._warmup = _WarmupActions(self, act_key, obs_key)
+        self.noise_frames = 0
+        self._set_noise_scale()
+
+        self.loss = DDPGLoss(actor_network=self.actor, value_network=self.critic, delay_actor=True, delay_value=True)
+        self.loss.set_keys(state_action_value=self.key("state_action_value"), reward=self.key("reward"),
+                           done=self.key("done"), terminated=self.key("terminated"), priority=self.key("td_error"))
+        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=c.gamma)
+        self.target_updater = SoftUpdate(self.loss, tau=c.tau)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=c.actor_lr)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=c.critic_lr)
+        self.replay_buffer = self._make_replay_buffer()
+
+    def _ou_env(self, env):
+        """The env with an ``is_init`` flag (restarts the OU process per episode) and the OU state
+        (``_ou_prev_noise``, ``_ou_steps``) declared as env state, so the collector carries it
+        from step to step (it drops undeclared root entries)."""
+        n, a = self.spec.n_agents, self.spec.action_dim
+        primer = TensorDictPrimer(  # unbatched shapes: the primer prepends the env's batch size
+            {self.noise.ou.noise_key: Unbounded(shape=(n, a), device=self.device),
+             self.noise.ou.steps_key: Unbounded(shape=(n,), dtype=torch.int64, device=self.device)},
+            expand_specs=True, reset_key="_reset")
+        return TransformedEnv(env, Compose(InitTracker(init_key=_OU_IS_INIT), primer))
+
+    def _make_replay_buffer(self) -> TensorDictReplayBuffer:
+        c = self.config
+        if c.storage == "memory":
+            storage = LazyTensorStorage(c.buffer_size, device=self.device)
+        else:
+            if c.memmap_dir is None:
+                self._memmap_tmp = tempfile.TemporaryDirectory(prefix="maddpg_replay_")
+                scratch = self._memmap_tmp.name
+            else:
+                scratch = c.memmap_dir
+            storage = LazyMemmapStorage(c.buffer_size, scratch_dir=scratch, device=self.device)
+        return TensorDictReplayBuffer(storage=storage, sampler=RandomSampler(), batch_size=c.batch_size)
+
+    # ------------------------------------------------------------------- policies
+    def deterministic_policy(self) -> TensorDictModuleBase:
+        return self.actor
+
+    def _exploration_policy(self) -> TensorDictModuleBase:
+        return TensorDictSequential(self.actor, self.noise, self._warmup)
+
+    # ----------------------------------------------------------------------- noise
+    @property
+    def sigma(self) -> float:
+        """The current exploration noise scale (Gaussian std, or OU stationary std)."""
+        return float(self.noise.sigma if self.config.noise == "gaussian" else self.noise.eps)
+
+    def _set_noise_scale(self) -> None:
+        c = self.config
+        fraction = min(self.noise_frames / c.annealing_frames, 1.0)
+        value = max(c.sigma_end, c.sigma_init - (c.sigma_init - c.sigma_end) * fraction)
+        (self.noise.sigma if c.noise == "gaussian" else self.noise.eps).data.fill_(value)
+
+    def _after_batch(self, batch: TensorDictBase) -> None:
+        self.noise_frames += batch.numel()
+        self._set_noise_scale()
+
+    # -------------------------------------------------------------------- training
+    def _transitions(self, batch: TensorDictBase) -> TensorDictBase:
+        """What the loss needs from a collected batch, flattened to ``[frames]``. Group-level
+        reward/done/terminated are made from the root entries when the env has none there."""
+        g, n = self.group, self.spec.n_agents
+        out = batch.select(self.key("observation"), self.key("action"), ("next", g, "observation"),
+                           ("next", g, "reward"), ("next", g, "done"), ("next", g, "terminated"), strict=False)
+        nxt = batch.get("next")
+        shape = out.get(self.key("action")).shape[:-1] + (1,)
+        for name, fallbacks in (("reward", ("reward",)), ("done", ("done",)), ("terminated", ("terminated", "done"))):
+            if (g, name) in nxt.keys(True):
+                continue
+            source = next((nxt.get(k) for k in fallbacks if k in nxt.keys()), None)
+            if source is None:
+                raise ValueError(f"the environment gives no ('{g}', '{name}') nor a root '{name}' entry")
+            out.set(("next", g, name), source.unsqueeze(-2).expand(shape) if source.shape != shape else source)
+        return out.reshape(-1)
+
+    def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
+        c = self.config
+        self.replay_buffer.extend(self._transitions(batch))
+        if self.num_timesteps < c.warmup_frames or len(self.replay_buffer) < c.batch_size:
+            return
+        for _ in range(c.gradient_steps):
+            yield self._update(self.replay_buffer.sample())
+
+    def _update(self, sample: TensorDictBase) -> dict[str, float]:
+        out = self.loss(sample)
+        loss = out["loss_actor"] + out["loss_value"]
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.config.max_grad_norm is not None:
+            nn.utils.clip_grad_norm_(self.actor.parameters(), self.config.max_grad_norm)
+            nn.utils.clip_grad_norm_(self.critic.parameters(), self.config.max_grad_norm)
+        self.critic_optimizer.step()
+        self.actor_optimizer.step()
+        self.target_updater.step()
+        return {"loss_actor": out["loss_actor"].item(), "loss_value": out["loss_value"].item(),
+                "pred_value": out["pred_value"].mean().item(), "target_value": out["target_value"].mean().item()}
+
+    # ------------------------------------------------------------------ save / load
+    def _modules(self) -> dict[str, nn.Module]:
+        return {"actor": self.actor, "critic": self.critic,
+                "target_actor": self.loss.target_actor_network_params,
+                "target_critic": self.loss.target_value_network_params}
+
+    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"actor": self.actor_optimizer, "critic": self.critic_optimizer}
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"noise_frames": self.noise_frames, "sigma": self.sigma}
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        self.noise_frames = int(state.get("noise_frames", 0))
+        self._set_noise_scale()
+
+    # --------------------------------------------------------------- replay buffer
+    def transition_nbytes(self) -> int:
+        """Bytes one stored transition takes (all agents of one env frame): float32 observation,
+        next observation, action and reward, bool done and terminated, and the int64 ``index``
+        the replay buffer adds. Measured on the storage once it holds data."""
+        storage = self.replay_buffer.storage
+        if len(storage):
+            return sum(v.element_size() * v[0].numel() for v in storage._storage.values(True, True))
+        spec, n = self.spec, self.spec.n_agents
+        floats = 2 * n * spec.observation_dim + n * spec.action_dim + n
+        return 4 * floats + 2 * n + 8
+
+    def replay_buffer_nbytes(self, transitions: Optional[int] = None) -> int:
+        """Bytes of a full buffer (``buffer_size`` transitions, or ``transitions``)."""
+        return self.transition_nbytes() * (self.config.buffer_size if transitions is None else transitions)
+
+    def save_replay_buffer(self, path: PathType) -> Path:
+        """Write the filled part of the replay buffer and its write cursor to one file (atomically)."""
+        n = len(self.replay_buffer)
+        data = self.replay_buffer.storage[:n].clone() if n else None
+        payload = {"format_version": BUFFER_FORMAT_VERSION, "group": self.group, "spec": dataclasses.asdict(self.spec),
+                   "data": data, "cursor": int(self.replay_buffer._writer._cursor), "len": n}
+        path = Path(path)
+        with atomic_path(path, suffix=path.suffix) as tmp:
+            torch.save(payload, tmp)
+        return path
+
+    def load_replay_buffer(self, path: PathType) -> None:
+        """Replace the replay buffer's content with one written by :meth:`save_replay_buffer`."""
+        try:
+            payload = torch.load(path, map_location=self.device, weights_only=False)
+        except Exception as error:  # a missing file, or not a torch file (UnpicklingError, ...)
+            raise ValueError(f"cannot read a replay buffer from {path}: {error}") from error
+        if not isinstance(payload, dict) or payload.get("format_version") != BUFFER_FORMAT_VERSION:
+            raise ValueError(f"{path} is not a MADDPG replay buffer file")
+        if payload["spec"] != dataclasses.asdict(self.spec):
+            raise ValueError(f"the replay buffer {path} was recorded with other specs ({payload['spec']}) "
+                             f"than this model's ({dataclasses.asdict(self.spec)})")
+        if payload["len"] > self.config.buffer_size:
+            raise ValueError(f"the replay buffer {path} holds {payload['len']} transitions, more than "
+                             f"buffer_size={self.config.buffer_size}")
+        self.replay_buffer = self._make_replay_buffer()
+        if payload["len"]:
+            self.replay_buffer.extend(payload["data"])
+        self.replay_buffer._writer._cursor = payload["cursor"] % self.config.buffer_size

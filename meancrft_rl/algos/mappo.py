@@ -1,0 +1,334 @@
+"""MAPPO (paper Algorithm 4): a shared stochastic policy with a centralised value function,
+trained with TorchRL's :class:`~torchrl.objectives.multiagent.MAPPOLoss` (clipped PPO,
+multi-agent GAE, value normalisation).
+
+Networks (built from the group's :class:`~meancrft_rl.algos.base.GroupSpec` only, so a model
+loads without an environment):
+
+- actor: ``MultiAgentMLP(obs_dim -> 2 * act_dim, centralized=False, share_params=...)`` +
+  ``NormalParamExtractor`` -> ``ProbabilisticActor(TanhNormal)`` writing ``(group, "action")``
+  and ``(group, "action_log_prob")``; orthogonal init, final layer gain 0.01 (paper).
+- critic: ``MultiAgentMLP(n_agents * obs_dim -> 1, centralized=True, share_params=True)``
+  (``critic="shared"``, one value for the team, as in MAPPO) or one trunk over all observations
+  with one output per agent (``critic="per_agent"``, for individual rewards such as
+  collisions). With value normalisation the network predicts *normalised* values and a
+  de-normalising step writes ``(group, "state_value")`` in real scale (for GAE); the loss
+  regresses in normalised space (``PopArtValueNorm``, as the reference MAPPO's ValueNorm).
+
+One batch of ``frames_per_batch`` env frames gives one GAE pass (no gradient), then
+``epochs`` passes of shuffled minibatches of ``minibatch_size`` env frames (all agents of a
+frame together) over the flattened batch; Adam over actor and critic, gradient norm clipped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Iterator, Tuple
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.modules import MultiAgentMLP, PopArtValueNorm, ProbabilisticActor, RunningValueNorm, TanhNormal
+from torchrl.modules.distributions import NormalParamExtractor
+from torchrl.objectives import ValueEstimators
+from torchrl.objectives.multiagent import MAPPOLoss
+
+from .base import MultiAgentAlgorithm
+
+__all__ = ["MAPPO", "MAPPOConfig"]
+
+_ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
+_VALUE_NORMS = ("popart", "running", "none")
+_CRITICS = ("shared", "per_agent")
+_CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
+
+
+@dataclasses.dataclass(frozen=True)
+class MAPPOConfig:
+    """Hyperparameters of :class:`MAPPO` (paper defaults where the paper gives one).
+
+    ``frames_per_batch`` and ``minibatch_size`` count *environment frames* (one step of one env
+    of the batch, all its agents together), like ``learn``'s ``total_timesteps``. With a
+    batched env the collector rounds ``frames_per_batch`` up to a multiple of ``num_envs``
+    (8192 = 256 envs x 32 steps).
+
+    ``lr`` is the paper's 7e-4; a prototype learned UGV navigation faster with 1e-3 and
+    ``entropy_coeff`` 0.01 (1e-3 entropy collapsed early), see ``TORCHRL_NOTES.md``.
+    """
+
+    lr: float = 7e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    epochs: int = 10
+    frames_per_batch: int = 8192
+    minibatch_size: int = 2048
+    max_grad_norm: float = 10.0
+    entropy_coeff: float = 0.01
+    critic_coeff: float = 1.0
+    loss_critic_type: str = "l2"
+    clip_value: bool = False
+    """Clip the value loss around the old prediction (radius ``clip_epsilon``, in normalised space)."""
+    normalize_advantage: bool = True
+    """Per minibatch, over frames but not across agents (``normalize_advantage_exclude_dims=(-2,)``)."""
+    value_norm: str = "popart"
+    """``"popart"`` (EMA stats, the reference MAPPO's ValueNorm), ``"running"`` (exact running stats) or ``"none"``."""
+    hidden: Tuple[int, ...] = (64, 64)
+    activation: str = "tanh"
+    policy_final_gain: float = 0.01
+    """Gain of the orthogonal init of the policy's last layer (paper: 0.01)."""
+    share_params: bool = True
+    """One policy for every agent of the group (the paper's parameter sharing)."""
+    critic: str = "shared"
+    """``"shared"``: TorchRL's centralised MultiAgentMLP, one value for all agents; ``"per_agent"``:
+    one trunk over all observations with one value output per agent."""
+    recurrent: bool = False
+    """GRU policy and critic (paper's variant): not implemented yet."""
+
+    def __post_init__(self):
+        if not isinstance(self.hidden, (tuple, str)) and hasattr(self.hidden, "__iter__"):  # list, ListConfig
+            object.__setattr__(self, "hidden", tuple(self.hidden))
+
+    def validate(self) -> "MAPPOConfig":
+        def number(name, low=None, high=None, low_open=True, high_open=False):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"MAPPO {name} must be a finite number, got {value!r}")
+            if low is not None and (value <= low if low_open else value < low):
+                raise ValueError(f"MAPPO {name} must be {'>' if low_open else '>='} {low}, got {value!r}")
+            if high is not None and (value >= high if high_open else value > high):
+                raise ValueError(f"MAPPO {name} must be {'<' if high_open else '<='} {high}, got {value!r}")
+
+        def integer(name, low=1):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"MAPPO {name} must be an integer >= {low}, got {value!r}")
+
+        def boolean(name):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"MAPPO {name} must be True or False, got {getattr(self, name)!r}")
+
+        def choice(name, options):
+            if getattr(self, name) not in options:
+                raise ValueError(f"MAPPO {name} must be one of {list(options)}, got {getattr(self, name)!r}")
+
+        number("lr", 0.0)
+        number("gamma", 0.0, 1.0)
+        number("gae_lambda", 0.0, 1.0)
+        number("clip_epsilon", 0.0)
+        number("max_grad_norm", 0.0)
+        number("entropy_coeff", 0.0, low_open=False)
+        number("critic_coeff", 0.0)
+        number("policy_final_gain", 0.0)
+        integer("epochs")
+        integer("frames_per_batch")
+        integer("minibatch_size")
+        if self.minibatch_size > self.frames_per_batch:
+            raise ValueError(f"MAPPO minibatch_size ({self.minibatch_size}) must not exceed frames_per_batch "
+                             f"({self.frames_per_batch})")
+        for name in ("clip_value", "normalize_advantage", "share_params", "recurrent"):
+            boolean(name)
+        choice("loss_critic_type", _CRITIC_LOSSES)
+        choice("value_norm", _VALUE_NORMS)
+        choice("activation", tuple(_ACTIVATIONS))
+        choice("critic", _CRITICS)
+        if (not isinstance(self.hidden, tuple) or not self.hidden
+                or not all(isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in self.hidden)):
+            raise ValueError(f"MAPPO hidden must be a non-empty tuple of positive layer sizes, got {self.hidden!r}")
+        if self.recurrent:
+            raise ValueError("recurrent MAPPO is not implemented yet: use recurrent=False")
+        return self
+
+
+class _Denormalize(nn.Module):
+    """Critic output in normalised space -> real-scale value, with the loss's value normaliser.
+
+    The normaliser is held outside the module tree (its state belongs to the loss), so the
+    critic's parameters, which the loss makes functional, do not include its statistics.
+    """
+
+    def __init__(self, value_norm):
+        super().__init__()
+        self._norm = (value_norm,)
+
+    def forward(self, value: torch.Tensor) -> torch.Tensor:
+        return self._norm[0].denormalize(value)
+
+
+class _PerAgentCritic(nn.Module):
+    """One MLP over every agent's observation with one value output per agent."""
+
+    def __init__(self, n_agents: int, obs_dim: int, hidden: tuple, activation: type):
+        super().__init__()
+        layers, width = [], n_agents * obs_dim
+        for h in hidden:
+            layers += [nn.Linear(width, h), activation()]
+            width = h
+        layers.append(nn.Linear(width, n_agents))
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.net(observation.flatten(-2, -1)).unsqueeze(-1)
+
+
+class _TanhAction(nn.Module):
+    """The deterministic action of a TanhNormal(loc, scale, low, high): its squashed loc."""
+
+    def __init__(self, low: float, high: float):
+        super().__init__()
+        self.low, self.high = float(low), float(high)
+
+    def forward(self, loc: torch.Tensor) -> torch.Tensor:
+        return self.low + (self.high - self.low) * (torch.tanh(loc) + 1.0) / 2.0
+
+
+def _orthogonal_init(module: nn.Module, hidden_gain: float, final_gain: float) -> None:
+    """Orthogonal weights, zero biases; ``final_gain`` on the last linear layer. Works on a
+    ``MultiAgentMLP`` (its parameters live in a TensorDict, possibly stacked over agents)."""
+    if isinstance(module, MultiAgentMLP):
+        weights = [(k, v) for k, v in module.params.items(True, True) if k[-1] == "weight"]
+        biases = [v for k, v in module.params.items(True, True) if k[-1] == "bias"]
+        tensors = [v for _, v in sorted(weights, key=lambda kv: int(kv[0][-2]))]
+    else:
+        linears = [m for m in module.modules() if isinstance(m, nn.Linear)]
+        tensors, biases = [m.weight for m in linears], [m.bias for m in linears]
+    with torch.no_grad():
+        for i, w in enumerate(tensors):
+            gain = final_gain if i == len(tensors) - 1 else hidden_gain
+            for matrix in w.data.reshape(-1, *w.shape[-2:]):  # one per agent when not shared
+                nn.init.orthogonal_(matrix, gain=gain)
+        for b in biases:
+            b.data.zero_()
+
+
+class MAPPO(MultiAgentAlgorithm):
+    """Multi-Agent PPO with a centralised critic (paper Algorithm 4, non-recurrent).
+
+    Example::
+
+        from meancrft_rl.envs import UGVEnv
+        model = MAPPO(UGVEnv(num_envs=256, n_ugvs=2), group="ugv", seed=0, lr=1e-3)
+        model.learn(400_000)
+        actions = model.predict(observation)  # [n_agents, obs_dim] -> [n_agents, 2]
+
+    Hyperparameters: the fields of :class:`MAPPOConfig`. ``learn`` yields, per gradient update,
+    the losses to callbacks (``loss_objective``, ``loss_critic``, ``loss_entropy``, ``entropy``,
+    ``loss`` (their sum), ``grad_norm``, ``clip_fraction``, ``kl_approx``, ``max_ratio``, ``mean_ratio``).
+    """
+
+    Config = MAPPOConfig
+
+    # ---------------------------------------------------------------------- networks
+    def _build(self) -> None:
+        cfg, spec = self.config, self.spec
+        activation = _ACTIVATIONS[cfg.activation]
+        hidden_gain = nn.init.calculate_gain(cfg.activation)
+        n, obs_dim, act_dim = spec.n_agents, spec.observation_dim, spec.action_dim
+        mlp_kwargs = dict(depth=len(cfg.hidden), num_cells=list(cfg.hidden), activation_class=activation,
+                          device=self.device)
+
+        policy_mlp = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
+                                   centralized=False, share_params=cfg.share_params, **mlp_kwargs)
+        _orthogonal_init(policy_mlp, hidden_gain, cfg.policy_final_gain)
+        self.actor_module = TensorDictModule(nn.Sequential(policy_mlp, NormalParamExtractor()),
+                                             in_keys=[self.key("observation")],
+                                             out_keys=[self.key("loc"), self.key("scale")])
+        self.actor = ProbabilisticActor(
+            self.actor_module, in_keys=[self.key("loc"), self.key("scale")], out_keys=[self.key("action")],
+            distribution_class=TanhNormal,
+            distribution_kwargs={"low": spec.action_low, "high": spec.action_high},
+            return_log_prob=True, log_prob_key=self.key("action_log_prob"))
+        self._deterministic = TensorDictSequential(
+            self.actor_module,
+            TensorDictModule(_TanhAction(spec.action_low, spec.action_high), in_keys=[self.key("loc")],
+                             out_keys=[self.key("action")]))
+
+        if cfg.critic == "shared":
+            critic_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=1, n_agents=n, centralized=True,
+                                       share_params=True, **mlp_kwargs)
+        else:
+            critic_net = _PerAgentCritic(n, obs_dim, cfg.hidden, activation).to(self.device)
+        _orthogonal_init(critic_net, hidden_gain, 1.0)
+        self.critic_net = critic_net
+        self.value_norm = {"popart": PopArtValueNorm, "running": RunningValueNorm}.get(cfg.value_norm)
+        if self.value_norm is not None:
+            self.value_norm = self.value_norm(shape=1, device=self.device)
+            self.critic = TensorDictSequential(
+                TensorDictModule(critic_net, in_keys=[self.key("observation")],
+                                 out_keys=[self.key("state_value_normalized")]),
+                TensorDictModule(_Denormalize(self.value_norm), in_keys=[self.key("state_value_normalized")],
+                                 out_keys=[self.key("state_value")]))
+        else:
+            self.critic = TensorDictModule(critic_net, in_keys=[self.key("observation")],
+                                           out_keys=[self.key("state_value")])
+
+        self.loss = MAPPOLoss(
+            self.actor, self.critic, value_norm=self.value_norm, clip_epsilon=cfg.clip_epsilon,
+            entropy_coeff=cfg.entropy_coeff, critic_coeff=cfg.critic_coeff, loss_critic_type=cfg.loss_critic_type,
+            normalize_advantage=cfg.normalize_advantage, normalize_advantage_exclude_dims=(-2,),
+            clip_value=cfg.clip_value)
+        self.loss.set_keys(**self._loss_keys())
+        self.loss.make_value_estimator(ValueEstimators.MAGAE, gamma=cfg.gamma, lmbda=cfg.gae_lambda)
+        self._params = list(self.loss.parameters())
+        self.optimizer = torch.optim.Adam(self._params, lr=cfg.lr)
+
+    def _loss_keys(self) -> dict:
+        """Loss keys under the group; reward and done fall back to the root entries when the
+        environment has no per-group ones (team-shared signals, broadcast by multi-agent GAE)."""
+        keys = {"action": self.key("action"), "sample_log_prob": self.key("action_log_prob"),
+                "value": self.key("state_value"), "advantage": self.key("advantage"),
+                "value_target": self.key("value_target")}
+        env = self.env
+        reward_keys = list(env.reward_keys) if env is not None else [self.key("reward")]
+        done_keys = list(env.done_keys) if env is not None else [self.key("done"), self.key("terminated")]
+        keys["reward"] = self.key("reward") if self.key("reward") in reward_keys else "reward"
+        for name in ("done", "terminated"):
+            keys[name] = self.key(name) if self.key(name) in done_keys else name
+        if env is not None and keys["reward"] not in reward_keys:
+            raise ValueError(f"the environment has no reward for group {self.group!r} nor a root reward: {reward_keys}")
+        return keys
+
+    # ----------------------------------------------------------------------- policies
+    def _exploration_policy(self):
+        return self.actor
+
+    def deterministic_policy(self):
+        return self._deterministic
+
+    # ----------------------------------------------------------------------- training
+    def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
+        cfg, loss = self.config, self.loss
+        with torch.no_grad():
+            loss.value_estimator(batch, params=loss.critic_network_params,
+                                 target_params=loss.target_critic_network_params)
+        keep = (*loss.in_keys, self.key("advantage"), self.key("value_target"), self.key("state_value"))
+        data = batch.select(*keep, strict=False).reshape(-1)
+        n = data.shape[0]
+        size = min(cfg.minibatch_size, n)
+        count = n // size  # full minibatches only: a tiny last one would make noisy advantage stats
+        for _ in range(cfg.epochs):
+            order = torch.randperm(n, device=data.device)
+            for i in range(count):
+                sub = data[order[i * size:(i + 1) * size]]
+                out = loss(sub)
+                total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                self.optimizer.zero_grad(set_to_none=True)
+                total.backward()
+                grad_norm = torch.nn.utils.clip_grad_norm_(self._params, cfg.max_grad_norm)
+                self.optimizer.step()
+                losses = {k: float(v.detach()) for k, v in out.items() if v.numel() == 1}
+                losses["loss"] = float(total.detach())
+                losses["grad_norm"] = float(grad_norm)
+                yield losses
+
+    # -------------------------------------------------------------------- checkpoints
+    def _modules(self) -> dict[str, nn.Module]:
+        modules = {"actor": self.actor_module, "critic": self.critic_net}
+        if self.value_norm is not None:
+            modules["value_norm"] = self.value_norm
+        return modules
+
+    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"optimizer": self.optimizer}

@@ -1,0 +1,96 @@
+"""Typed schemas of the Hydra configs under ``conf/`` (a misspelt key or a wrong type fails at
+start with a message naming it). The algorithm schemas are the algorithms' own config
+dataclasses, so a hyperparameter is declared once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, List, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+from ..algos import MADDPG, MAPPO
+
+
+@dataclass
+class UGVEnvSchema:
+    num_envs: int = 256
+    n_ugvs: int = 2
+    n_targets: Any = 2  # int or [min, max]
+    n_obstacles: Any = 3
+    n_terrain: Any = 1
+    zone_radius: float = 25.0
+    max_steps: int = 100
+
+
+@dataclass
+class UAVEnvSchema:
+    num_envs: int = 256
+    n_ugvs: int = 2
+    n_uavs: int = 4
+    n_targets: Any = 4
+    n_obstacles: Any = 2
+    n_terrain: Any = 0
+    zone_radius: float = 25.0
+    max_steps: int = 100
+
+
+@dataclass
+class EnvSchema:
+    ugv: UGVEnvSchema = field(default_factory=UGVEnvSchema)
+    uav: UAVEnvSchema = field(default_factory=UAVEnvSchema)
+    eval_num_envs: int = 500
+
+
+@dataclass
+class GroupSchema:
+    stages: List[str] = MISSING
+
+
+@dataclass
+class LoggerSchema:
+    wandb: bool = False
+    mode: str = "disabled"  # online | offline | disabled
+    project: str = "meancrft_rl"
+
+
+@dataclass
+class MADDPGSchema:
+    name: str = "maddpg"
+    total_timesteps: int = 1_000_000
+    hyperparameters: MADDPG.Config = field(default_factory=MADDPG.Config)
+
+
+@dataclass
+class MAPPOSchema:
+    name: str = "mappo"
+    total_timesteps: int = 1_000_000
+    hyperparameters: MAPPO.Config = field(default_factory=MAPPO.Config)
+
+
+@dataclass
+class TrainSchema:
+    algo: Any = MISSING
+    group: GroupSchema = MISSING
+    env: EnvSchema = MISSING
+    logger: LoggerSchema = MISSING
+    seed: int = 0
+    total_timesteps: Optional[int] = None
+    threads: int = 1
+    ugv_model: Optional[str] = None
+    resume: Optional[str] = None
+    demo_episodes: int = 512
+    eval_episodes: int = 500
+    eval_freq: int = 50_000
+    progress_bar: bool = True
+
+
+def register() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="train_schema", node=TrainSchema)
+    cs.store(group="algo", name="maddpg_schema", node=MADDPGSchema)
+    cs.store(group="algo", name="mappo_schema", node=MAPPOSchema)
+    cs.store(group="group", name="group_schema", node=GroupSchema)
+    cs.store(group="env", name="env_schema", node=EnvSchema)
+    cs.store(group="logger", name="logger_schema", node=LoggerSchema)

@@ -1,0 +1,159 @@
+"""``python train.py``: the two-stage pipeline of the paper, one stage per agent group.
+
+Stage ``ugv``: train the UGVs in ``UGVEnv``. Stage ``uav``: record UGV demo trajectories with
+the trained (or given) UGV model, then train the UAVs in ``UAVEnv`` on them. Every run writes
+to its Hydra output folder (``runs/<date>/<time>/``): the resolved config, checkpoints, the
+demo file, metrics as CSV, and a training-curve PNG per group.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+from pathlib import Path
+from typing import Any, Optional
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from ..algos import MADDPG, MAPPO, CheckpointCallback, EvalCallback, MetricsLogger, evaluate_policy
+from ..envs import UAVEnv, UGVEnv, record_ugv_demos
+from ..io import atomic_write_text
+from ..plots import training_curves
+
+log = logging.getLogger("meancrft_rl.train")
+
+ALGORITHMS = {"maddpg": MADDPG, "mappo": MAPPO}
+ENVS = {"ugv": UGVEnv, "uav": UAVEnv}
+
+
+def algorithm_class(name: str):
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; choose one of {sorted(ALGORITHMS)}")
+    return ALGORITHMS[name]
+
+
+def _env_kwargs(cfg: DictConfig, group: str) -> dict[str, Any]:
+    kwargs = OmegaConf.to_container(cfg.env[group], resolve=True)
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
+
+
+class Stage:
+    """Trains one group: environment, model, callbacks, checkpoints, curves."""
+
+    def __init__(self, cfg: DictConfig, out: Path, group: str, sinks):
+        self.cfg, self.out, self.group, self.sinks = cfg, out, group, sinks
+        self.algo = algorithm_class(cfg.algo.name)
+
+    def make_env(self, seed: int, num_envs: Optional[int] = None, **extra):
+        kwargs = _env_kwargs(self.cfg, self.group)
+        if num_envs is not None:
+            kwargs["num_envs"] = num_envs
+        return ENVS[self.group](seed=seed, **kwargs, **extra)
+
+    def run(self, resume: Optional[str] = None, **env_extra):
+        cfg = self.cfg
+        env = self.make_env(cfg.seed, **env_extra)
+        eval_env = self.make_env(cfg.seed + 10_000, num_envs=min(cfg.env.eval_num_envs, cfg.eval_episodes), **env_extra)
+        hyper = OmegaConf.to_container(cfg.algo.hyperparameters, resolve=True)
+        if resume:
+            model = self.algo.load(resume, env=env)
+            log.info("resuming %s from %s at %d frames", self.group, resume, model.num_timesteps)
+        else:
+            model = self.algo(env, self.group, seed=cfg.seed, **hyper)
+        budget = cfg.total_timesteps if cfg.total_timesteps is not None else cfg.algo.total_timesteps
+        remaining = max(int(budget) - model.num_timesteps, 0)
+        metrics = MetricsLogger(self.out / f"metrics_{self.group}.csv", sinks=self.sinks, prefix=f"{self.group}/")
+        evaluation = EvalCallback(eval_env, n_eval_episodes=min(cfg.eval_episodes, 100), eval_freq=cfg.eval_freq,
+                                  best_model_save_path=self.out / self.group, verbose=1)
+        checkpoints = CheckpointCallback(max(cfg.eval_freq, model.frames_per_batch), self.out / self.group, name_prefix="checkpoint")
+        interrupted = False
+        if remaining:
+            try:
+                model.learn(remaining, callback=[metrics, evaluation, checkpoints], progress_bar=cfg.progress_bar)
+            except KeyboardInterrupt:
+                interrupted = True
+        path = model.save(self.out / f"{self.group}_{'interrupted' if interrupted else 'model'}.pt")
+        training_curves(self.out / f"training_curve_{self.group}.png", {cfg.algo.name: metrics.rows},
+                        title=f"{cfg.algo.name.upper()} {self.group.upper()} training")
+        if interrupted:
+            log.warning("interrupted: saved %s; continue with resume=%s", path, path)
+            raise KeyboardInterrupt
+        # The best evaluated model, if periodic evaluation found one better than the last.
+        best = self.out / self.group / "best_model.pt"
+        if best.exists() and evaluation.best_success_rate > evaluation.last_result.get("success_rate", -1):
+            model = self.algo.load(best, env=env)
+        result = evaluate_policy(model, eval_env, cfg.eval_episodes)
+        log.info("%s %s: %s", cfg.algo.name, self.group, json.dumps(result))
+        return model, result, path
+
+
+def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
+    """Run the configured stages; returns the final evaluation per stage."""
+    torch.set_num_threads(int(cfg.threads))
+    algorithm_class(cfg.algo.name)  # fail on an unknown algorithm before any work
+    if cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
+        raise ValueError(f"env.ugv.n_ugvs={cfg.env.ugv.n_ugvs} and env.uav.n_ugvs={cfg.env.uav.n_ugvs} must match: "
+                         "the UAV stage replays the UGV model's trajectories")
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    sinks, wandb_run = _wandb(cfg, out)
+    results: dict[str, Any] = {}
+    ugv_checkpoint: Optional[str] = cfg.ugv_model
+    resume_group = _checkpoint_group(cfg.resume) if cfg.resume else None
+    try:
+        stages = list(cfg.group.stages)
+        if "uav" in stages and "ugv" not in stages and ugv_checkpoint is None:
+            log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")
+            stages = ["ugv", *stages]
+        for group in stages:
+            stage = Stage(cfg, out, group, sinks)
+            resume = cfg.resume if resume_group == group else None
+            if group == "ugv":
+                _, results["ugv"], path = stage.run(resume)
+                ugv_checkpoint = str(path)
+            else:
+                demos = _record_demos(cfg, out, ugv_checkpoint)
+                _, results["uav"], _ = stage.run(resume, ugv_demos=demos)
+        atomic_write_text(out / "results.json", json.dumps(results, indent=2))
+    finally:
+        if wandb_run is not None:
+            wandb_run.finish()
+    return results
+
+
+def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str):
+    ugv_stage = Stage(cfg, out, "ugv", [])
+    env = ugv_stage.make_env(cfg.seed + 20_000)
+    ugv_model = ugv_stage.algo.load(ugv_checkpoint, env=env) if Path(ugv_checkpoint).exists() else None
+    if ugv_model is None:
+        raise ValueError(f"ugv_model={ugv_checkpoint} does not exist")
+    path = out / "ugv_demos.npz"
+    demos = record_ugv_demos(env, ugv_model.deterministic_policy(), cfg.demo_episodes, path)
+    log.info("recorded %d UGV demo episodes to %s", len(demos), path)
+    return demos
+
+
+def _checkpoint_group(path: str) -> str:
+    payload = torch.load(path, map_location="cpu", weights_only=False)
+    return payload["group"]
+
+
+def _wandb(cfg: DictConfig, out: Path):
+    if not cfg.logger.wandb or cfg.logger.mode == "disabled":
+        return [], None
+    import wandb
+
+    from hydra.core.hydra_config import HydraConfig
+
+    group = None
+    try:
+        hydra_cfg = HydraConfig.get()
+        if hydra_cfg.mode.name == "MULTIRUN":
+            group = Path(hydra_cfg.sweep.dir).name
+    except ValueError:
+        pass
+    run = wandb.init(project=cfg.logger.project, mode=cfg.logger.mode, dir=str(out), group=group,
+                     config=OmegaConf.to_container(cfg, resolve=True), reinit=True)
+    return [lambda row, step: run.log(row, step=step)], run

@@ -1,0 +1,312 @@
+"""MAPPO: learning, determinism, save/load, predict, hyperparameter errors, spec checks,
+other groups' policies and PettingZoo envs."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+torch.set_num_threads(1)
+
+from tensordict import TensorDict  # noqa: E402
+from tensordict.nn import TensorDictModule  # noqa: E402
+from torchrl.data import Bounded, Categorical, Composite, Unbounded  # noqa: E402
+from torchrl.envs import EnvBase  # noqa: E402
+from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: E402
+
+from meancrft_rl.algos.callbacks import LambdaCallback  # noqa: E402
+from meancrft_rl.algos.evaluation import evaluate_policy  # noqa: E402
+from meancrft_rl.algos.mappo import MAPPO, MAPPOConfig  # noqa: E402
+from meancrft_rl.envs import UGVEnv  # noqa: E402
+from meancrft_rl.envs.pettingzoo import ugv_parallel_env  # noqa: E402
+
+# Small and fast: 16 envs x 8 steps per batch, 2 minibatches, 2 epochs -> 4 updates per batch.
+TINY = dict(frames_per_batch=128, minibatch_size=64, epochs=2)
+
+
+def tiny_env(seed=0, **kwargs):
+    kw = dict(num_envs=16, n_ugvs=2, n_targets=1, n_obstacles=1, n_terrain=0, max_steps=20, seed=seed)
+    kw.update(kwargs)
+    return UGVEnv(**kw)
+
+
+def parameters(model):
+    return {f"{name}.{k}": v.detach().clone() for name, m in model._modules().items() for k, v in m.state_dict().items()}
+
+
+def assert_same_state(a, b):
+    assert a.keys() == b.keys()
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, msg=k)
+
+
+# ---------------------------------------------------------------------------------- learning
+def test_learns_ugv_navigation_quickly():
+    """20k frames (~2-3 s) take one UGV from standing still (its deterministic action is ~0 at
+    init) to reaching its target in fresh episodes. Seen with seeds 0-5 (model, env and eval env
+    seeds varied together): success 0.00 -> 1.00, return -52..-56 -> +3.6..+4.5."""
+    env = UGVEnv(num_envs=64, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=0)
+    eval_env = UGVEnv(num_envs=128, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=4321)
+    model = MAPPO(env, seed=0, verbose=0, frames_per_batch=2048, minibatch_size=512, epochs=4, lr=1e-3)
+    before = evaluate_policy(model, eval_env, 128)
+    model.learn(20_000)
+    after = evaluate_policy(model, eval_env, 128)
+    assert model.num_timesteps == 20_480 and model.num_updates == 10 * 4 * 4
+    assert after["ugv"]["mean_reward"] > before["ugv"]["mean_reward"] + 30, (before, after)
+    assert after["success_rate"] >= 0.7 and before["success_rate"] <= 0.2, (before, after)
+
+
+# ------------------------------------------------------------------------------- determinism
+def test_same_seed_same_parameters_other_seed_differs():
+    def trained(seed):
+        model = MAPPO(tiny_env(), seed=seed, verbose=0, **TINY)
+        return parameters(model.learn(256)), model
+
+    a, model = trained(0)
+    b, _ = trained(0)
+    c, _ = trained(1)
+    assert model.num_updates == 8
+    assert_same_state(a, b)
+    assert any(not torch.equal(a[k], c[k]) for k in a if "value_norm" not in k)
+    # and the updates did change the networks
+    fresh = parameters(MAPPO(tiny_env(), seed=0, verbose=0, **TINY))
+    assert any(not torch.equal(a[k], fresh[k]) for k in a)
+
+
+# ---------------------------------------------------------------------------- save and load
+def test_save_load_round_trip_and_resume(tmp_path):
+    model = MAPPO(tiny_env(), seed=3, verbose=0, **TINY).learn(256)
+    path = model.save(tmp_path / "mappo.pt")
+
+    loaded = MAPPO.load(path, env=tiny_env())
+    assert loaded.config == model.config and loaded.num_timesteps == model.num_timesteps == 256
+    assert loaded.num_updates == model.num_updates
+    obs = np.random.default_rng(0).uniform(-1, 1, (7, 2, model.spec.observation_dim)).astype(np.float32)
+    np.testing.assert_allclose(loaded.predict(obs), model.predict(obs), atol=1e-6)
+    without_env = MAPPO.load(path)
+    np.testing.assert_allclose(without_env.predict(obs[0]), model.predict(obs[0]), atol=1e-6)
+    with pytest.raises(ValueError, match="without an environment"):
+        without_env.learn(128)
+
+    # optimizer state restored exactly
+    sa, sb = model.optimizer.state_dict(), loaded.optimizer.state_dict()
+    assert sa["param_groups"] == sb["param_groups"]
+    assert sa["state"].keys() == sb["state"].keys()
+    for i in sa["state"]:
+        for k in sa["state"][i]:
+            torch.testing.assert_close(sa["state"][i][k], sb["state"][i][k], rtol=0, atol=0)
+    assert_same_state(parameters(model), parameters(loaded))
+
+    # training resumes identically (same env seed and torch seed for both continuations)
+    for m in (model, loaded):
+        torch.manual_seed(11)
+        m.env.set_seed(11)
+        m.learn(256)
+    assert_same_state(parameters(model), parameters(loaded))
+    assert model.num_timesteps == loaded.num_timesteps == 512
+
+
+def test_load_checks_the_environment_specs(tmp_path):
+    path = MAPPO(tiny_env(), verbose=0, **TINY).save(tmp_path / "m.pt")
+    with pytest.raises(ValueError, match="observation_dim"):
+        MAPPO.load(path, env=tiny_env(n_obstacles=3))
+    with pytest.raises(ValueError, match="n_agents"):
+        MAPPO.load(path, env=tiny_env(n_ugvs=3, n_obstacles=0))
+
+
+# ---------------------------------------------------------------------------------- predict
+def test_predict_shapes_and_errors():
+    env = tiny_env()
+    model = MAPPO(env, verbose=0, **TINY)
+    d = model.spec.observation_dim
+    rng = np.random.default_rng(1)
+    single = model.predict(rng.uniform(-1, 1, (2, d)))
+    assert single.shape == (2, 2) and single.dtype == np.float32
+    batch = model.predict(rng.uniform(-1, 1, (5, 2, d)))
+    assert batch.shape == (5, 2, 2) and np.abs(batch).max() <= 1.0
+    stochastic = model.predict(rng.uniform(-1, 1, (5, 2, d)), deterministic=False)
+    assert stochastic.shape == (5, 2, 2) and np.abs(stochastic).max() <= 1.0
+
+    td = model.predict(env.reset())
+    assert isinstance(td, TensorDict) and td["ugv", "action"].shape == (16, 2, 2)
+    for bad in (np.zeros((2, d + 1)), np.zeros((3, d)), np.zeros(d), np.zeros((1, 1, 2, d))):
+        with pytest.raises(ValueError, match="shape"):
+            model.predict(bad)
+    with pytest.raises(ValueError, match="NaN"):
+        model.predict(np.full((2, d), np.nan))
+
+
+def test_deterministic_policy_ignores_the_exploration_mode():
+    model = MAPPO(tiny_env(), verbose=0, **TINY).learn(128)
+    td = tiny_env().reset()
+    policy = model.deterministic_policy()
+    with set_exploration_type(ExplorationType.RANDOM):
+        a = policy(td.clone())["ugv", "action"]
+        b = policy(td.clone())["ugv", "action"]
+        c = model._exploration_policy()(td.clone())["ugv", "action"]
+        d = model._exploration_policy()(td.clone())["ugv", "action"]
+    torch.testing.assert_close(a, b, rtol=0, atol=0)
+    assert not torch.equal(c, d)
+    loc = policy(td.clone())["ugv", "loc"]
+    torch.testing.assert_close(a, torch.tanh(loc))
+
+
+# ---------------------------------------------------------------------------- hyperparameters
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(lr=-1e-3), "lr"),
+    (dict(lr=0.0), "lr"),
+    (dict(gamma=1.5), "gamma"),
+    (dict(gamma=0.0), "gamma"),
+    (dict(gae_lambda=-0.1), "gae_lambda"),
+    (dict(epochs=0), "epochs"),
+    (dict(epochs=2.5), "epochs"),
+    (dict(frames_per_batch=128, minibatch_size=256), "minibatch_size"),
+    (dict(clip_epsilon=0), "clip_epsilon"),
+    (dict(max_grad_norm=-1), "max_grad_norm"),
+    (dict(entropy_coeff=float("nan")), "entropy_coeff"),
+    (dict(hidden=()), "hidden"),
+    (dict(hidden=(64, 0)), "hidden"),
+    (dict(activation="gelu"), "activation"),
+    (dict(value_norm="batch"), "value_norm"),
+    (dict(critic="mixer"), "critic"),
+    (dict(share_params="yes"), "share_params"),
+    (dict(recurrent=True), "recurrent"),
+    (dict(learning_rate=1e-3), "unknown hyperparameter"),
+])
+def test_bad_hyperparameters(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        MAPPO(tiny_env(num_envs=2), verbose=0, **kwargs)
+
+
+def test_config_defaults_follow_the_paper():
+    c = MAPPOConfig().validate()
+    assert (c.lr, c.gamma, c.gae_lambda, c.clip_epsilon, c.epochs, c.max_grad_norm) == (7e-4, 0.99, 0.95, 0.2, 10, 10.0)
+    assert c.hidden == (64, 64) and c.activation == "tanh" and c.policy_final_gain == 0.01
+    assert c.share_params and c.value_norm == "popart" and c.normalize_advantage and not c.recurrent
+    assert dataclasses.replace(c, hidden=[32]).hidden == (32,)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.lr = 1.0
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(share_params=False, critic="per_agent", value_norm="running", clip_value=True, activation="relu",
+         hidden=(32,), loss_critic_type="smooth_l1"),
+    dict(value_norm="none", normalize_advantage=False),
+])
+def test_other_network_options_train(kwargs, tmp_path):
+    model = MAPPO(tiny_env(), verbose=0, **TINY, **kwargs).learn(128)
+    assert model.num_updates == 4 and np.isfinite(model.last_losses["loss"])
+    loaded = MAPPO.load(model.save(tmp_path / "m.pt"), env=tiny_env())
+    assert_same_state(parameters(model), parameters(loaded))
+
+
+def test_policy_final_layer_gain_and_losses_reported():
+    model = MAPPO(tiny_env(), verbose=0, **TINY)
+    last = model.actor_module.module[0].params["4", "weight"]  # depth 2: Linear, Tanh, Linear, Tanh, Linear
+    assert last.abs().max() < 0.05  # orthogonal with gain 0.01
+    seen = []
+    model.learn(128, callback=LambdaCallback(on_update=lambda m, losses: seen.append(losses)))
+    assert len(seen) == 4
+    for key in ("loss_objective", "loss_critic", "loss_entropy", "entropy", "grad_norm", "kl_approx", "clip_fraction"):
+        assert all(isinstance(s[key], float) and np.isfinite(s[key]) for s in seen), key
+    assert float(model.value_norm.debiasing_term) > 0  # value normalisation statistics are updated
+
+
+# ------------------------------------------------------------------------------ other groups
+class TwoGroupEnv(EnvBase):
+    """Two groups ("ugv": 2 agents, "uav": 1 agent) that move toward the origin; per-group
+    reward but done flags only at the root (the loss must fall back to them)."""
+
+    batch_locked = True
+
+    def __init__(self, num_envs=8, max_steps=10):
+        super().__init__(batch_size=torch.Size([num_envs]))
+        B, self.max_steps = num_envs, max_steps
+        obs, act, rew = {}, {}, {}
+        for g, n in (("ugv", 2), ("uav", 1)):
+            obs[g] = Composite(observation=Unbounded(shape=(B, n, 4)), shape=(B, n))
+            act[g] = Composite(action=Bounded(low=-1.0, high=1.0, shape=(B, n, 2)), shape=(B, n))
+            rew[g] = Composite(reward=Unbounded(shape=(B, n, 1)), shape=(B, n))
+        self.full_observation_spec = Composite(obs, shape=(B,))
+        self.full_action_spec = Composite(act, shape=(B,))
+        self.full_reward_spec = Composite(rew, shape=(B,))
+        self.full_done_spec = Composite(
+            {k: Categorical(2, shape=(B, 1), dtype=torch.bool) for k in ("done", "terminated", "truncated")}, shape=(B,))
+        self._gen = torch.Generator().manual_seed(0)
+        self.pos = {"ugv": torch.zeros(B, 2, 2), "uav": torch.zeros(B, 1, 2)}
+        self.t = torch.zeros(B, dtype=torch.long)
+
+    @property
+    def group_map(self):
+        return {"ugv": ["ugv_0", "ugv_1"], "uav": ["uav_0"]}
+
+    def _obs(self):
+        mean_other = {"ugv": self.pos["uav"].mean(1, keepdim=True), "uav": self.pos["ugv"].mean(1, keepdim=True)}
+        return {g: TensorDict({"observation": torch.cat([p, mean_other[g].expand_as(p)], -1)}, batch_size=p.shape[:2])
+                for g, p in self.pos.items()}
+
+    def _reset(self, tensordict=None, **kwargs):
+        B = self.batch_size[0]
+        rows = torch.ones(B, dtype=torch.bool)
+        if tensordict is not None and "_reset" in tensordict.keys():
+            rows = tensordict["_reset"].reshape(B)
+        for g, p in self.pos.items():
+            p[rows] = torch.rand(p[rows].shape, generator=self._gen) * 4 - 2
+        self.t[rows] = 0
+        false = torch.zeros(B, 1, dtype=torch.bool)
+        return TensorDict({**self._obs(), "done": false, "terminated": false, "truncated": false.clone()}, batch_size=(B,))
+
+    def _step(self, tensordict):
+        B = self.batch_size[0]
+        for g, p in self.pos.items():
+            p += 0.3 * tensordict[g, "action"]
+        self.t += 1
+        truncated = (self.t >= self.max_steps).unsqueeze(-1)
+        out = self._obs()
+        for g, p in self.pos.items():
+            out[g]["reward"] = -p.norm(dim=-1, keepdim=True)
+        false = torch.zeros(B, 1, dtype=torch.bool)
+        return TensorDict({**out, "done": truncated, "terminated": false, "truncated": truncated}, batch_size=(B,))
+
+    def _set_seed(self, seed):
+        self._gen.manual_seed(int(seed or 0))
+
+
+def test_other_policies_act_for_the_other_group():
+    env = TwoGroupEnv()
+    with pytest.raises(ValueError, match="other_policies"):
+        MAPPO(env, group="ugv", verbose=0, **TINY)
+    still = TensorDictModule(lambda obs: torch.zeros(*obs.shape[:-1], 2), in_keys=[("uav", "observation")],
+                             out_keys=[("uav", "action")])
+    batches = []
+    keep = LambdaCallback(on_batch=lambda m, batch: batches.append(batch.clone()))
+    ugv = MAPPO(env, group="ugv", other_policies={"uav": still}, verbose=0, **TINY).learn(256, callback=keep)
+    assert ugv.loss.tensor_keys.done == "done" and ugv.loss.tensor_keys.reward == ("ugv", "reward")
+    assert ugv.num_updates == 8 and np.isfinite(ugv.last_losses["loss"])
+    assert batches[-1]["uav", "action"].shape == (8, 16, 1, 2)
+    assert (batches[-1]["uav", "action"] == 0).all()  # the frozen module's actions
+    assert batches[-1]["ugv", "action"].std() > 0.1  # sampled
+
+    # the trained UGV model then acts, deterministically, while the UAV learns
+    batches.clear()
+    uav = MAPPO(env, group="uav", other_policies={"ugv": ugv}, verbose=0, **TINY).learn(128, callback=keep)
+    b = batches[-1]
+    expected = ugv.predict(b["ugv", "observation"].reshape(-1, 2, 4).numpy()).reshape(b["ugv", "action"].shape)
+    np.testing.assert_allclose(b["ugv", "action"].numpy(), expected, atol=1e-6)
+    assert uav.num_updates == 4
+    result = evaluate_policy(uav, TwoGroupEnv(num_envs=4), 4)
+    assert set(result) >= {"ugv", "uav"}
+
+
+# ---------------------------------------------------------------------------------- pettingzoo
+def test_trains_on_a_pettingzoo_parallel_env(tmp_path):
+    model = MAPPO(ugv_parallel_env(n_ugvs=2, n_targets=1, n_obstacles=1, max_steps=20), verbose=0,
+                  frames_per_batch=64, minibatch_size=32, epochs=2)
+    assert model.group == "ugv" and model.spec.n_agents == 2
+    model.learn(128)
+    assert model.num_timesteps == 128 and model.num_updates == 8
+    assert np.isfinite(model.last_losses["loss"]) and model.last_batch_stats["episodes"] >= 1
+    obs = np.zeros((2, model.spec.observation_dim), np.float32)
+    loaded = MAPPO.load(model.save(tmp_path / "pz.pt"), env=ugv_parallel_env(n_ugvs=2, n_targets=1, n_obstacles=1))
+    np.testing.assert_allclose(loaded.predict(obs), model.predict(obs), atol=1e-6)
