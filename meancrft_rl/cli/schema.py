@@ -4,6 +4,8 @@ dataclasses, so a hyperparameter is declared once."""
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from dataclasses import dataclass, field
 from typing import Any, List, Optional
 
@@ -11,6 +13,22 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from ..algos import MADDPG, MAPPO
+
+
+def _hydra_schema(config_cls: type) -> type:
+    """A mutable copy of a frozen config dataclass (OmegaConf makes frozen ones read-only,
+    which would refuse command-line overrides)."""
+    hints = typing.get_type_hints(config_cls)
+    specs = []
+    for f in dataclasses.fields(config_cls):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        specs.append((f.name, hints[f.name], field(default_factory=lambda d=default: d) if isinstance(default, (list, tuple, dict))
+                      else field(default=default)))
+    return dataclasses.make_dataclass(f"{config_cls.__name__}Schema", specs)
+
+
+MADDPGHyperparameters = _hydra_schema(MADDPG.Config)
+MAPPOHyperparameters = _hydra_schema(MAPPO.Config)
 
 
 @dataclass
@@ -59,14 +77,14 @@ class LoggerSchema:
 class MADDPGSchema:
     name: str = "maddpg"
     total_timesteps: int = 1_000_000
-    hyperparameters: MADDPG.Config = field(default_factory=MADDPG.Config)
+    hyperparameters: Any = field(default_factory=MADDPGHyperparameters)
 
 
 @dataclass
 class MAPPOSchema:
     name: str = "mappo"
     total_timesteps: int = 1_000_000
-    hyperparameters: MAPPO.Config = field(default_factory=MAPPO.Config)
+    hyperparameters: Any = field(default_factory=MAPPOHyperparameters)
 
 
 @dataclass

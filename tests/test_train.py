@@ -1,0 +1,87 @@
+"""train.py end to end on a tiny budget: files of a run, determinism, Ctrl-C and resume."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from meancrft_rl.algos import MAPPO
+from meancrft_rl.cli import schema, train
+
+ROOT = Path(__file__).resolve().parents[1]
+schema.register()
+TINY = ["total_timesteps=1024", "env.ugv.num_envs=32", "env.uav.num_envs=32", "env.eval_num_envs=16", "eval_episodes=16",
+        "demo_episodes=16", "eval_freq=512", "progress_bar=false", "algo=mappo", "algo.hyperparameters.frames_per_batch=512",
+        "algo.hyperparameters.minibatch_size=256", "algo.hyperparameters.epochs=1", "env.ugv.max_steps=30", "env.uav.max_steps=30"]
+
+
+def _cfg(*overrides):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return compose(config_name="config", overrides=[*TINY, *overrides])
+
+
+def test_group_all_writes_every_file_of_a_run(tmp_path):
+    results = train.run(_cfg("group=all"), tmp_path)
+    for name in ("config.yaml", "results.json", "metrics_ugv.csv", "metrics_uav.csv", "ugv_model.pt", "uav_model.pt",
+                 "ugv_demos.npz", "training_curve_ugv.png", "training_curve_uav.png"):
+        assert (tmp_path / name).exists(), name
+    assert set(results) == {"ugv", "uav"} and 0.0 <= results["uav"]["success_rate"] <= 1.0
+    assert json.loads((tmp_path / "results.json").read_text()) == results
+    assert np.load(tmp_path / "ugv_demos.npz")["ugv_positions"].shape == (16, 31, 2, 2)
+
+
+def test_same_seed_same_numbers(tmp_path):
+    a = train.run(_cfg("group=ugv", "seed=3"), tmp_path / "a")
+    b = train.run(_cfg("group=ugv", "seed=3"), tmp_path / "b")
+    assert a == b
+    pa, pb = MAPPO.load(tmp_path / "a" / "ugv_model.pt"), MAPPO.load(tmp_path / "b" / "ugv_model.pt")
+    for (name, x), (_, y) in zip(pa.get_parameters().items(), pb.get_parameters().items()):
+        if name.startswith("module/"):
+            assert all(torch.equal(x[k], y[k]) for k in x), name
+
+
+def test_group_uav_without_ugv_model_trains_one_first(tmp_path, caplog):
+    train.run(_cfg("group=uav"), tmp_path)
+    assert "training a UGV model first" in caplog.text
+    assert (tmp_path / "ugv_model.pt").exists() and (tmp_path / "uav_model.pt").exists()
+
+
+def test_group_uav_with_ugv_model_uses_it(tmp_path):
+    train.run(_cfg("group=ugv"), tmp_path / "stage1")
+    train.run(_cfg("group=uav", f"ugv_model={tmp_path / 'stage1' / 'ugv_model.pt'}"), tmp_path / "stage2")
+    assert not (tmp_path / "stage2" / "ugv_model.pt").exists() and (tmp_path / "stage2" / "uav_model.pt").exists()
+
+
+def test_mismatched_ugv_counts_fail_early(tmp_path):
+    with pytest.raises(ValueError, match="must match"):
+        train.run(_cfg("env.uav.n_ugvs=3"), tmp_path)
+
+
+def test_resume_continues_from_a_checkpoint(tmp_path):
+    train.run(_cfg("group=ugv", "total_timesteps=512"), tmp_path / "first")
+    resumed = tmp_path / "second"
+    train.run(_cfg("group=ugv", "total_timesteps=1536", f"resume={tmp_path / 'first' / 'ugv_model.pt'}"), resumed)
+    assert MAPPO.load(resumed / "ugv_model.pt").num_timesteps == 1536
+
+
+def test_ctrl_c_saves_a_checkpoint(tmp_path):
+    cmd = [sys.executable, "train.py", *TINY, "group=ugv", "total_timesteps=10000000", f"hydra.run.dir={tmp_path}"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.time() + 120
+        while not (tmp_path / "metrics_ugv.csv").exists() and time.time() < deadline:
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert (tmp_path / "ugv_interrupted.pt").exists(), out
+    assert "resume=" in out
+    assert MAPPO.load(tmp_path / "ugv_interrupted.pt").num_timesteps > 0
