@@ -1,0 +1,23 @@
+"""meancrft_rl: UAV-UGV coalitions after the MEANCRFT paper, on TorchRL.
+
+``from meancrft_rl import MADDPG, MAPPO, UGVEnv, UAVEnv, evaluate_policy``. The names are
+loaded on first use, so ``import meancrft_rl.world`` or ``meancrft_rl.zoning`` stays free of
+torch.
+"""
+
+from importlib import import_module
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "MADDPG": "meancrft_rl.algos", "MAPPO": "meancrft_rl.algos", "evaluate_policy": "meancrft_rl.algos",
+    "UGVEnv": "meancrft_rl.envs", "UAVEnv": "meancrft_rl.envs", "ScriptedPolicy": "meancrft_rl.policies",
+    "assign_zones": "meancrft_rl.zoning",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'meancrft_rl' has no attribute {name!r}")

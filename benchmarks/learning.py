@@ -1,0 +1,132 @@
+"""Learning quality: MADDPG and MAPPO against the scripted controller on the two training tasks.
+
+One run trains one algorithm on one task for a wall-clock budget, keeps the best model of
+periodic evaluations, and evaluates it on 500 fresh episodes (seeds never seen in training)::
+
+    python benchmarks/learning.py run --algo mappo --task ugv --seed 0 --minutes 15
+    python benchmarks/learning.py scripted            # the scripted controller on both tasks
+    python benchmarks/learning.py table               # results/*.json -> docs/benchmarks.md + curves PNG
+
+Tasks: ``ugv`` = UGVEnv with 2 UGVs, 2 ground targets, 3 obstacles; ``uav`` = UAVEnv with 4 UAVs,
+2 UGVs replaying demos of the scripted UGV controller, 2 obstacles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.report import machine, update_section  # noqa: E402
+from meancrft_rl.algos import MADDPG, MAPPO, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy  # noqa: E402
+from meancrft_rl.envs import UAVEnv, UGVEnv, record_ugv_demos  # noqa: E402
+from meancrft_rl.evaluation import collect_episodes, summarise  # noqa: E402
+from meancrft_rl.io import atomic_write_text  # noqa: E402
+from meancrft_rl.plots import training_curves  # noqa: E402
+from meancrft_rl.policies import ScriptedPolicy  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+EVAL_EPISODES = 500
+
+# Hyperparameters of the benchmark runs (TORCHRL_NOTES.md: what made zone navigation learnable).
+HYPERPARAMETERS = {
+    "mappo": dict(lr=1e-3, entropy_coeff=0.01, epochs=4, frames_per_batch=256 * 32, minibatch_size=2048),
+    "maddpg": dict(frames_per_batch=1024, gradient_steps=8, batch_size=1024, warmup_frames=10_000),
+}
+ALGORITHMS = {"mappo": MAPPO, "maddpg": MADDPG}
+
+
+def make_env(task: str, num_envs: int, seed: int):
+    if task == "ugv":
+        return UGVEnv(num_envs=num_envs, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=seed)
+    demo_env = UGVEnv(num_envs=256, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=seed + 777)
+    demos = record_ugv_demos(demo_env, ScriptedPolicy(demo_env, "ugv"), episodes=256)
+    return UAVEnv(num_envs=num_envs, n_ugvs=2, n_uavs=4, n_targets=4, n_obstacles=2, n_terrain=0, ugv_demos=demos,
+                  seed=seed)
+
+
+def run(algo: str, task: str, seed: int, minutes: float) -> dict:
+    torch.set_num_threads(1)
+    env = make_env(task, 256, seed)
+    eval_env = make_env(task, 100, seed + 1000)
+    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **HYPERPARAMETERS[algo])
+    out = RESULTS / f"{algo}_{task}_seed{seed}"
+    metrics = MetricsLogger(out / "metrics.csv")
+    evaluation = EvalCallback(eval_env, n_eval_episodes=100, eval_freq=100_000, best_model_save_path=out, verbose=1)
+    start = time.perf_counter()
+    budget = LambdaCallback(on_batch=lambda m, batch: time.perf_counter() - start < minutes * 60)
+    model.learn(10**9, callback=[metrics, evaluation, budget])
+    wall = time.perf_counter() - start
+    frames = model.num_timesteps
+    best = out / "best_model.pt"
+    if best.exists():
+        model = ALGORITHMS[algo].load(best, env=env)
+    final = evaluate_policy(model, make_env(task, EVAL_EPISODES, seed + 2000), EVAL_EPISODES)
+    result = {"algo": algo, "task": task, "seed": seed, "frames": frames, "wall_s": round(wall, 1),
+              "frames_per_s": round(frames / wall), "success_rate": final["success_rate"],
+              "collisions_per_1k": final["collisions_per_1k"], "best_model_frames": model.num_timesteps,
+              "curve": [(r["frames"], r.get("episode_return")) for r in metrics.rows if "episode_return" in r]}
+    atomic_write_text(RESULTS / f"{algo}_{task}_seed{seed}.json", json.dumps(result))
+    print(json.dumps({k: v for k, v in result.items() if k != "curve"}))
+    return result
+
+
+def scripted() -> None:
+    for task in ("ugv", "uav"):
+        env = make_env(task, EVAL_EPISODES, 2000)
+        s = summarise(collect_episodes(env, ScriptedPolicy(env, task), EVAL_EPISODES))
+        result = {"algo": "scripted", "task": task, "seed": 0, "frames": 0, "wall_s": 0, "frames_per_s": 0,
+                  "success_rate": s["success_rate"], "collisions_per_1k": s["collisions_per_1k"], "curve": []}
+        atomic_write_text(RESULTS / f"scripted_{task}.json", json.dumps(result))
+        print(json.dumps(result))
+
+
+def table() -> None:
+    results = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
+    rows = ["| task | method | seed | frames | wall (s) | frames/s | success (500 fresh episodes) | collisions / 1K episodes |",
+            "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in sorted(results, key=lambda r: (r["task"], r["algo"], r["seed"])):
+        rows.append(f"| {r['task']} | {r['algo']} | {r['seed']} | {r['frames']:,} | {r['wall_s']} | {r['frames_per_s']:,} | "
+                    f"{r['success_rate']:.3f} | {r['collisions_per_1k']:.0f} |")
+    curves = {f"{r['algo']} {r['task']} seed {r['seed']}": [{"frames": f, "episode_return": y} for f, y in r["curve"]]
+              for r in results if r["curve"]}
+    for task in ("ugv", "uav"):
+        training_curves(Path(__file__).resolve().parents[1] / "docs" / "figures" / f"training_curves_{task}.png",
+                        {k: v for k, v in curves.items() if f" {task} " in k}, title=f"{task.upper()} training (mean episode return)")
+    body = ("## Learning (MADDPG, MAPPO, scripted controller)\n\n"
+            "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M` per row, "
+            "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
+            f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
+            f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters: `{HYPERPARAMETERS}`.\n\n"
+            + "\n".join(rows) + "\n\nCurves: `docs/figures/training_curves_ugv.png`, `docs/figures/training_curves_uav.png`.\n")
+    update_section("learning", body)
+    print("\n".join(rows))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--algo", choices=sorted(ALGORITHMS), required=True)
+    r.add_argument("--task", choices=("ugv", "uav"), required=True)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--minutes", type=float, default=15.0)
+    sub.add_parser("scripted")
+    sub.add_parser("table")
+    args = parser.parse_args()
+    if args.command == "run":
+        run(args.algo, args.task, args.seed, args.minutes)
+    elif args.command == "scripted":
+        scripted()
+    else:
+        table()
+
+
+if __name__ == "__main__":
+    main()
