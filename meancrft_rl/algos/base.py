@@ -152,6 +152,9 @@ class MultiAgentAlgorithm:
         self.num_timesteps = 0
         self.num_updates = 0
         self._build()
+        # This model's own torch random stream (exploration, sampling, minibatches): results do
+        # not depend on what else drew from torch's global generator, and a checkpoint resumes it.
+        self._rng_state = torch.get_rng_state()
 
     # ------------------------------------------------------------------ subclass hooks
     def _build(self) -> None:
@@ -207,6 +210,19 @@ class MultiAgentAlgorithm:
             raise ValueError("this model was loaded without an environment: pass env= to load() to train it")
         if not isinstance(total_timesteps, int) or total_timesteps < 1:
             raise ValueError(f"total_timesteps must be a positive integer, got {total_timesteps!r}")
+        frames_per_batch = self.frames_per_batch
+        num_envs = self.env.batch_size.numel()
+        if frames_per_batch % num_envs:
+            raise ValueError(f"frames_per_batch={frames_per_batch} must be a multiple of the environment's "
+                             f"num_envs={num_envs} (every batch holds whole steps of all envs)")
+        with torch.random.fork_rng(devices=[]):
+            torch.set_rng_state(self._rng_state)
+            try:
+                return self._learn(total_timesteps, callback, progress_bar)
+            finally:
+                self._rng_state = torch.get_rng_state()
+
+    def _learn(self, total_timesteps: int, callback, progress_bar: bool) -> "MultiAgentAlgorithm":
         frames_per_batch = self.frames_per_batch
         total = math.ceil(total_timesteps / frames_per_batch) * frames_per_batch
         callbacks = [as_callback(callback)] if callback is not None else []
@@ -303,6 +319,7 @@ class MultiAgentAlgorithm:
             "num_timesteps": self.num_timesteps,
             "num_updates": self.num_updates,
             "parameters": self.get_parameters(),
+            "torch_rng_state": self._rng_state.clone(),
             "extra": self._extra_state(),
         }
         path = Path(path)
@@ -320,10 +337,12 @@ class MultiAgentAlgorithm:
     def load(cls, path: PathType, env=None, *, other_policies: Optional[Mapping[str, Any]] = None,
              device: Union[str, torch.device] = "cpu", verbose: int = 1) -> "MultiAgentAlgorithm":
         """Restore a model saved with :meth:`save`; with ``env``, check that its specs match."""
+        if not Path(path).is_file():
+            raise ValueError(f"no checkpoint at {path}")
         try:
             payload = torch.load(path, map_location=device, weights_only=False)
-        except (OSError, RuntimeError, EOFError) as error:
-            raise ValueError(f"cannot read a checkpoint from {path}: {error}") from error
+        except Exception as error:  # a truncated or foreign file: pickle, zip and torch errors alike
+            raise ValueError(f"cannot read a checkpoint from {path}: {type(error).__name__}: {error}") from error
         if not isinstance(payload, dict) or "algorithm" not in payload:
             raise ValueError(f"{path} is not a meancrft_rl checkpoint")
         if payload["algorithm"] != cls.__name__:
@@ -339,5 +358,6 @@ class MultiAgentAlgorithm:
                     verbose=verbose, _spec=spec, **payload["config"])
         model.set_parameters(payload["parameters"])
         model.num_timesteps, model.num_updates = payload["num_timesteps"], payload["num_updates"]
+        model._rng_state = payload["torch_rng_state"].cpu()
         model._load_extra_state(payload["extra"])
         return model

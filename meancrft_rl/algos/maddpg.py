@@ -25,9 +25,10 @@ Wiring (TorchRL 0.14)
   ``InitTracker`` so the process restarts with each episode). The noise scale is annealed
   linearly from ``sigma_init`` to ``sigma_end`` over ``annealing_frames`` collected frames; for
   OU, ``sigma`` is the stationary standard deviation of the (unit-normalised) process.
-- Warm-up: until ``warmup_frames`` frames are collected, no gradient updates; the actions are
-  uniform in the action bounds (``warmup_actions="random"``) or the noisy policy's
-  (``"policy"``). The switch happens at batch boundaries.
+- Warm-up: batches collected while fewer than ``warmup_frames`` frames were collected before
+  them use actions uniform in the action bounds (``warmup_actions="random"``) or the noisy
+  policy's (``"policy"``); gradient updates start after the batch that brings the count to
+  ``warmup_frames`` (and once the buffer holds ``batch_size`` transitions).
 - Replay: ``TensorDictReplayBuffer`` over ``LazyTensorStorage`` (``storage="memory"``) or
   ``LazyMemmapStorage`` (``"memmap"``, files in ``memmap_dir`` or a temporary folder) with a
   ``RandomSampler``. Only what the loss reads is stored: the group's observation and action and
@@ -290,7 +291,6 @@ class MADDPG(MultiAgentAlgorithm):
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=c.actor_lr)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=c.critic_lr)
         self.replay_buffer = self._make_replay_buffer()
-        self._rng_state = torch.get_rng_state()  # this model's own torch random stream (see learn)
 
     def _ou_env(self, env):
         """The env with an ``is_init`` flag (restarts the OU process per episode) and the OU state
@@ -316,26 +316,13 @@ class MADDPG(MultiAgentAlgorithm):
             storage = LazyMemmapStorage(c.buffer_size, scratch_dir=scratch, device=self.device)
         return TensorDictReplayBuffer(storage=storage, sampler=RandomSampler(), batch_size=c.batch_size)
 
-    # ------------------------------------------------------------------------ learn
-    def learn(self, total_timesteps: int, callback=None, progress_bar: bool = False) -> "MADDPG":
-        """As :meth:`MultiAgentAlgorithm.learn`; the torch random numbers it draws (exploration
-        noise, warm-up actions, replay sampling) come from this model's own stream, seeded at
-        construction, kept across calls and in checkpoints, so results do not depend on what
-        else used torch's global generator in between, and a loaded model resumes exactly.
-        The global generator is left as it was (CPU generator only: on CUDA, draws made on the
-        GPU come from the global CUDA generator)."""
-        with torch.random.fork_rng(devices=[]):
-            torch.set_rng_state(self._rng_state)
-            try:
-                return super().learn(total_timesteps, callback=callback, progress_bar=progress_bar)
-            finally:
-                self._rng_state = torch.get_rng_state()
-
     # ------------------------------------------------------------------- policies
     def deterministic_policy(self) -> TensorDictModuleBase:
         return self.actor
 
     def _exploration_policy(self) -> TensorDictModuleBase:
+        """Actor + noise (+ uniform random actions during the warm-up, also for
+        ``predict(deterministic=False)``)."""
         return TensorDictSequential(self.actor, self.noise, self._warmup)
 
     # ----------------------------------------------------------------------- noise
@@ -405,13 +392,11 @@ class MADDPG(MultiAgentAlgorithm):
         return {"actor": self.actor_optimizer, "critic": self.critic_optimizer}
 
     def _extra_state(self) -> dict[str, Any]:
-        return {"noise_frames": self.noise_frames, "sigma": self.sigma, "torch_rng_state": self._rng_state.clone()}
+        return {"noise_frames": self.noise_frames, "sigma": self.sigma}
 
     def _load_extra_state(self, state: dict[str, Any]) -> None:
         self.noise_frames = int(state.get("noise_frames", 0))
         self._set_noise_scale()
-        if "torch_rng_state" in state:
-            self._rng_state = state["torch_rng_state"].cpu()
 
     # --------------------------------------------------------------- replay buffer
     def transition_nbytes(self) -> int:
