@@ -62,7 +62,10 @@ class PhysicsConfig:
     ugv_capacity: int = 4
     """How many UAVs one UGV can carry."""
     sensing_range: float = 20.0
-    """Relative distances in observations are divided by this and clipped to 1."""
+    """Distances to targets and landing UGVs in observations are divided by this and clipped to 1."""
+    clearance_range: float = 5.0
+    """Clearances to obstacles, rough terrain and other vehicles are divided by this and clipped to 1:
+    a finer scale where a metre decides between a near miss and a collision."""
 
     @property
     def launch_pad_radius(self) -> float:

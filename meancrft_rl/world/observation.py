@@ -87,9 +87,9 @@ def vehicle_layout(n_targets: int, n_obstacles: int, n_terrain: int, n_others: i
     layout.add("self_velocity", 1, ("vx", "vy"), "own velocity of the last step / max speed, clipped to the unit disk (pushes add to it)")
     layout.add("assigned_target", 1, ASSIGNED_FIELDS, "the target assigned to this agent (zeros and has_target=0 when none)")
     layout.add("targets", n_targets, TARGET_FIELDS, "all targets of this agent's kind, unreached first, then nearest first")
-    layout.add("obstacles", n_obstacles, ENTITY_FIELDS, "obstacles nearest first; gap = clearance to contact")
-    layout.add("terrain", n_terrain, ENTITY_FIELDS, "rough terrain patches nearest first (UAVs fly over them)")
-    layout.add("others", n_others, ENTITY_FIELDS, "other vehicles of the same kind nearest first (flying ones, for UAVs)")
+    layout.add("obstacles", n_obstacles, ENTITY_FIELDS, "obstacles nearest first; gap = clearance to contact / clearance range")
+    layout.add("terrain", n_terrain, ENTITY_FIELDS, "rough terrain patches nearest first (UAVs fly over them); gap / clearance range")
+    layout.add("others", n_others, ENTITY_FIELDS, "other vehicles of the same kind nearest first (flying ones, for UAVs); gap / clearance range")
     if aerial:
         layout.add("nearest_ugv", 1, ENTITY_FIELDS, "nearest UGV with room to land on")
         layout.add("status", 1, ("returning", "battery", "flying"),

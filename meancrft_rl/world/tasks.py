@@ -127,7 +127,7 @@ class Task:
     def _observe_vehicle(self, kind: str, target_kind: str, vel, anchor, max_speed, radius, target_valid, target_reached,
                          target_index, active, extra: tuple = ()) -> np.ndarray:
         s, p, rel = self.state, self.physics, self.world.relations
-        sensing = p.sensing_range
+        sensing, clearance = p.sensing_range, p.clearance_range
         touch_target = radius + p.target_radius
         to_targets = rel(kind, target_kind)
         blocks = [
@@ -135,9 +135,9 @@ class Task:
             obs.scaled_vector_block(vel, max_speed),
             obs.assigned_block(*to_targets, target_index, touch_target, sensing),
             obs.target_block(*to_targets, target_valid, target_reached, touch_target, sensing),
-            obs.entity_block(*rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius, sensing),
-            obs.entity_block(*rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius, sensing),
-            obs.others_block(*rel(kind, kind), active, 2 * radius, sensing),
+            obs.entity_block(*rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius, clearance),
+            obs.entity_block(*rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius, clearance),
+            obs.others_block(*rel(kind, kind), active, 2 * radius, clearance),
             *extra,
         ]
         return obs.concat(blocks)
