@@ -14,6 +14,7 @@ Tasks: ``ugv`` = UGVEnv with 2 UGVs, 2 ground targets, 3 obstacles; ``uav`` = UA
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -34,12 +35,23 @@ from meancrft_rl.policies import ScriptedPolicy  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 EVAL_EPISODES = 500
 
-# Hyperparameters of the benchmark runs (TORCHRL_NOTES.md: what made zone navigation learnable).
-HYPERPARAMETERS = {
-    "mappo": dict(lr=1e-3, entropy_coeff=0.01, epochs=4, frames_per_batch=256 * 32, minibatch_size=2048),
-    "maddpg": dict(frames_per_batch=1024, gradient_steps=8, batch_size=1024, warmup_frames=10_000),
-}
 ALGORITHMS = {"mappo": MAPPO, "maddpg": MADDPG}
+
+
+def preset_hyperparameters(algo: str) -> dict:
+    """The hyperparameters of ``train.py``'s ``algo=<algo>`` preset (conf/algo/<algo>.yaml)."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from meancrft_rl.cli import schema
+
+    schema.register()
+    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"algo={algo}"])
+    defaults = dataclasses.asdict(ALGORITHMS[algo].Config())
+    chosen = {k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(cfg.algo.hyperparameters).items()}
+    return {k: v for k, v in chosen.items() if v != defaults[k]}
+
 
 
 def make_env(task: str, num_envs: int, seed: int):
@@ -55,7 +67,7 @@ def run(algo: str, task: str, seed: int, minutes: float) -> dict:
     torch.set_num_threads(1)
     env = make_env(task, 256, seed)
     eval_env = make_env(task, 100, seed + 1000)
-    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **HYPERPARAMETERS[algo])
+    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **preset_hyperparameters(algo))
     out = RESULTS / f"{algo}_{task}_seed{seed}"
     metrics = MetricsLogger(out / "metrics.csv")
     evaluation = EvalCallback(eval_env, n_eval_episodes=100, eval_freq=100_000, best_model_save_path=out, verbose=1)
@@ -103,7 +115,9 @@ def table() -> None:
             "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M` per row, "
             "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
             f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
-            f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters: `{HYPERPARAMETERS}`.\n\n"
+            f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters: the `train.py` presets "
+            f"(changes from the paper's values: MADDPG `{preset_hyperparameters('maddpg')}`, MAPPO "
+            f"`{preset_hyperparameters('mappo')}`).\n\n"
             + "\n".join(rows) + "\n\nCurves: `docs/figures/training_curves_ugv.png`, `docs/figures/training_curves_uav.png`.\n")
     update_section("learning", body)
     print("\n".join(rows))

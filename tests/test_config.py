@@ -18,23 +18,23 @@ def _compose(*overrides):
         return compose(config_name="config", overrides=list(overrides))
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "mappo"])
+@pytest.mark.parametrize("algo", ["maddpg", "mappo", "maddpg_paper", "mappo_paper"])
 @pytest.mark.parametrize("group", ["ugv", "uav", "all"])
 @pytest.mark.parametrize("env", ["fast", "paper"])
 @pytest.mark.parametrize("logger", ["csv", "wandb"])
 def test_every_group_composes(algo, group, env, logger):
     cfg = _compose(f"algo={algo}", f"group={group}", f"env={env}", f"logger={logger}")
-    assert cfg.algo.name == algo
+    assert cfg.algo.name == algo.split("_")[0]
     assert list(cfg.group.stages) == {"ugv": ["ugv"], "uav": ["uav"], "all": ["ugv", "uav"]}[group]
     assert cfg.env.ugv.n_ugvs == cfg.env.uav.n_ugvs
     assert cfg.algo.hyperparameters.gamma == 0.99
 
 
-def test_defaults_are_the_papers_hyperparameters():
-    maddpg = _compose("algo=maddpg").algo.hyperparameters
+def test_paper_presets_are_the_papers_hyperparameters():
+    maddpg = _compose("algo=maddpg_paper").algo.hyperparameters
     assert (maddpg.actor_lr, maddpg.critic_lr, maddpg.tau, maddpg.batch_size, maddpg.buffer_size) == (0.01, 0.01, 0.01, 1024, 1_000_000)
-    mappo = _compose("algo=mappo").algo.hyperparameters
-    assert mappo.gae_lambda == 0.95 and mappo.max_grad_norm == 10
+    mappo = _compose("algo=mappo_paper").algo.hyperparameters
+    assert (mappo.lr, mappo.epochs, mappo.gae_lambda, mappo.max_grad_norm) == (7e-4, 10, 0.95, 10)
 
 
 def test_misspelt_key_fails_naming_it():

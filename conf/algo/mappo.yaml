@@ -1,7 +1,11 @@
-# MAPPO (paper Algorithm 4). Every hyperparameter is a field of meancrft_rl.algos.MAPPOConfig, whose
-# defaults are the paper's (docs/algorithms.md); override any, e.g. algo.hyperparameters.epochs=4.
+# MAPPO (paper Algorithm 4) with the settings that learn the training tasks on 2 cores
+# (docs/benchmarks.md); algo=mappo_paper keeps the paper's values. Every hyperparameter is a field of
+# meancrft_rl.algos.MAPPOConfig (docs/algorithms.md); override any, e.g. algo.hyperparameters.epochs=10.
 defaults:
   - mappo_schema
   - _self_
 
-total_timesteps: 2000000   # env frames per stage (a top-level total_timesteps= overrides it)
+total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it)
+hyperparameters:
+  lr: 0.001                # the paper's 7e-4 learned slower in the prototype
+  epochs: 4                # the paper's 10 costs 2.5x the time per frame for no gain here

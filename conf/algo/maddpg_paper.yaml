@@ -1,0 +1,7 @@
+# MADDPG with exactly the paper's hyperparameters (the MADDPGConfig defaults): lr 0.01, gamma 0.99,
+# tau 0.01, batch 1024, buffer 10^6, hidden 64-64.
+defaults:
+  - maddpg_schema
+  - _self_
+
+total_timesteps: 1000000
