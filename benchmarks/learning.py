@@ -66,11 +66,11 @@ def make_env(task: str, num_envs: int, seed: int):
 def run(algo: str, task: str, seed: int, minutes: float) -> dict:
     torch.set_num_threads(1)
     env = make_env(task, 256, seed)
-    eval_env = make_env(task, 100, seed + 1000)
+    eval_env = make_env(task, 300, seed + 1000)
     model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **preset_hyperparameters(algo))
     out = RESULTS / f"{algo}_{task}_seed{seed}"
     metrics = MetricsLogger(out / "metrics.csv")
-    evaluation = EvalCallback(eval_env, n_eval_episodes=100, eval_freq=100_000, best_model_save_path=out, verbose=1)
+    evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out, verbose=1)
     start = time.perf_counter()
     budget = LambdaCallback(on_batch=lambda m, batch: time.perf_counter() - start < minutes * 60)
     model.learn(10**9, callback=[metrics, evaluation, budget])
