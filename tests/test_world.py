@@ -213,3 +213,23 @@ def test_assignment_is_the_minimum_total_distance_and_follows_reached_targets():
     assert world.state.ground_reached[0].tolist() == [True, False, False]
     # Reassigned over the free targets 1 and 2: 8 + 36.2 m beats 42.4 + 14.2 m.
     assert world.state.ugv_target[0].tolist() == [1, 2]
+
+
+def test_uavs_landing_together_do_not_collide_but_flying_ones_do():
+    s = scene(n_ugvs=1, n_uavs=3, ugv_pos=[[0, 0]])
+    s.uav_status[0] = FLYING
+    s.uav_carrier[0] = -1
+    s.uav_pos[0] = [[2.5, 0.5], [2.5, -1.0], [20.0, 0.0]]
+    s.uav_returning[0] = True
+    world = world_from(s)
+    world.step(None, np.array([[[-1.0, 0.0], [-1.0, 0.0], [0.0, 0.0]]]))
+    # Both end 1.5 m apart (< 2 m) within landing distance: they land on their pads, no event.
+    assert world.state.uav_status[0].tolist() == [CARRIED, CARRIED, FLYING]
+    assert world.state.collisions[0].tolist() == [0, 0, 0, 0, 0]
+    s = scene(n_ugvs=1, n_uavs=2, ugv_pos=[[0, 0]])
+    s.uav_status[0] = FLYING
+    s.uav_carrier[0] = -1
+    s.uav_pos[0] = [[20.0, 0.5], [20.0, -1.0]]
+    world = world_from(s)
+    world.step(None, np.zeros((1, 2, 2)))
+    assert world.state.collisions[0].tolist() == [0, 0, 0, 1, 0], "two flying UAVs 1.5 m apart collide"

@@ -256,8 +256,10 @@ class World:
         approaching = flying & s.uav_returning & (landing_dist <= p.approach_distance)
         s.ugv_paused = (approaching[..., None] & (landing_index[..., None] == np.arange(G))).any(axis=1)
 
-        # A UAV leaving its pad climbs during its take-off step: no contact counts for it (altitude is not modelled).
-        contact_aa &= ~(launch[:, :, None] | launch[:, None, :])
+        # Altitude is not modelled: a UAV climbing off its pad (take-off step) or descending onto
+        # one (landing step) touches no other UAV; a take-off does not count obstacle contacts either.
+        climbing = launch | landed
+        contact_aa &= ~(climbing[:, :, None] | climbing[:, None, :])
         contact_ao &= ~launch[:, :, None]
 
         # Collision events: entries into contact; each vehicle pair once.

@@ -1,0 +1,77 @@
+"""Training throughput on the 3-UGV ``UGVEnv`` (256 envs): env frames per second including
+updates, and where the time goes (collection vs gradient updates).
+
+Usage: ``python benchmarks/training_throughput.py`` (writes its section of docs/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.learning import preset_hyperparameters  # noqa: E402
+from benchmarks.report import machine, update_section  # noqa: E402
+from meancrft_rl.algos import MADDPG, MAPPO, BaseCallback  # noqa: E402
+from meancrft_rl.envs import UGVEnv  # noqa: E402
+
+CASES = {
+    "MAPPO (algo=mappo preset: 4 epochs)": (MAPPO, preset_hyperparameters("mappo"), 300_000),
+    "MAPPO (paper: 10 epochs)": (MAPPO, {}, 200_000),
+    "MADDPG (1 update of batch 1024 per 100 frames)": (
+        MADDPG, dict(preset_hyperparameters("maddpg"), frames_per_batch=2560, gradient_steps=25, warmup_frames=0), 100_000),
+    "MADDPG (algo=maddpg preset: 8 updates per 1024 frames)": (MADDPG, dict(preset_hyperparameters("maddpg"), warmup_frames=0), 100_000),
+}
+
+
+class Timer(BaseCallback):
+    """Splits wall time into collection (before ``on_batch``) and updates (until ``on_iteration_end``)."""
+
+    def _on_training_start(self, total_timesteps):
+        self.collect = self.train = 0.0
+        self.updates = 0
+        self._mark = time.perf_counter()
+
+    def _on_batch(self, batch):
+        now = time.perf_counter()
+        self.collect += now - self._mark
+        self._mark = now
+
+    def _on_update(self, losses):
+        self.updates += 1
+
+    def _on_iteration_end(self):
+        now = time.perf_counter()
+        self.train += now - self._mark
+        self._mark = now
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    rows = ["| algorithm | env frames | frames/s (with updates) | collection % | updates % | ms per update |",
+            "|---|---:|---:|---:|---:|---:|"]
+    for name, (algo, hyper, frames) in CASES.items():
+        model = algo(UGVEnv(num_envs=256, n_ugvs=3, n_targets=3, n_obstacles=3, seed=0), "ugv", seed=0, verbose=0, **hyper)
+        model.learn(model.frames_per_batch)  # warm-up: first allocations, buffer
+        timer = Timer()
+        start = time.perf_counter()
+        model.learn(frames, callback=timer)
+        wall = time.perf_counter() - start
+        total = timer.collect + timer.train
+        rows.append(f"| {name} | {frames:,} | {frames / wall:,.0f} | {100 * timer.collect / total:.0f} | "
+                    f"{100 * timer.train / total:.0f} | {1e3 * timer.train / max(timer.updates, 1):.1f} |")
+        print(rows[-1], flush=True)
+    table = "\n".join(rows)
+    update_section("training_throughput", (
+        "## Training throughput (UGVEnv, 3 UGVs, 3 targets, 3 obstacles, 256 envs)\n\n"
+        f"Command: `python benchmarks/training_throughput.py`. Machine: {machine()}. Collection is TorchRL's "
+        "`Collector` stepping the env with the exploration policy; updates include sampling, loss, backward and "
+        "optimizer steps (and GAE for MAPPO).\n\n" + table + "\n"))
+
+
+if __name__ == "__main__":
+    main()
