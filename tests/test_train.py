@@ -17,14 +17,17 @@ from meancrft_rl.cli import schema, train
 
 ROOT = Path(__file__).resolve().parents[1]
 schema.register()
-TINY = ["total_timesteps=1024", "env.ugv.num_envs=32", "env.uav.num_envs=32", "env.eval_num_envs=16", "eval_episodes=16",
-        "demo_episodes=16", "eval_freq=512", "progress_bar=false", "algo=mappo", "algo.hyperparameters.frames_per_batch=512",
-        "algo.hyperparameters.minibatch_size=256", "algo.hyperparameters.epochs=1", "env.ugv.max_steps=30", "env.uav.max_steps=30"]
+SMALL_RUN = ["total_timesteps=1024", "env.ugv.num_envs=32", "env.uav.num_envs=32", "env.eval_num_envs=16",
+             "eval_episodes=16", "demo_episodes=16", "eval_freq=512", "progress_bar=false", "env.ugv.max_steps=30",
+             "env.uav.max_steps=30"]
+SMALL_MAPPO = ["algo=mappo", "algo.hyperparameters.frames_per_batch=512", "algo.hyperparameters.minibatch_size=256",
+               "algo.hyperparameters.epochs=1"]
+TINY = SMALL_RUN + SMALL_MAPPO
 
 
-def _cfg(*overrides):
+def _cfg(*overrides, base=TINY):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        return compose(config_name="config", overrides=[*TINY, *overrides])
+        return compose(config_name="config", overrides=[*base, *overrides])
 
 
 def test_group_all_writes_every_file_of_a_run(tmp_path):
@@ -85,3 +88,17 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     assert (tmp_path / "ugv_interrupted.pt").exists(), out
     assert "resume=" in out
     assert MAPPO.load(tmp_path / "ugv_interrupted.pt").num_timesteps > 0
+
+
+def test_ugv_model_of_another_algorithm_is_loaded_with_its_own_class(tmp_path):
+    train.run(_cfg("group=ugv"), tmp_path / "mappo")  # TINY trains MAPPO
+    train.run(_cfg("group=uav", "algo=maddpg", "algo.hyperparameters.frames_per_batch=512",
+                   "algo.hyperparameters.warmup_frames=0", "algo.hyperparameters.batch_size=256",
+                   "algo.hyperparameters.gradient_steps=2", f"ugv_model={tmp_path / 'mappo' / 'ugv_model.pt'}",
+                   base=SMALL_RUN), tmp_path / "maddpg")
+    assert (tmp_path / "maddpg" / "uav_model.pt").exists()
+
+
+def test_missing_ugv_model_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        train.run(_cfg("group=uav", f"ugv_model={tmp_path / 'nope.pt'}"), tmp_path)

@@ -127,6 +127,11 @@ class MultiAgentAlgorithm:
     """
 
     Config: type = None  # set by subclasses: a dataclass with a validate() method
+    registry: dict[str, type] = {}
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        MultiAgentAlgorithm.registry[cls.__name__] = cls
 
     def __init__(self, env, group: str = "ugv", *, other_policies: Optional[Mapping[str, Any]] = None,
                  seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
@@ -361,3 +366,16 @@ class MultiAgentAlgorithm:
         model._rng_state = payload["torch_rng_state"].cpu()
         model._load_extra_state(payload["extra"])
         return model
+
+
+def load_model(path: PathType, env=None, **kwargs) -> MultiAgentAlgorithm:
+    """Load a checkpoint with the algorithm class that saved it (``MADDPG``, ``MAPPO``, ...)."""
+    if not Path(path).is_file():
+        raise ValueError(f"no checkpoint at {path}")
+    try:
+        name = torch.load(path, map_location="cpu", weights_only=False)["algorithm"]
+    except Exception as error:
+        raise ValueError(f"{path} is not a meancrft_rl checkpoint: {type(error).__name__}: {error}") from error
+    if name not in MultiAgentAlgorithm.registry:
+        raise ValueError(f"{path} holds an unknown algorithm {name!r}; known: {sorted(MultiAgentAlgorithm.registry)}")
+    return MultiAgentAlgorithm.registry[name].load(path, env=env, **kwargs)

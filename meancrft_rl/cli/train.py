@@ -17,7 +17,7 @@ from typing import Any, Optional
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from ..algos import MADDPG, MAPPO, CheckpointCallback, EvalCallback, MetricsLogger, evaluate_policy
+from ..algos import MADDPG, MAPPO, CheckpointCallback, EvalCallback, MetricsLogger, evaluate_policy, load_model
 from ..envs import UAVEnv, UGVEnv, record_ugv_demos
 from ..io import atomic_write_text
 from ..plots import training_curves
@@ -124,11 +124,12 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
 
 def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str):
-    ugv_stage = Stage(cfg, out, "ugv", [])
-    env = ugv_stage.make_env(cfg.seed + 20_000)
-    ugv_model = ugv_stage.algo.load(ugv_checkpoint, env=env) if Path(ugv_checkpoint).exists() else None
-    if ugv_model is None:
+    if not Path(ugv_checkpoint).is_file():
         raise ValueError(f"ugv_model={ugv_checkpoint} does not exist")
+    env = Stage(cfg, out, "ugv", []).make_env(cfg.seed + 20_000)
+    ugv_model = load_model(ugv_checkpoint, env=env)  # whichever algorithm trained it
+    if ugv_model.group != "ugv":
+        raise ValueError(f"ugv_model={ugv_checkpoint} is a model of group {ugv_model.group!r}, not 'ugv'")
     path = out / "ugv_demos.npz"
     demos = record_ugv_demos(env, ugv_model.deterministic_policy(), cfg.demo_episodes, path)
     log.info("recorded %d UGV demo episodes to %s", len(demos), path)
@@ -136,8 +137,7 @@ def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str):
 
 
 def _checkpoint_group(path: str) -> str:
-    payload = torch.load(path, map_location="cpu", weights_only=False)
-    return payload["group"]
+    return load_model(path).group
 
 
 def _wandb(cfg: DictConfig, out: Path):
