@@ -102,3 +102,11 @@ def test_ugv_model_of_another_algorithm_is_loaded_with_its_own_class(tmp_path):
 def test_missing_ugv_model_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         train.run(_cfg("group=uav", f"ugv_model={tmp_path / 'nope.pt'}"), tmp_path)
+
+
+def test_wandb_offline_run_gets_the_resolved_config(tmp_path):
+    train.run(_cfg("group=ugv", "logger=wandb", "logger.mode=offline"), tmp_path)
+    records = list((tmp_path / "wandb").glob("offline-run-*/run-*.wandb"))
+    assert len(records) == 1
+    data = records[0].read_bytes()  # the offline record holds the config and the logged rows
+    assert b"total_timesteps" in data and b"mappo" in data and b"ugv/fps" in data
