@@ -1,7 +1,7 @@
-# python train.py [algo=maddpg|mappo] [group=ugv|uav|all] [env=fast|paper] [logger=csv|wandb] [seed=0] ...
+# python train.py [algo=mappo|maddpg|mappo_paper|maddpg_paper] [group=ugv|uav|all] [env=fast|paper] [logger=csv|wandb] [seed=0] ...
 defaults:
   - train_schema
-  - algo: maddpg
+  - algo: mappo
   - group: all
   - env: fast
   - logger: csv
@@ -14,7 +14,7 @@ ugv_model: null         # group=uav: a trained UGV checkpoint to record demos wi
 resume: null            # a checkpoint to continue training from (its group's stage)
 demo_episodes: 512      # UGV demo episodes recorded for the UAV stage
 eval_episodes: 500      # fresh episodes of the final evaluation of each stage
-eval_freq: 50000        # frames between evaluations during training (best model kept)
+eval_freq: 250000        # frames between evaluations during training (best model kept)
 progress_bar: true
 
 hydra:

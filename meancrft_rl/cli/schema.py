@@ -100,7 +100,7 @@ class TrainSchema:
     resume: Optional[str] = None
     demo_episodes: int = 512
     eval_episodes: int = 500
-    eval_freq: int = 50_000
+    eval_freq: int = 250_000
     progress_bar: bool = True
 
 
