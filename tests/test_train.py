@@ -74,15 +74,18 @@ def test_resume_continues_from_a_checkpoint(tmp_path):
     assert MAPPO.load(resumed / "ugv_model.pt").num_timesteps == 1536
 
 
-def test_ctrl_c_saves_a_checkpoint(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_saves_a_checkpoint(tmp_path, sig):
     cmd = [sys.executable, "train.py", *TINY, "group=ugv", "total_timesteps=10000000", f"hydra.run.dir={tmp_path}"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # A background shell starts children with SIGINT ignored; train.py must handle Ctrl-C anyway.
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     try:
         deadline = time.time() + 120
         while not (tmp_path / "metrics_ugv.csv").exists() and time.time() < deadline:
             time.sleep(0.2)
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=60)
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=120)
     finally:
         proc.kill()
     assert (tmp_path / "ugv_interrupted.pt").exists(), out

@@ -8,9 +8,11 @@ demo file, metrics as CSV, and a training-curve PNG per group.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
+import signal
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Optional
 
@@ -89,8 +91,31 @@ class Stage:
         return model, result, path
 
 
+@contextmanager
+def interruptible():
+    """Ctrl-C (SIGINT, even when inherited as ignored from a background shell) and SIGTERM (a
+    cluster's pre-emption) both raise ``KeyboardInterrupt``, so the stage saves a checkpoint."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
     """Run the configured stages; returns the final evaluation per stage."""
+    with interruptible():
+        return _run(cfg, out)
+
+
+def _run(cfg: DictConfig, out: Path) -> dict[str, Any]:
     torch.set_num_threads(int(cfg.threads))
     algorithm_class(cfg.algo.name)  # fail on an unknown algorithm before any work
     if cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
