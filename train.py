@@ -3,6 +3,7 @@
 See docs/configuration.md for every config group and override.
 """
 
+import sys
 from pathlib import Path
 
 import hydra
@@ -16,7 +17,10 @@ schema.register()
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> None:
-    train.run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    try:
+        train.run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    except KeyboardInterrupt:
+        sys.exit(130)  # the checkpoint is saved and the resume= override logged
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ from pettingzoo.test import parallel_api_test  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 from meancrft_rl.envs.pettingzoo import MeancrftParallelEnv, uav_parallel_env, ugv_parallel_env  # noqa: E402
 from meancrft_rl.policies.scripted import scripted_actions  # noqa: E402
-from meancrft_rl.world import INFO_KEYS, PhysicsConfig, RewardConfig, ScenarioConfig, UGVTask  # noqa: E402
+from meancrft_rl.world import INFO_KEYS, RewardConfig, ScenarioConfig, UGVTask  # noqa: E402
 
 
 @pytest.mark.parametrize("make, kwargs", [

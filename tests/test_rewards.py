@@ -1,7 +1,6 @@
 """The paper's reward terms against hand-computed numbers (coefficients of RewardConfig())."""
 
 import numpy as np
-import pytest
 
 from meancrft_rl.world import RewardConfig, ScenarioConfig, UAVTask, UGVTask
 from meancrft_rl.world import rewards

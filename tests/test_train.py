@@ -89,7 +89,7 @@ def test_interrupt_saves_a_checkpoint(tmp_path, sig):
     finally:
         proc.kill()
     assert (tmp_path / "ugv_interrupted.pt").exists(), out
-    assert "resume=" in out
+    assert "resume=" in out and proc.returncode == 130 and "Traceback" not in out
     assert MAPPO.load(tmp_path / "ugv_interrupted.pt").num_timesteps > 0
 
 

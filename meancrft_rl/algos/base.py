@@ -239,27 +239,40 @@ class MultiAgentAlgorithm:
                               device=self.device, auto_register_policy_transforms=False)
         self.episode_stats = EpisodeStats(self.group)
         callback.on_training_start(total_timesteps)
-        start, stop = time.perf_counter(), False
+        start = time.perf_counter()
         try:
-            for batch in collector:
-                self.num_timesteps += batch.numel()
-                self.last_batch_stats = self.episode_stats.update(batch)
-                self._after_batch(batch)
-                if callback.on_batch(batch) is False:
-                    break
-                for losses in self._train(batch):
-                    self.num_updates += 1
-                    self.last_losses = losses
-                    if callback.on_update(losses) is False:
-                        stop = True
-                        break
-                self.fps = self.num_timesteps / max(time.perf_counter() - start, 1e-9)
-                if stop or callback.on_iteration_end() is False:
-                    break
-        finally:
+            self._iterate(collector, callback, start)
+        except BaseException:
+            # The interrupt or error that stopped training is what matters; a collector that
+            # refuses to shut down mid-iteration must not replace it (Ctrl-C saves a checkpoint).
+            try:
+                collector.shutdown()
+            except Exception:
+                pass
+            raise
+        else:
             collector.shutdown()
+        finally:
             callback.on_training_end()
         return self
+
+    def _iterate(self, collector: Collector, callback: BaseCallback, start: float) -> None:
+        stop = False
+        for batch in collector:
+            self.num_timesteps += batch.numel()
+            self.last_batch_stats = self.episode_stats.update(batch)
+            self._after_batch(batch)
+            if callback.on_batch(batch) is False:
+                break
+            for losses in self._train(batch):
+                self.num_updates += 1
+                self.last_losses = losses
+                if callback.on_update(losses) is False:
+                    stop = True
+                    break
+            self.fps = self.num_timesteps / max(time.perf_counter() - start, 1e-9)
+            if stop or callback.on_iteration_end() is False:
+                break
 
     @property
     def frames_per_batch(self) -> int:

@@ -49,7 +49,7 @@ from pathlib import Path
 from typing import Any, Iterator, Optional
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import nn
 from torchrl.data import Bounded, Composite, Unbounded, LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
@@ -345,7 +345,7 @@ class MADDPG(MultiAgentAlgorithm):
     def _transitions(self, batch: TensorDictBase) -> TensorDictBase:
         """What the loss needs from a collected batch, flattened to ``[frames]``. Group-level
         reward/done/terminated are made from the root entries when the env has none there."""
-        g, n = self.group, self.spec.n_agents
+        g = self.group
         out = batch.select(self.key("observation"), self.key("action"), ("next", g, "observation"),
                            ("next", g, "reward"), ("next", g, "done"), ("next", g, "terminated"), strict=False)
         nxt = batch.get("next")

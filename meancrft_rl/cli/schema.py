@@ -31,34 +31,28 @@ MADDPGHyperparameters = _hydra_schema(MADDPG.Config)
 MAPPOHyperparameters = _hydra_schema(MAPPO.Config)
 
 
+# Types only: the values live in conf/env/*.yaml, the defaults in the environments' constructors.
 @dataclass
 class UGVEnvSchema:
-    num_envs: int = 256
-    n_ugvs: int = 2
-    n_targets: Any = 2  # int or [min, max]
-    n_obstacles: Any = 3
-    n_terrain: Any = 1
-    zone_radius: float = 25.0
-    max_steps: int = 100
+    num_envs: int = MISSING
+    n_ugvs: int = MISSING
+    n_targets: Any = MISSING  # int or [min, max]
+    n_obstacles: Any = MISSING
+    n_terrain: Any = MISSING
+    zone_radius: float = MISSING
+    max_steps: int = MISSING
 
 
 @dataclass
-class UAVEnvSchema:
-    num_envs: int = 256
-    n_ugvs: int = 2
-    n_uavs: int = 4
-    n_targets: Any = 4
-    n_obstacles: Any = 2
-    n_terrain: Any = 0
-    zone_radius: float = 25.0
-    max_steps: int = 100
+class UAVEnvSchema(UGVEnvSchema):
+    n_uavs: int = MISSING
 
 
 @dataclass
 class EnvSchema:
-    ugv: UGVEnvSchema = field(default_factory=UGVEnvSchema)
-    uav: UAVEnvSchema = field(default_factory=UAVEnvSchema)
-    eval_num_envs: int = 500
+    ugv: UGVEnvSchema = MISSING
+    uav: UAVEnvSchema = MISSING
+    eval_num_envs: int = MISSING
 
 
 @dataclass

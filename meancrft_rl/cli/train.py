@@ -19,7 +19,8 @@ from typing import Any, Optional
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from ..algos import MADDPG, MAPPO, CheckpointCallback, EvalCallback, MetricsLogger, evaluate_policy, load_model
+from ..algos import (MADDPG, MAPPO, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy,
+                     load_model)
 from ..envs import UAVEnv, UGVEnv, record_ugv_demos
 from ..io import atomic_write_text
 from ..plots import training_curves
@@ -41,11 +42,43 @@ def _env_kwargs(cfg: DictConfig, group: str) -> dict[str, Any]:
     return {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
 
 
+class Interrupt:
+    """Set by SIGINT (Ctrl-C, even when inherited as ignored from a background shell) or SIGTERM
+    (a cluster's pre-emption). Training stops at the next batch or update boundary and saves a
+    checkpoint; a second signal aborts at once."""
+
+    def __init__(self):
+        self.signal: Optional[str] = None
+
+    def handle(self, signum, frame) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+        self.signal = signal.Signals(signum).name
+        log.warning("%s: stopping after the current update and saving a checkpoint (again to abort)", self.signal)
+
+    def callback(self) -> LambdaCallback:
+        return LambdaCallback(on_batch=lambda model, batch: self.signal is None,
+                              on_update=lambda model, losses: self.signal is None)
+
+    @contextmanager
+    def installed(self):
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+        previous = {sig: signal.signal(sig, self.handle) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield self
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+
 class Stage:
     """Trains one group: environment, model, callbacks, checkpoints, curves."""
 
-    def __init__(self, cfg: DictConfig, out: Path, group: str, sinks):
+    def __init__(self, cfg: DictConfig, out: Path, group: str, sinks, interrupt: Optional[Interrupt] = None):
         self.cfg, self.out, self.group, self.sinks = cfg, out, group, sinks
+        self.interrupt = interrupt or Interrupt()
         self.algo = algorithm_class(cfg.algo.name)
 
     def make_env(self, seed: int, num_envs: Optional[int] = None, **extra):
@@ -70,12 +103,10 @@ class Stage:
         evaluation = EvalCallback(eval_env, n_eval_episodes=min(cfg.eval_episodes, 100), eval_freq=cfg.eval_freq,
                                   best_model_save_path=self.out / self.group, verbose=1)
         checkpoints = CheckpointCallback(max(cfg.eval_freq, model.frames_per_batch), self.out / self.group, name_prefix="checkpoint")
-        interrupted = False
-        if remaining:
-            try:
-                model.learn(remaining, callback=[metrics, evaluation, checkpoints], progress_bar=cfg.progress_bar)
-            except KeyboardInterrupt:
-                interrupted = True
+        if remaining and self.interrupt.signal is None:
+            model.learn(remaining, callback=[metrics, evaluation, checkpoints, self.interrupt.callback()],
+                        progress_bar=cfg.progress_bar)
+        interrupted = self.interrupt.signal is not None
         path = model.save(self.out / f"{self.group}_{'interrupted' if interrupted else 'model'}.pt")
         training_curves(self.out / f"training_curve_{self.group}.png", {cfg.algo.name: metrics.rows},
                         title=f"{cfg.algo.name.upper()} {self.group.upper()} training")
@@ -91,31 +122,13 @@ class Stage:
         return model, result, path
 
 
-@contextmanager
-def interruptible():
-    """Ctrl-C (SIGINT, even when inherited as ignored from a background shell) and SIGTERM (a
-    cluster's pre-emption) both raise ``KeyboardInterrupt``, so the stage saves a checkpoint."""
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-
-
 def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
     """Run the configured stages; returns the final evaluation per stage."""
-    with interruptible():
-        return _run(cfg, out)
+    with Interrupt().installed() as interrupt:
+        return _run(cfg, out, interrupt)
 
 
-def _run(cfg: DictConfig, out: Path) -> dict[str, Any]:
+def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     torch.set_num_threads(int(cfg.threads))
     algorithm_class(cfg.algo.name)  # fail on an unknown algorithm before any work
     if cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
@@ -133,7 +146,7 @@ def _run(cfg: DictConfig, out: Path) -> dict[str, Any]:
             log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")
             stages = ["ugv", *stages]
         for group in stages:
-            stage = Stage(cfg, out, group, sinks)
+            stage = Stage(cfg, out, group, sinks, interrupt)
             resume = cfg.resume if resume_group == group else None
             if group == "ugv":
                 _, results["ugv"], path = stage.run(resume)

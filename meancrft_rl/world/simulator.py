@@ -18,7 +18,7 @@ from .assignment import assign_targets
 from .config import PhysicsConfig
 from .geometry import nearest, norm, pairwise
 from .relations import Relations
-from .state import CARRIED, COLLISION_KINDS, FLYING, LOST, NO_ASSIGNMENT, WorldState
+from .state import CARRIED, FLYING, LOST, WorldState
 
 ScenarioFn = Callable[[np.random.Generator, int], WorldState]
 
