@@ -3,7 +3,7 @@
 One run trains one algorithm on one task for a wall-clock budget, keeps the best model of
 periodic evaluations, and evaluates it on 500 fresh episodes (seeds never seen in training)::
 
-    python benchmarks/learning.py run --algo mappo --task ugv --seed 0 --minutes 15
+    python benchmarks/learning.py run --algo mappo --task ugv --seed 0 --minutes 15 [--set critic=per_agent]
     python benchmarks/learning.py scripted            # the scripted controller on both tasks
     python benchmarks/learning.py table               # results/*.json -> docs/benchmarks.md + curves PNG
 
@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import torch
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -63,12 +64,13 @@ def make_env(task: str, num_envs: int, seed: int):
                   seed=seed)
 
 
-def run(algo: str, task: str, seed: int, minutes: float) -> dict:
+def run(algo: str, task: str, seed: int, minutes: float, overrides: dict) -> dict:
     torch.set_num_threads(1)
     env = make_env(task, 256, seed)
     eval_env = make_env(task, 300, seed + 1000)
-    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **preset_hyperparameters(algo))
-    out = RESULTS / f"{algo}_{task}_seed{seed}"
+    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **{**preset_hyperparameters(algo), **overrides})
+    label = algo + "".join(f"+{k}={v}" for k, v in overrides.items())
+    out = RESULTS / f"{label}_{task}_seed{seed}"
     metrics = MetricsLogger(out / "metrics.csv")
     evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out, verbose=1)
     start = time.perf_counter()
@@ -80,11 +82,11 @@ def run(algo: str, task: str, seed: int, minutes: float) -> dict:
     if best.exists():
         model = ALGORITHMS[algo].load(best, env=env)
     final = evaluate_policy(model, make_env(task, EVAL_EPISODES, seed + 2000), EVAL_EPISODES)
-    result = {"algo": algo, "task": task, "seed": seed, "frames": frames, "wall_s": round(wall, 1),
+    result = {"algo": label, "task": task, "seed": seed, "frames": frames, "wall_s": round(wall, 1),
               "frames_per_s": round(frames / wall), "success_rate": final["success_rate"],
               "collisions_per_1k": final["collisions_per_1k"], "best_model_frames": model.num_timesteps,
               "curve": [(r["frames"], r.get("episode_return")) for r in metrics.rows if "episode_return" in r]}
-    atomic_write_text(RESULTS / f"{algo}_{task}_seed{seed}.json", json.dumps(result))
+    atomic_write_text(RESULTS / f"{label}_{task}_seed{seed}.json", json.dumps(result))
     print(json.dumps({k: v for k, v in result.items() if k != "curve"}))
     return result
 
@@ -131,11 +133,17 @@ def main() -> None:
     r.add_argument("--task", choices=("ugv", "uav"), required=True)
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--minutes", type=float, default=15.0)
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a preset hyperparameter (repeatable), e.g. --set critic=per_agent")
     sub.add_parser("scripted")
     sub.add_parser("table")
     args = parser.parse_args()
     if args.command == "run":
-        run(args.algo, args.task, args.seed, args.minutes)
+        overrides = {}
+        for item in args.set:
+            key, _, value = item.partition("=")
+            overrides[key] = yaml.safe_load(value)  # numbers, booleans and strings as YAML reads them
+        run(args.algo, args.task, args.seed, args.minutes, overrides)
     elif args.command == "scripted":
         scripted()
     else:
