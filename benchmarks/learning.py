@@ -114,7 +114,7 @@ def table() -> None:
         training_curves(Path(__file__).resolve().parents[1] / "docs" / "figures" / f"training_curves_{task}.png",
                         {k: v for k, v in curves.items() if f" {task} " in k}, title=f"{task.upper()} training (mean episode return)")
     body = ("## Learning (MADDPG, MAPPO, scripted controller)\n\n"
-            "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M` [--set KEY=VALUE ...]` per row (the method column names the overrides), "
+            "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M [--set KEY=VALUE ...]` per row (the method column names the overrides), "
             "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
             f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
             f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters: the `train.py` presets "
