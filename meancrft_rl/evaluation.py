@@ -12,10 +12,18 @@ from typing import Callable, Optional
 import numpy as np
 import torch
 from tensordict import TensorDictBase
+from torchrl.envs import EnvBase
 from torchrl.envs.utils import step_mdp
 
 Policy = Callable[[TensorDictBase], TensorDictBase]
 RoundCallback = Callable[[TensorDictBase], None]
+
+
+def group_names(env: EnvBase) -> list[str]:
+    """Agent groups of a TorchRL env: nested action entries (``env.group_map`` when it has one)."""
+    if hasattr(env, "group_map"):
+        return list(env.group_map)
+    return [key[0] for key in env.full_action_spec.keys(True, True) if isinstance(key, tuple) and len(key) == 2]
 
 
 @torch.no_grad()
@@ -28,8 +36,6 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
     """
     if not isinstance(n_episodes, int) or n_episodes < 1:
         raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
-    from .algos.base import group_names
-
     if len(env.batch_size) > 1:
         raise ValueError(f"collect_episodes needs an env with one batch dimension, got batch_size {tuple(env.batch_size)}")
     unbatched = len(env.batch_size) == 0

@@ -47,10 +47,15 @@ def test_rollout_resets_finished_envs_only():
     env = UGVEnv(num_envs=4, max_steps=10, seed=0)
     td = env.rollout(25, break_when_any_done=False)
     steps = td["next", "info", "steps"][..., 0]
-    assert steps.max() == 10
-    # After a truncation at 10 steps the next episode starts again from step 1.
-    assert (steps[:, 10] == 1).all() or (td["next", "done"][:, :10].any(1)).all()
-    assert td["next", "truncated"][:, 9].all() or td["next", "terminated"][:, :10].any()
+    done = td["next", "done"][..., 0]
+    assert (steps[:, 0] == 1).all() and steps.max() == 10
+    # A finished env starts again from step 1; the others keep counting.
+    expected = torch.where(done[:, :-1], 1, steps[:, :-1] + 1)
+    assert torch.equal(steps[:, 1:], expected)
+    # Truncated exactly at the step limit, unless the episode terminated there.
+    truncated, terminated = td["next", "truncated"][..., 0], td["next", "terminated"][..., 0]
+    assert torch.equal(truncated, (steps == 10) & ~terminated)
+    assert truncated.any(), "some episodes hit the limit with random actions"
 
 
 def test_set_seed_makes_rollouts_repeatable():

@@ -25,6 +25,7 @@ from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from ..evaluation import group_names
 from ..io import PathType, atomic_path
 from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callback
 from .episode_stats import EpisodeStats
@@ -61,13 +62,6 @@ class GroupSpec:
     def differences(self, other: "GroupSpec") -> list[str]:
         return [f"{f.name}: model has {getattr(self, f.name)!r}, environment has {getattr(other, f.name)!r}"
                 for f in dataclasses.fields(self) if getattr(self, f.name) != getattr(other, f.name)]
-
-
-def group_names(env: EnvBase) -> list[str]:
-    """Agent groups of a TorchRL env: nested action entries (``env.group_map`` when it has one)."""
-    if hasattr(env, "group_map"):
-        return list(env.group_map)
-    return [key[0] for key in env.full_action_spec.keys(True, True) if isinstance(key, tuple) and len(key) == 2]
 
 
 def as_torchrl_env(env) -> EnvBase:

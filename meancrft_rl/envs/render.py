@@ -93,9 +93,7 @@ def _zone_circles(zones, zone_radius) -> tuple[np.ndarray, np.ndarray]:
 # ------------------------------------------------------------------------- states and trails
 def select_env(state: WorldState, env_index: int = 0) -> WorldState:
     """A copy of env ``env_index`` of a batched state, as a state with batch size 1."""
-    if not -state.batch_size <= env_index < state.batch_size:
-        raise IndexError(f"env_index {env_index} is out of range for a batch of {state.batch_size} envs")
-    i = env_index % state.batch_size
+    i = _check_env_index(state, env_index)
     return WorldState(**{f.name: getattr(state, f.name)[i:i + 1].copy() for f in fields(state)})
 
 

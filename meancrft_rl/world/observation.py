@@ -97,7 +97,7 @@ def vehicle_layout(n_targets: int, n_obstacles: int, n_terrain: int, n_others: i
     return layout
 
 
-def _encode(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float) -> tuple:
+def encode(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float) -> tuple:
     """Unit direction (zero when absent) and gap / sensing range clipped to [0, 1] (1 when absent)."""
     scale = present / np.maximum(dist, EPS)
     gap = np.where(present, np.clip((dist - touch) * (1.0 / sensing_range), 0.0, 1.0), 1.0)
@@ -108,7 +108,7 @@ def _features(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, 
               *flags: np.ndarray) -> np.ndarray:
     """``[B, n, M, 3 + len(flags)]`` float32: direction, gap, then the flags (unsorted)."""
     out = np.empty(dist.shape + (3 + len(flags),), dtype=np.float32)
-    direction, out[..., 2] = _encode(offset, dist, present, touch, sensing_range)
+    direction, out[..., 2] = encode(offset, dist, present, touch, sensing_range)
     out[..., :2] = direction
     for i, flag in enumerate(flags):
         out[..., 3 + i] = flag
@@ -151,7 +151,7 @@ def assigned_block(offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touc
     if dist.shape[-1] == 0:
         return np.concatenate([np.zeros(index.shape + (1, 2)), np.ones(index.shape + (1, 1)), np.zeros(index.shape + (1, 1))], -1)
     held = np.maximum(index, 0)[..., None]
-    direction, gap = _encode(np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
+    direction, gap = encode(np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
                              np.take_along_axis(dist, held, axis=2)[..., 0], has, touch, sensing_range)
     return np.concatenate([direction, gap[..., None], has[..., None]], axis=-1)[:, :, None, :]
 

@@ -269,7 +269,7 @@ class UAVTask(Task):
         land_index, land_dist = self.world.landing_ugv()
         has_ugv = np.isfinite(land_dist)
         offset = np.take_along_axis(self.world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
-        direction, gap = obs._encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
+        direction, gap = obs.encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
         nearest_ugv = np.concatenate([direction, gap[..., None], has_ugv[..., None]], -1)
         status = np.stack([s.uav_returning, s.uav_battery / p.uav_battery, flying], axis=-1)
         return self._observe_vehicle(
