@@ -168,7 +168,7 @@ def test_critical_battery_makes_a_uav_drop_its_target_and_return():
     world.state.uav_status[0, 0] = FLYING
     world.state.uav_pos[0, 0] = [10.0, 0.0]
     world.state.uav_battery[0, 0] = 14.0  # 10 m from its UGV: 14 - 1 < 10 - 2 + 5 after the next step
-    world._reassign(np.ones(1, bool))
+    world.reassign(np.ones(1, bool))
     assert world.state.uav_target[0, 0] == 0
     world.step(None, np.array([[[1.0, 0.0]]]))
     assert world.state.uav_returning[0, 0]

@@ -2,10 +2,10 @@
 
 from .config import PhysicsConfig, RewardConfig, ScenarioConfig
 from .simulator import StepOutcome, World
-from .state import CARRIED, COLLISION_KINDS, FLYING, LOST, NO_ASSIGNMENT, WorldState
+from .state import CARRIED, COLLISION_KINDS, FLYING, LOST, NO_ASSIGNMENT, NO_TEAM, WorldState
 from .tasks import INFO_KEYS, Task, TaskStep, UAVTask, UGVTask
 
 __all__ = [
-    "CARRIED", "COLLISION_KINDS", "FLYING", "INFO_KEYS", "LOST", "NO_ASSIGNMENT", "PhysicsConfig", "RewardConfig",
+    "CARRIED", "COLLISION_KINDS", "FLYING", "INFO_KEYS", "LOST", "NO_ASSIGNMENT", "NO_TEAM", "PhysicsConfig", "RewardConfig",
     "ScenarioConfig", "StepOutcome", "Task", "TaskStep", "UAVTask", "UGVTask", "World", "WorldState",
 ]

@@ -138,8 +138,10 @@ def entity_block(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touc
 
 def target_block(offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reached: np.ndarray, touch,
                  sensing_range: float) -> np.ndarray:
-    """``[B, n, M, 5]`` (direction, gap, reached, present): unreached first, then nearest first."""
-    valid = np.broadcast_to(valid[:, None, :], dist.shape)
+    """``[B, n, M, 5]`` (direction, gap, reached, present): unreached first, then nearest first.
+
+    ``valid`` is ``[B, M]`` (every agent sees the same targets) or ``[B, n, M]``."""
+    valid = np.broadcast_to(valid if valid.ndim == 3 else valid[:, None, :], dist.shape)
     reached = np.broadcast_to(reached[:, None, :], dist.shape) & valid
     features = _features(offset, dist, valid, touch, sensing_range, reached, valid)
     return _sorted(dist + REACHED_KEY * reached + ABSENT_KEY * ~valid, features)
@@ -149,11 +151,32 @@ def assigned_block(offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touc
     """``[B, n, 1, 4]`` (direction, gap, has_target) of each agent's assigned target ``index [B, n]``."""
     has = index >= 0
     if dist.shape[-1] == 0:
-        return np.concatenate([np.zeros(index.shape + (1, 2)), np.ones(index.shape + (1, 1)), np.zeros(index.shape + (1, 1))], -1)
+        return goal_block(np.zeros(index.shape + (2,)), np.zeros(index.shape), has, touch, sensing_range)
     held = np.maximum(index, 0)[..., None]
-    direction, gap = encode(np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
-                             np.take_along_axis(dist, held, axis=2)[..., 0], has, touch, sensing_range)
+    return goal_block(np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
+                      np.take_along_axis(dist, held, axis=2)[..., 0], has, touch, sensing_range)
+
+
+def goal_block(offset: np.ndarray, dist: np.ndarray, has: np.ndarray, touch, sensing_range: float) -> np.ndarray:
+    """``[B, n, 1, 4]`` (direction, gap, has_target) toward a goal at ``offset [B, n, 2]``, ``dist [B, n]``."""
+    direction, gap = encode(offset, dist, has, touch, sensing_range)
     return np.concatenate([direction, gap[..., None], has[..., None]], axis=-1)[:, :, None, :]
+
+
+def fit(block: np.ndarray, slots: int, absent: np.ndarray) -> np.ndarray:
+    """Keep the first ``slots`` entries of a sorted ``[B, n, M, F]`` block, padding with ``absent``
+    (``[F]``) rows: a policy trained with ``slots`` entries sees the nearest ones of a larger world."""
+    B, n, M, F = block.shape
+    if M == slots:
+        return block
+    if M > slots:
+        return block[:, :, :slots]
+    pad = np.broadcast_to(absent.astype(block.dtype), (B, n, slots - M, F))
+    return np.concatenate([block, pad], axis=2)
+
+
+ABSENT_ENTITY = np.array([0.0, 0.0, 1.0, 0.0], dtype=np.float32)
+ABSENT_TARGET = np.array([0.0, 0.0, 1.0, 0.0, 0.0], dtype=np.float32)
 
 
 def others_block(offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch: float, sensing_range: float) -> np.ndarray:

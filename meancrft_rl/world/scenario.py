@@ -30,7 +30,7 @@ def uniform_in_disk(rng: np.random.Generator, shape: tuple, radius: float | np.n
     return np.stack([r * np.cos(angle), r * np.sin(angle)], axis=-1)
 
 
-class _Placer:
+class Placer:
     """Places discs one slot at a time, each clear of everything already placed."""
 
     def __init__(self, rng: np.random.Generator, batch: int):
@@ -38,8 +38,9 @@ class _Placer:
         self.batch = batch
         self._placed: list[tuple[np.ndarray, np.ndarray, float, str]] = []  # pos [B,2], valid [B], radius, kind
 
-    def place(self, count: int, radius: float, disk: float, kind: str, gap_to) -> tuple[np.ndarray, np.ndarray]:
-        """Place ``count`` slots of discs of ``radius`` uniformly in a disc of radius ``disk``.
+    def place(self, count: int, radius: float, disk: float, kind: str, gap_to, centre=None) -> tuple[np.ndarray, np.ndarray]:
+        """Place ``count`` slots of discs of ``radius`` uniformly in a disc of radius ``disk``
+        around ``centre`` (``[B, count, 2]``; default the origin).
 
         ``gap_to(kind)`` is the clearance required between this disc's edge and an already
         placed disc of ``kind`` (``None``: no constraint). Returns positions ``[B, count, 2]``
@@ -53,6 +54,8 @@ class _Placer:
                 if not todo.any():
                     break
                 candidate = uniform_in_disk(self.rng, (self.batch,), disk)
+                if centre is not None:
+                    candidate = candidate + centre[:, slot]
                 fits = np.ones(self.batch, dtype=bool)
                 for other_pos, other_valid, other_radius, other_kind in self._placed:
                     gap = gap_to(other_kind)
@@ -84,7 +87,7 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     R = config.zone_radius
     vehicle = max(phys.ugv_radius, phys.uav_radius)
     start_disk = R - phys.ugv_radius if start_radius is None else min(start_radius, R - phys.ugv_radius)
-    placer = _Placer(rng, B)
+    placer = Placer(rng, B)
     slots = 0
 
     def gap_vehicle(kind):  # UGV starts: clear of each other
@@ -131,8 +134,8 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
                              terrain_pos.shape[1], battery=phys.uav_battery)
     state.ugv_pos = ugv_pos
     state.uav_pos = np.take_along_axis(ugv_pos, state.uav_carrier[..., None], axis=1)
-    state.ground_pos, state.ground_valid, state.ground_eligible = ground_pos, ground_valid, ground_valid.copy()
-    state.aerial_pos, state.aerial_valid, state.aerial_eligible = aerial_pos, aerial_valid, aerial_valid.copy()
+    state.ground_pos, state.ground_valid = ground_pos, ground_valid
+    state.aerial_pos, state.aerial_valid = aerial_pos, aerial_valid
     state.obstacle_pos, state.obstacle_valid = obstacle_pos, obstacle_valid
     state.terrain_pos, state.terrain_valid = terrain_pos, terrain_valid
     return state

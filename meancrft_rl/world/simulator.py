@@ -18,7 +18,7 @@ from .assignment import assign_targets
 from .config import PhysicsConfig
 from .geometry import nearest, norm, pairwise
 from .relations import Relations
-from .state import CARRIED, FLYING, LOST, WorldState
+from .state import CARRIED, FLYING, LOST, NO_TEAM, WorldState
 
 ScenarioFn = Callable[[np.random.Generator, int], WorldState]
 
@@ -84,7 +84,7 @@ class World:
         self.rng = np.random.default_rng(seed)
         self.state = scenario(self.rng, self.batch_size)
         self.refresh()
-        self._reassign(np.ones(self.batch_size, dtype=bool))
+        self.reassign(np.ones(self.batch_size, dtype=bool))
 
     def seed(self, seed: int) -> None:
         self.rng = np.random.default_rng(seed)
@@ -109,19 +109,21 @@ class World:
         else:
             self.state.replace_rows(rows, fresh)
         self.refresh()
-        self._reassign(rows)
+        self.reassign(rows)
 
     # ------------------------------------------------------------------ helpers
     def _uav_free(self, s: WorldState) -> np.ndarray:
         return (s.uav_status != LOST) & ~s.uav_returning & ((s.uav_status == FLYING) | s.uav_deployable)
 
-    def _reassign(self, rows: np.ndarray) -> None:
+    def reassign(self, rows: np.ndarray) -> None:
+        """Solve the target assignment again in the envs selected by ``rows`` (bool ``[B]``);
+        call after changing teams or targets in :attr:`state` by hand."""
         s = self.state
-        assign_targets(s.ugv_pos, np.ones(s.ugv_target.shape, bool), s.ground_pos,
-                       s.ground_valid & ~s.ground_reached & s.ground_eligible, s.ugv_target, rows)
+        assign_targets(s.ugv_pos, s.ugv_team, s.ground_pos,
+                       np.where(s.ground_valid & ~s.ground_reached, s.ground_team, NO_TEAM), s.ugv_target, rows)
         if s.n_uavs:
-            assign_targets(s.uav_pos, self._uav_free(s), s.aerial_pos,
-                           s.aerial_valid & ~s.aerial_reached & s.aerial_eligible, s.uav_target, rows)
+            assign_targets(s.uav_pos, np.where(self._uav_free(s), s.uav_team, NO_TEAM), s.aerial_pos,
+                           np.where(s.aerial_valid & ~s.aerial_reached, s.aerial_team, NO_TEAM), s.uav_target, rows)
 
     def _launch_pad_offsets(self, s: WorldState) -> np.ndarray:
         """``[B, A, 2]`` offset of each carried UAV's take-off pad from its UGV's centre.
@@ -284,6 +286,6 @@ class World:
         uav_progress = np.where(uav_target_before >= 0, toward_target, np.where(returning_before, toward_ugv, 0.0))
 
         # Reassign where the pool of targets or free agents changed.
-        self._reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
+        self.reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
 
         return StepOutcome(ugv_progress, uav_progress, new_collisions, newly_lost, landed)

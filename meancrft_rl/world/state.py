@@ -16,6 +16,7 @@ FLYING = 1
 LOST = 2
 
 NO_ASSIGNMENT = -1
+NO_TEAM = -1
 
 COLLISION_KINDS = ("ugv_ugv", "ugv_obstacle", "ugv_terrain", "uav_uav", "uav_obstacle")
 """Kinds of collision event counted per episode (vehicle-vehicle within one kind only)."""
@@ -44,8 +45,10 @@ class WorldState:
     aerial_pos: np.ndarray  # [B, Ta, 2]
     aerial_valid: np.ndarray  # [B, Ta] bool
     aerial_reached: np.ndarray  # [B, Ta] bool
-    ground_eligible: np.ndarray  # [B, Tg] bool: may be assigned now (the mission restricts it to a zone)
-    aerial_eligible: np.ndarray  # [B, Ta] bool
+    ground_team: np.ndarray  # [B, Tg] int: the team that may take the target now, NO_TEAM for none
+    aerial_team: np.ndarray  # [B, Ta] int
+    ugv_team: np.ndarray  # [B, G] int: agents take targets of their own team only (the mission's coalition groups)
+    uav_team: np.ndarray  # [B, A] int
     obstacle_pos: np.ndarray  # [B, O, 2]
     obstacle_valid: np.ndarray  # [B, O] bool
     terrain_pos: np.ndarray  # [B, K, 2]
@@ -79,7 +82,8 @@ class WorldState:
             uav_deployable=np.ones((B, A), dtype=bool), uav_anchor=z(A, 2),
             ground_pos=z(n_ground, 2), ground_valid=z(n_ground, dtype=bool), ground_reached=z(n_ground, dtype=bool),
             aerial_pos=z(n_aerial, 2), aerial_valid=z(n_aerial, dtype=bool), aerial_reached=z(n_aerial, dtype=bool),
-            ground_eligible=np.ones((B, n_ground), dtype=bool), aerial_eligible=np.ones((B, n_aerial), dtype=bool),
+            ground_team=np.zeros((B, n_ground), dtype=np.int64), aerial_team=np.zeros((B, n_aerial), dtype=np.int64),
+            ugv_team=np.zeros((B, G), dtype=np.int64), uav_team=np.zeros((B, A), dtype=np.int64),
             obstacle_pos=z(n_obstacles, 2), obstacle_valid=z(n_obstacles, dtype=bool),
             terrain_pos=z(n_terrain, 2), terrain_valid=z(n_terrain, dtype=bool),
             ugv_target=np.full((B, G), NO_ASSIGNMENT), uav_target=np.full((B, A), NO_ASSIGNMENT),
@@ -116,3 +120,30 @@ class WorldState:
             self.uav_carrier[..., None] == np.arange(self.n_ugvs)
         )
         return carried.sum(axis=1)
+
+    def take(self, rows: np.ndarray) -> "WorldState":
+        """The envs selected by ``rows`` (bool mask or indices), as a new state."""
+        return WorldState(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+
+    def with_vehicles(self, n_ugvs: int, n_uavs: int) -> "WorldState":
+        """The same episodes with only the first ``n_ugvs`` UGVs and ``n_uavs`` UAVs (a smaller
+        fleet on the same map, as the Simplified IADRL baseline uses). UAVs whose carrier is
+        dropped ride on UGV 0."""
+        if not (1 <= n_ugvs <= self.n_ugvs and 0 <= n_uavs <= self.n_uavs):
+            raise ValueError(f"with_vehicles({n_ugvs}, {n_uavs}): the state has {self.n_ugvs} UGVs and {self.n_uavs} UAVs")
+        if (self.uav_status != CARRIED).any() or self.steps.any():
+            raise ValueError("with_vehicles applies to fresh episodes (every UAV carried, no step taken)")
+        out = self.copy()
+        for name in ("ugv_pos", "ugv_vel", "ugv_paused", "ugv_anchor", "ugv_target", "ugv_team"):
+            setattr(out, name, getattr(out, name)[:, :n_ugvs])
+        for name in ("uav_pos", "uav_vel", "uav_status", "uav_carrier", "uav_battery", "uav_returning",
+                     "uav_deployable", "uav_anchor", "uav_target", "uav_team"):
+            setattr(out, name, getattr(out, name)[:, :n_uavs])
+        out.uav_carrier = np.where(out.uav_carrier < n_ugvs, out.uav_carrier, 0)
+        out.uav_pos = np.take_along_axis(out.ugv_pos, out.uav_carrier[..., None], axis=1)
+        out.contact_ugv_ugv = out.contact_ugv_ugv[:, :n_ugvs, :n_ugvs]
+        out.contact_ugv_obstacle = out.contact_ugv_obstacle[:, :n_ugvs]
+        out.contact_ugv_terrain = out.contact_ugv_terrain[:, :n_ugvs]
+        out.contact_uav_uav = out.contact_uav_uav[:, :n_uavs, :n_uavs]
+        out.contact_uav_obstacle = out.contact_uav_obstacle[:, :n_uavs]
+        return out

@@ -45,14 +45,13 @@ class Task:
 
     groups: tuple[str, ...] = ()
 
-    def __init__(self, scenario: ScenarioConfig, reward: RewardConfig, num_envs: int, max_steps: int, seed: int):
+    def __init__(self, world: World, reward: RewardConfig, max_steps: int):
         if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
-        self.scenario = scenario.validate()
+        self.world = world
+        self.physics = world.physics
         self.reward_config = reward.validate()
-        self.physics = scenario.physics
         self.max_steps = int(max_steps)
-        self.world = World(self.physics, scenario.zone_radius, partial(generate, scenario), num_envs, seed)
         self.layouts: dict[str, obs.ObservationLayout] = {}
 
     # -- sizes --------------------------------------------------------------------------------
@@ -61,7 +60,7 @@ class Task:
         return self.world.batch_size
 
     def n_agents(self, group: str) -> int:
-        return {"ugv": self.scenario.n_ugvs, "uav": self.scenario.n_uavs}[group]
+        return {"ugv": self.state.n_ugvs, "uav": self.state.n_uavs}[group]
 
     @property
     def state(self) -> WorldState:
@@ -123,30 +122,112 @@ class Task:
         }
         return info
 
+    def info_collision_groups(self) -> tuple[str, ...]:
+        return self.groups
+
     # -- observation pieces shared by both kinds ----------------------------------------------
-    def _observe_vehicle(self, kind: str, target_kind: str, vel, anchor, max_speed, radius, target_valid, target_reached,
-                         target_index, active, extra: tuple = ()) -> np.ndarray:
-        s, p, rel = self.state, self.physics, self.world.relations
-        sensing, clearance = p.sensing_range, p.clearance_range
-        touch_target = radius + p.target_radius
-        to_targets = rel(kind, target_kind)
-        blocks = [
-            obs.scaled_vector_block(getattr(s, f"{kind}_pos") - anchor, sensing),
-            obs.scaled_vector_block(vel, max_speed),
-            obs.assigned_block(*to_targets, target_index, touch_target, sensing),
-            obs.target_block(*to_targets, target_valid, target_reached, touch_target, sensing),
-            obs.entity_block(*rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius, clearance),
-            obs.entity_block(*rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius, clearance),
-            obs.others_block(*rel(kind, kind), active, 2 * radius, clearance),
-            *extra,
-        ]
-        return obs.concat(blocks)
+    def _observe_vehicle(self, kind: str, target_visible: np.ndarray, goal: Optional[np.ndarray] = None,
+                         extra: tuple = ()) -> np.ndarray:
+        """One group's observation in the layout of :attr:`layouts` (lists cut to its slot counts,
+        nearest first). ``target_visible`` (``[B, M]`` or ``[B, n, M]``) selects the targets an
+        agent sees; ``goal`` (``(offset [B, n, 2], dist [B, n], has [B, n])``) replaces the
+        assigned target (the mission's travel waypoints)."""
+        return vehicle_observation(self.world, kind, self.layouts[kind], target_visible, goal, extra)
 
     def _static_distances(self, kind: str) -> np.ndarray:
         """``[B, n, O + K]`` distances to obstacles then terrain, ``inf`` for absent discs."""
-        s, rel = self.state, self.world.relations
-        return np.concatenate([np.where(s.obstacle_valid[:, None, :], rel.dist(kind, "obstacle"), np.inf),
-                               np.where(s.terrain_valid[:, None, :], rel.dist(kind, "terrain"), np.inf)], axis=2)
+        return static_distances(self.world, kind)
+
+
+GROUP_TARGETS = {"ugv": "ground", "uav": "aerial"}
+
+
+def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, target_visible: np.ndarray,
+                        goal: Optional[tuple] = None, extra: tuple = ()) -> np.ndarray:
+    """``[B, n, layout.dim]`` observations of the vehicles of ``kind`` ("ugv" or "uav")."""
+    s, p, rel = world.state, world.physics, world.relations
+    target_kind = GROUP_TARGETS[kind]
+    radius = getattr(p, f"{kind}_radius")
+    sensing, clearance = p.sensing_range, p.clearance_range
+    touch_target = radius + p.target_radius
+    to_targets = rel(kind, target_kind)
+    if goal is None:
+        assigned = obs.assigned_block(*to_targets, getattr(s, f"{kind}_target"), touch_target, sensing)
+    else:
+        assigned = obs.goal_block(*goal, touch_target, sensing)
+    active = np.ones(s.ugv_target.shape, bool) if kind == "ugv" else s.uav_status == FLYING
+    slots = {b.name: b.slots for b in layout.blocks}
+    blocks = [
+        obs.scaled_vector_block(getattr(s, f"{kind}_pos") - getattr(s, f"{kind}_anchor"), sensing),
+        obs.scaled_vector_block(getattr(s, f"{kind}_vel"), getattr(p, f"{kind}_max_speed")),
+        assigned,
+        obs.fit(obs.target_block(*to_targets, target_visible, getattr(s, f"{target_kind}_reached"), touch_target, sensing),
+                slots["targets"], obs.ABSENT_TARGET),
+        obs.fit(obs.entity_block(*rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius, clearance),
+                slots["obstacles"], obs.ABSENT_ENTITY),
+        obs.fit(obs.entity_block(*rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius, clearance),
+                slots["terrain"], obs.ABSENT_ENTITY),
+        obs.fit(obs.others_block(*rel(kind, kind), active, 2 * radius, clearance), slots["others"], obs.ABSENT_ENTITY),
+        *extra,
+    ]
+    return obs.concat(blocks)
+
+
+def uav_status_blocks(world: World) -> tuple[np.ndarray, np.ndarray]:
+    """The UAV-only blocks: nearest UGV with room to land on, and (returning, battery, flying)."""
+    s, p = world.state, world.physics
+    land_index, land_dist = world.landing_ugv()
+    has_ugv = np.isfinite(land_dist)
+    offset = np.take_along_axis(world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
+    direction, gap = obs.encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
+    nearest_ugv = np.concatenate([direction, gap[..., None], has_ugv[..., None]], -1)
+    status = np.stack([s.uav_returning, s.uav_battery / p.uav_battery, s.uav_status == FLYING], axis=-1)
+    return nearest_ugv[:, :, None, :], status[:, :, None, :]
+
+
+def static_distances(world: World, kind: str) -> np.ndarray:
+    """``[B, n, O + K]`` distances to obstacles then terrain, ``inf`` for absent discs."""
+    s, rel = world.state, world.relations
+    return np.concatenate([np.where(s.obstacle_valid[:, None, :], rel.dist(kind, "obstacle"), np.inf),
+                           np.where(s.terrain_valid[:, None, :], rel.dist(kind, "terrain"), np.inf)], axis=2)
+
+
+def ugv_reward(world: World, outcome: StepOutcome, cfg: RewardConfig, unreached: Optional[np.ndarray] = None) -> np.ndarray:
+    """r1 + r2 + r3 (+ progress) per UGV ``[B, G]``; ``unreached`` (default: every unreached
+    ground target) are the targets of r1."""
+    s, p, rel = world.state, world.physics, world.relations
+    everyone = np.ones(s.ugv_target.shape, bool)
+    touch_static = np.concatenate([
+        np.full(s.obstacle_pos.shape[1], p.ugv_radius + p.obstacle_radius),
+        np.full(s.terrain_pos.shape[1], p.ugv_radius + p.terrain_radius)])
+    static_contact = np.concatenate([s.contact_ugv_obstacle, s.contact_ugv_terrain], axis=2)
+    if unreached is None:
+        unreached = s.ground_valid & ~s.ground_reached
+    reward = (
+        rewards.target_distance_term(rel.dist("ugv", "ground"), unreached, cfg.distance_coef)
+        + rewards.vehicle_danger_term(rel.dist("ugv", "ugv"), s.contact_ugv_ugv, everyone, 2 * p.ugv_radius, cfg)
+        + rewards.obstacle_danger_term(static_distances(world, "ugv"), static_contact, everyone, touch_static, cfg)
+        + rewards.progress_term(outcome.ugv_progress, cfg.progress_coef)
+    )
+    return reward.astype(np.float32)
+
+
+def uav_reward(world: World, outcome: StepOutcome, cfg: RewardConfig) -> np.ndarray:
+    """r4 + r5 + r6 + r7 (+ progress, - the lost penalty) per UAV ``[B, A]``."""
+    s, p, rel = world.state, world.physics, world.relations
+    flying = s.uav_status == FLYING
+    has_target = s.uav_target >= 0
+    target_dist = distance_to(s.uav_pos, s.aerial_pos, s.uav_target)
+    obstacle_dist = np.where(s.obstacle_valid[:, None, :], rel.dist("uav", "obstacle"), np.inf)
+    reward = (
+        rewards.assigned_target_term(target_dist, has_target, cfg.distance_coef)
+        + rewards.vehicle_danger_term(rel.dist("uav", "uav"), s.contact_uav_uav, flying, 2 * p.uav_radius, cfg)
+        + rewards.obstacle_danger_term(obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg)
+        + rewards.return_term(has_target, s.uav_returning & flying, world.landing_ugv()[1], cfg)
+        + rewards.progress_term(outcome.uav_progress, cfg.progress_coef)
+        - cfg.lost_penalty * outcome.newly_lost
+    )
+    return reward.astype(np.float32)
 
 
 def _min_count(name: str, spec, minimum: int, task: str) -> None:
@@ -164,29 +245,16 @@ class UGVTask(Task):
         _min_count("n_ground_targets", scenario.n_ground_targets, 1, "UGVTask")
         if scenario.n_uavs:
             raise ValueError(f"UGVTask has no UAVs, got n_uavs={scenario.n_uavs}")
-        super().__init__(scenario, reward, num_envs, max_steps, seed)
+        self.scenario = scenario.validate()
+        super().__init__(_training_world(scenario, num_envs, seed), reward, max_steps)
         self.layouts["ugv"] = obs.vehicle_layout(
             scenario.max_ground_targets, scenario.max_obstacles, scenario.max_terrain, scenario.n_ugvs - 1, aerial=False)
 
     def _observe_ugv(self) -> np.ndarray:
-        s, p = self.state, self.physics
-        return self._observe_vehicle("ugv", "ground", s.ugv_vel, s.ugv_anchor, p.ugv_max_speed, p.ugv_radius,
-                                     s.ground_valid, s.ground_reached, s.ugv_target, np.ones(s.ugv_target.shape, bool))
+        return self._observe_vehicle("ugv", self.state.ground_valid)
 
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
-        s, p, cfg, rel = self.state, self.physics, self.reward_config, self.world.relations
-        everyone = np.ones(s.ugv_target.shape, bool)
-        touch_static = np.concatenate([
-            np.full(s.obstacle_pos.shape[1], p.ugv_radius + p.obstacle_radius),
-            np.full(s.terrain_pos.shape[1], p.ugv_radius + p.terrain_radius)])
-        static_contact = np.concatenate([s.contact_ugv_obstacle, s.contact_ugv_terrain], axis=2)
-        reward = (
-            rewards.target_distance_term(rel.dist("ugv", "ground"), s.ground_valid & ~s.ground_reached, cfg.distance_coef)
-            + rewards.vehicle_danger_term(rel.dist("ugv", "ugv"), s.contact_ugv_ugv, everyone, 2 * p.ugv_radius, cfg)
-            + rewards.obstacle_danger_term(self._static_distances("ugv"), static_contact, everyone, touch_static, cfg)
-            + rewards.progress_term(outcome.ugv_progress, cfg.progress_coef)
-        )
-        return {"ugv": reward.astype(np.float32)}
+        return {"ugv": ugv_reward(self.world, outcome, self.reward_config)}
 
     def _terminated(self) -> np.ndarray:
         s = self.state
@@ -217,7 +285,8 @@ class UAVTask(Task):
         self.demos = None if ugv_demos is None else check_demos(ugv_demos, scenario)
         if self.demos is None:
             log.info("UAVTask: no UGV demos given; UGVs drive a scripted straight-line path")
-        super().__init__(scenario, reward, num_envs, max_steps, seed)
+        self.scenario = scenario.validate()
+        super().__init__(_training_world(scenario, num_envs, seed), reward, max_steps)
         self.routes = np.zeros((num_envs, self.max_steps + 1, scenario.n_ugvs, 2))
         self.cursor = np.zeros((num_envs, scenario.n_ugvs), dtype=np.int64)
         self.layouts["uav"] = obs.vehicle_layout(
@@ -264,33 +333,10 @@ class UAVTask(Task):
         return self.world.step(ugv_action, actions.get("uav"))
 
     def _observe_uav(self) -> np.ndarray:
-        s, p = self.state, self.physics
-        flying = s.uav_status == FLYING
-        land_index, land_dist = self.world.landing_ugv()
-        has_ugv = np.isfinite(land_dist)
-        offset = np.take_along_axis(self.world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
-        direction, gap = obs.encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
-        nearest_ugv = np.concatenate([direction, gap[..., None], has_ugv[..., None]], -1)
-        status = np.stack([s.uav_returning, s.uav_battery / p.uav_battery, flying], axis=-1)
-        return self._observe_vehicle(
-            "uav", "aerial", s.uav_vel, s.uav_anchor, p.uav_max_speed, p.uav_radius, s.aerial_valid, s.aerial_reached,
-            s.uav_target, flying, extra=(nearest_ugv[:, :, None, :], status[:, :, None, :]))
+        return self._observe_vehicle("uav", self.state.aerial_valid, extra=uav_status_blocks(self.world))
 
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
-        s, p, cfg, rel = self.state, self.physics, self.reward_config, self.world.relations
-        flying = s.uav_status == FLYING
-        has_target = s.uav_target >= 0
-        target_dist = distance_to(s.uav_pos, s.aerial_pos, s.uav_target)
-        obstacle_dist = np.where(s.obstacle_valid[:, None, :], rel.dist("uav", "obstacle"), np.inf)
-        reward = (
-            rewards.assigned_target_term(target_dist, has_target, cfg.distance_coef)
-            + rewards.vehicle_danger_term(rel.dist("uav", "uav"), s.contact_uav_uav, flying, 2 * p.uav_radius, cfg)
-            + rewards.obstacle_danger_term(obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg)
-            + rewards.return_term(has_target, s.uav_returning & flying, self.world.landing_ugv()[1], cfg)
-            + rewards.progress_term(outcome.uav_progress, cfg.progress_coef)
-            - cfg.lost_penalty * outcome.newly_lost
-        )
-        return {"uav": reward.astype(np.float32)}
+        return {"uav": uav_reward(self.world, outcome, self.reward_config)}
 
     def _terminated(self) -> np.ndarray:
         s = self.state
@@ -304,6 +350,11 @@ class UAVTask(Task):
         uav_collisions = s.collisions[:, [COLLISION_KINDS.index(k) for k in ("uav_uav", "uav_obstacle")]]
         landed = (s.uav_status == CARRIED).all(axis=1)
         return (s.aerial_reached | ~s.aerial_valid).all(axis=1) & landed & (uav_collisions.sum(1) == 0)
+
+
+def _training_world(scenario: ScenarioConfig, num_envs: int, seed: int) -> World:
+    """A one-zone arena: the square of half-side ``zone_radius`` around the scenario's disc."""
+    return World(scenario.physics, scenario.zone_radius, partial(generate, scenario), num_envs, seed)
 
 
 def check_demos(demos: np.ndarray, scenario: ScenarioConfig) -> np.ndarray:

@@ -1,0 +1,157 @@
+"""Random mission worlds (SPEC section 4, ``MissionEnv``): a large square with clusters of
+targets, obstacles and rough terrain around each cluster, and every vehicle starting at a depot.
+
+The paper draws positions "following a uniform random distribution" in a 2000 m square but
+its zone-radius experiment only changes anything when several targets share a zone, so the
+targets here are uniform within clusters whose centres are uniform in the world (the paper's
+"target clusters"); ``n_clusters=n_targets`` with a tiny ``cluster_radius`` gives the
+scattered reading back. Obstacles are placed per cluster (the paper's "1-6 obstacles per
+zone").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import PhysicsConfig, CountSpec, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
+from .scenario import START_GAP, Placer, sample_counts
+from .state import WorldState
+
+MAX_CLUSTERS = 20
+
+
+@dataclass(frozen=True)
+class MissionScenarioConfig:
+    """What a mission episode contains (metres). Counts are ``int`` or inclusive ``(min, max)``."""
+
+    world_size: float = 300.0
+    """Side of the square world, centred on the origin (paper: 2000)."""
+    n_ugvs: int = 2
+    n_uavs: int = 8
+    n_targets: CountSpec = 10
+    aerial_fraction: float = 0.5
+    """Share of the targets that are aerial (rounded per episode); the rest are ground targets."""
+    n_clusters: CountSpec = (2, 3)
+    cluster_radius: float = 30.0
+    """Targets lie uniformly within this distance of their cluster's centre."""
+    obstacles_per_cluster: CountSpec = (1, 6)
+    terrain_per_cluster: CountSpec = (0, 2)
+    depot_radius: float = 10.0
+    """Vehicles start within this distance of the world's centre."""
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+
+    def validate(self) -> "MissionScenarioConfig":
+        self.physics.validate()
+        for name in ("world_size", "cluster_radius", "depot_radius"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        count_range("n_ugvs", self.n_ugvs, 1, MAX_UGVS)
+        count_range("n_uavs", self.n_uavs, 0, MAX_UAVS)
+        count_range("n_targets", self.n_targets, 1, MAX_TARGETS)
+        count_range("n_clusters", self.n_clusters, 1, MAX_CLUSTERS)
+        count_range("obstacles_per_cluster", self.obstacles_per_cluster, 0, 10)
+        count_range("terrain_per_cluster", self.terrain_per_cluster, 0, 10)
+        if not 0.0 <= self.aerial_fraction <= 1.0:
+            raise ValueError(f"aerial_fraction must lie in [0, 1], got {self.aerial_fraction!r}")
+        capacity = self.n_ugvs * self.physics.ugv_capacity
+        if self.n_uavs > capacity:
+            raise ValueError(f"n_uavs={self.n_uavs} is more than the UGVs can carry: {self.n_ugvs} UGVs x capacity "
+                             f"{self.physics.ugv_capacity} = {capacity}")
+        if self.world_size < 2 * (self.cluster_margin + self.depot_radius):
+            raise ValueError(f"world_size={self.world_size} is too small for clusters of radius {self.cluster_radius}: "
+                             f"it must be at least {2 * (self.cluster_margin + self.depot_radius)}")
+        return self
+
+    @property
+    def half_size(self) -> float:
+        return 0.5 * self.world_size
+
+    @property
+    def cluster_margin(self) -> float:
+        """Cluster centres keep this far from the walls: obstacles around a cluster leave room to pass."""
+        p = self.physics
+        return self.cluster_radius + max(p.obstacle_radius, p.terrain_radius) + 4 * max(p.ugv_radius, p.uav_radius)
+
+    @property
+    def max_ground_targets(self) -> int:
+        hi = count_range("n_targets", self.n_targets, 1, MAX_TARGETS)[1]
+        return hi - round(hi * self.aerial_fraction)
+
+    @property
+    def max_aerial_targets(self) -> int:
+        hi = count_range("n_targets", self.n_targets, 1, MAX_TARGETS)[1]
+        return round(hi * self.aerial_fraction)
+
+
+def generate_mission(config: MissionScenarioConfig, rng: np.random.Generator, batch: int) -> WorldState:
+    """Draw ``batch`` fresh mission episodes (UAVs carried round-robin, every target in team 0)."""
+    phys = config.physics
+    B, G, A = batch, config.n_ugvs, config.n_uavs
+    vehicle = max(phys.ugv_radius, phys.uav_radius)
+    placer = Placer(rng, B)
+
+    footprint = phys.ugv_radius if A == 0 else phys.launch_pad_radius + phys.uav_radius
+    ugv_pos, _ = placer.place(G, footprint, config.depot_radius, "ugv", lambda kind: START_GAP if kind == "ugv" else None)
+
+    n_clusters = sample_counts(rng, B, config.n_clusters, "n_clusters", 1, MAX_CLUSTERS)
+    max_clusters = count_range("n_clusters", config.n_clusters, 1, MAX_CLUSTERS)[1]
+    reach = config.half_size - config.cluster_margin
+    centres = rng.uniform(-reach, reach, size=(B, max_clusters, 2))
+    cluster_valid = np.arange(max_clusters) < n_clusters[:, None]
+
+    n_targets = sample_counts(rng, B, config.n_targets, "n_targets", 1, MAX_TARGETS)
+    n_aerial = np.round(n_targets * config.aerial_fraction).astype(int)
+    slots = 0
+
+    def gap_target(kind):
+        return {"ugv": START_GAP, "ground": 0.0, "aerial": 0.0}.get(kind)
+
+    def place_targets(kind, counts, max_count):
+        nonlocal slots
+        cluster = (rng.random((B, max_count)) * n_clusters[:, None]).astype(int)
+        around = np.take_along_axis(centres, cluster[..., None], axis=1)
+        pos, _ = placer.place(max_count, phys.target_radius, config.cluster_radius, kind, gap_target, centre=around)
+        valid = np.arange(max_count) < counts[:, None]
+        placer.mark_invalid(valid, slots)
+        slots += max_count
+        return pos, valid
+
+    slots = G
+    ground_pos, ground_valid = place_targets("ground", n_targets - n_aerial, config.max_ground_targets)
+    aerial_pos, aerial_valid = place_targets("aerial", n_aerial, config.max_aerial_targets)
+
+    def gap_static(kind):
+        return {"ugv": START_GAP, "ground": 2 * vehicle, "aerial": 2 * vehicle}.get(kind, 2 * vehicle + START_GAP)
+
+    def place_static(kind, spec, name, radius):
+        nonlocal slots
+        lo, hi = count_range(name, spec, 0, 10)
+        per_cluster = rng.integers(lo, hi + 1, size=(B, max_clusters))
+        slot_cluster = np.repeat(np.arange(max_clusters), hi)
+        around = centres[:, slot_cluster]
+        count = max_clusters * hi
+        pos, ok = placer.place(count, radius, config.cluster_radius + radius, kind, gap_static, centre=around)
+        rank = np.tile(np.arange(hi), max_clusters)
+        valid = ok & cluster_valid[:, slot_cluster] & (rank < per_cluster[:, slot_cluster])
+        placer.mark_invalid(valid, slots)
+        slots += count
+        return pos, valid
+
+    obstacle_pos, obstacle_valid = place_static("obstacle", config.obstacles_per_cluster, "obstacles_per_cluster",
+                                                phys.obstacle_radius)
+    terrain_pos, terrain_valid = place_static("terrain", config.terrain_per_cluster, "terrain_per_cluster",
+                                              phys.terrain_radius)
+
+    state = WorldState.empty(B, G, A, ground_pos.shape[1], aerial_pos.shape[1], obstacle_pos.shape[1],
+                             terrain_pos.shape[1], battery=phys.uav_battery)
+    state.ugv_pos = ugv_pos
+    state.uav_pos = np.take_along_axis(ugv_pos, state.uav_carrier[..., None], axis=1)
+    state.ground_pos, state.ground_valid = ground_pos, ground_valid
+    state.aerial_pos, state.aerial_valid = aerial_pos, aerial_valid
+    state.obstacle_pos, state.obstacle_valid = obstacle_pos, obstacle_valid
+    state.terrain_pos, state.terrain_valid = terrain_pos, terrain_valid
+    return state
