@@ -62,7 +62,11 @@ def scripted_actions(observation: np.ndarray, layout: ObservationLayout, clearan
         push += (weight[..., None] * (field.repulsion * away + field.tangential * ahead * sign * side)).sum(-2)
     action = goal + push
     norm = np.linalg.norm(action, axis=-1, keepdims=True)
-    return np.where(flying, action / np.maximum(norm, 1.0), 0.0)
+    # Full speed while there is somewhere to go: a push that partly cancels the goal steers, it
+    # does not slow the vehicle down (time is battery for a UAV).
+    has_goal = np.linalg.norm(goal, axis=-1, keepdims=True) > 0.5
+    scale = np.where(has_goal, 1.0 / np.maximum(norm, 1e-6), 1.0 / np.maximum(norm, 1.0))
+    return np.where(flying, action * scale, 0.0)
 
 
 class ScriptedPolicy(TensorDictModuleBase):

@@ -113,7 +113,8 @@ class World:
 
     # ------------------------------------------------------------------ helpers
     def _uav_free(self, s: WorldState) -> np.ndarray:
-        return (s.uav_status != LOST) & ~s.uav_returning & ((s.uav_status == FLYING) | s.uav_deployable)
+        """UAVs that may hold a target: airborne or carried, not lost, not on the way back."""
+        return (s.uav_status != LOST) & ~s.uav_returning
 
     def reassign(self, rows: np.ndarray) -> None:
         """Solve the target assignment again in the envs selected by ``rows`` (bool ``[B]``);
@@ -147,14 +148,36 @@ class World:
         return np.where(np.isfinite(dist), np.maximum(dist - self.physics.landing_distance, 0.0), 0.0)
 
     def landing_ugv(self, uav_ugv_dist: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
-        """Per UAV, the nearest UGV with free capacity and its distance (``inf`` when none).
+        """Per UAV, the UGV it will land on and its distance (``inf`` when there is none).
 
-        ``uav_ugv_dist`` defaults to the distances of :attr:`relations`.
+        A returning UAV keeps the UGV it was given a place on when it started returning; any
+        other UAV looks at the nearest UGV with a free place (places promised to returning
+        UAVs are not free). ``uav_ugv_dist`` defaults to the distances of :attr:`relations`.
         """
         s = self.state
         dist = self.relations.dist("uav", "ugv") if uav_ugv_dist is None else uav_ugv_dist
-        has_room = s.ugv_load < self.physics.ugv_capacity
-        return nearest(dist, has_room[:, None, :])
+        index, nearest_dist = nearest(dist, (self._free_places(s) > 0)[:, None, :])
+        bound = s.uav_landing >= 0
+        if not bound.any():
+            return index, nearest_dist
+        bound_dist = np.take_along_axis(dist, np.maximum(s.uav_landing, 0)[..., None], axis=2)[..., 0]
+        return np.where(bound, s.uav_landing, index), np.where(bound, bound_dist, nearest_dist)
+
+    def _free_places(self, s: WorldState) -> np.ndarray:
+        """``[B, G]`` places on each UGV neither taken nor promised to a returning UAV."""
+        promised = ((s.uav_landing[..., None] == np.arange(s.n_ugvs)) & (s.uav_status == FLYING)[..., None]).sum(axis=1)
+        return self.physics.ugv_capacity - s.ugv_load - promised
+
+    def _promise_places(self, s: WorldState, returning: np.ndarray) -> None:
+        """Each UAV that starts returning lands on the nearest UGV with a free place, or on the one
+        whose place it holds since take-off, whichever is nearer (in UAV order)."""
+        dist = self.relations.dist("uav", "ugv")
+        ugvs = np.arange(s.n_ugvs)
+        for a in np.flatnonzero(returning.any(axis=0)):
+            allowed = (self._free_places(s) > 0) | (ugvs == s.uav_landing[:, a:a + 1])
+            index, d = nearest(dist[:, a:a + 1], allowed[:, None, :])
+            take = returning[:, a] & np.isfinite(d[:, 0])
+            s.uav_landing[take, a] = index[take, 0]
 
     def refresh(self) -> None:
         """Recompute derived geometry; call after changing positions in :attr:`state` by hand."""
@@ -172,6 +195,7 @@ class World:
         if launch.any():
             s.uav_pos = np.where(launch[..., None], s.uav_pos + self._launch_pad_offsets(s), s.uav_pos)
             s.uav_status[launch] = FLYING
+            s.uav_landing[launch] = s.uav_carrier[launch]  # its place stays promised to it
             s.uav_carrier[launch] = -1
 
         uav_free_before = self._uav_free(s)
@@ -230,7 +254,11 @@ class World:
         task_done = (s.uav_target < 0) | (
             np.take_along_axis(reached_aerial, np.maximum(s.uav_target, 0), axis=1) if reached_aerial.shape[1] else True)
         critical = s.uav_battery < landing_dist - p.landing_distance + p.battery_margin
-        s.uav_returning |= flying & (task_done | critical)
+        started_return = flying & ~s.uav_returning & (task_done | critical)
+        s.uav_returning |= started_return
+        if started_return.any():
+            self._promise_places(s, started_return)
+            landing_index, landing_dist = self.landing_ugv()
 
         # Landing: a returning UAV near a UGV with room lands; capacity is shared in UAV index order.
         candidate = flying & s.uav_returning & (landing_dist <= p.landing_distance)
@@ -243,11 +271,13 @@ class World:
         s.uav_vel[landed] = 0.0
         s.uav_battery[landed] = p.uav_battery
         s.uav_returning[landed] = False
+        s.uav_landing[landed] = -1
         # Still in the air with an empty battery (a landing this step came first): lost.
         newly_lost = flying & ~landed & (s.uav_battery <= 0.0)
         s.uav_status[newly_lost] = LOST
         s.uav_vel[newly_lost] = 0.0
         s.uav_returning[newly_lost] = False
+        s.uav_landing[newly_lost] = -1
         s.uavs_lost += newly_lost.sum(axis=1)
         if landed.any():
             self.refresh()

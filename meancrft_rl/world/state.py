@@ -37,6 +37,7 @@ class WorldState:
     uav_carrier: np.ndarray  # [B, A] int: index of the carrying UGV, -1 when not carried
     uav_battery: np.ndarray  # [B, A] metres of flight left
     uav_returning: np.ndarray  # [B, A] bool: task over or battery critical, heading to a UGV
+    uav_landing: np.ndarray  # [B, A] int: the UGV a returning UAV has a place on, -1 before it returns
     uav_deployable: np.ndarray  # [B, A] bool: a carried UAV may take off when it has a target
     uav_anchor: np.ndarray  # [B, A, 2]
     ground_pos: np.ndarray  # [B, Tg, 2] ground target centres
@@ -79,6 +80,7 @@ class WorldState:
             uav_pos=z(A, 2), uav_vel=z(A, 2), uav_status=np.full((B, A), CARRIED, dtype=np.int8),
             uav_carrier=np.broadcast_to(np.arange(A) % max(G, 1), (B, A)).copy(),
             uav_battery=np.full((B, A), float(battery)), uav_returning=z(A, dtype=bool),
+            uav_landing=np.full((B, A), -1),
             uav_deployable=np.ones((B, A), dtype=bool), uav_anchor=z(A, 2),
             ground_pos=z(n_ground, 2), ground_valid=z(n_ground, dtype=bool), ground_reached=z(n_ground, dtype=bool),
             aerial_pos=z(n_aerial, 2), aerial_valid=z(n_aerial, dtype=bool), aerial_reached=z(n_aerial, dtype=bool),
@@ -137,9 +139,10 @@ class WorldState:
         for name in ("ugv_pos", "ugv_vel", "ugv_paused", "ugv_anchor", "ugv_target", "ugv_team"):
             setattr(out, name, getattr(out, name)[:, :n_ugvs])
         for name in ("uav_pos", "uav_vel", "uav_status", "uav_carrier", "uav_battery", "uav_returning",
-                     "uav_deployable", "uav_anchor", "uav_target", "uav_team"):
+                     "uav_landing", "uav_deployable", "uav_anchor", "uav_target", "uav_team"):
             setattr(out, name, getattr(out, name)[:, :n_uavs])
         out.uav_carrier = np.where(out.uav_carrier < n_ugvs, out.uav_carrier, 0)
+        out.uav_landing[:] = -1
         out.uav_pos = np.take_along_axis(out.ugv_pos, out.uav_carrier[..., None], axis=1)
         out.contact_ugv_ugv = out.contact_ugv_ugv[:, :n_ugvs, :n_ugvs]
         out.contact_ugv_obstacle = out.contact_ugv_obstacle[:, :n_ugvs]

@@ -1,0 +1,103 @@
+"""Configuration of a mission: the world it runs in, the coalitions, and the method that
+orchestrates them (MEANCRFT or a baseline). Plain frozen dataclasses, built by Hydra or by hand."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+from ..world.mission_scenario import MissionScenarioConfig
+
+ZONINGS = ("cover", "meanshift", "exact", "per_target", "none")
+NEXT_ZONE = ("order", "nearest")
+
+
+@dataclass(frozen=True)
+class MethodConfig:
+    """How targets are grouped and served; the low-level controllers are chosen separately.
+
+    ``zoning``: ``cover``/``meanshift``/``exact`` zone the targets with
+    :func:`~meancrft_rl.zoning.assign_zones` (MEANCRFT); ``per_target`` makes every target its
+    own zone (Simplified IADRL: target to target); ``none`` is one zone holding every target,
+    worked from where the vehicles stand (CRFT without zones: no travel, UAVs launched
+    straight at their targets).
+    """
+
+    name: str = "meancrft"
+    zoning: str = "cover"
+    zone_order: str = "tour"
+    """Service order of the zones (:data:`meancrft_rl.zoning.ORDERS`): ``tour`` from the depot, or
+    ``density``/``found`` (the paper's densest first)."""
+    next_zone: str = "order"
+    """``order``: the zones are shared among the coalition groups by sectors around the depot
+    (the sweep heuristic), each group serves its own in service order, then helps with the
+    nearest open zone; ``nearest``: a free group always takes the nearest open zone (IADRL's
+    nearest target first)."""
+    n_ugvs: Optional[int] = None
+    """Use only this many of the fleet's UGVs (IADRL: 1); ``None``: all."""
+    n_uavs: Optional[int] = None
+    carry_to_reach: bool = True
+    """A UGV carries a UAV toward its target until the round trip fits the battery, and the UAV
+    takes off only then; ``False`` launches UAVs at once wherever they are (CRFT w/o zones)."""
+    arrival_distance: float = 5.0
+    """A travelling UGV this close to its zone's staging point has arrived and deploys its UAVs
+    (IADRL: the launch distance from an aerial target)."""
+
+    def validate(self) -> "MethodConfig":
+        if self.zoning not in ZONINGS:
+            raise ValueError(f"unknown zoning {self.zoning!r}; choose one of {list(ZONINGS)}")
+        if self.next_zone not in NEXT_ZONE:
+            raise ValueError(f"unknown next_zone {self.next_zone!r}; choose one of {list(NEXT_ZONE)}")
+        from ..zoning import ORDERS
+
+        if self.zone_order not in ORDERS:
+            raise ValueError(f"unknown zone_order {self.zone_order!r}; choose one of {list(ORDERS)}")
+        if not (math.isfinite(self.arrival_distance) and self.arrival_distance > 0):
+            raise ValueError(f"arrival_distance must be a positive number, got {self.arrival_distance!r}")
+        for name in ("n_ugvs", "n_uavs"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, int) or value < (1 if name == "n_ugvs" else 0)):
+                raise ValueError(f"{name} must be None or an integer >= {1 if name == 'n_ugvs' else 0}, got {value!r}")
+        return self
+
+
+METHODS = {
+    "meancrft": MethodConfig("meancrft", zoning="cover"),
+    "meancrft_meanshift": MethodConfig("meancrft_meanshift", zoning="meanshift", zone_order="found"),
+    "iadrl": MethodConfig("iadrl", zoning="per_target", next_zone="nearest", n_ugvs=1, n_uavs=1, arrival_distance=15.0),
+    "no_zones": MethodConfig("no_zones", zoning="none", carry_to_reach=False),
+}
+"""The named methods of the paper's comparison (``docs/results.md``)."""
+
+
+def method(name_or_config) -> MethodConfig:
+    """A :class:`MethodConfig` from a name of :data:`METHODS` or a config (validated)."""
+    if isinstance(name_or_config, MethodConfig):
+        return name_or_config.validate()
+    if name_or_config not in METHODS:
+        raise ValueError(f"unknown method {name_or_config!r}; choose one of {sorted(METHODS)}")
+    return METHODS[name_or_config]
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """A mission: the world, the zone radius, ``K`` coalitions per zone and the step limit."""
+
+    scenario: MissionScenarioConfig = field(default_factory=MissionScenarioConfig)
+    zone_radius: float = 25.0
+    coalitions_per_zone: Optional[int] = None
+    """``K``: how many coalitions (a UGV and its UAVs) serve a zone together; the fleet splits
+    into groups of ``K`` that work different zones at once. ``None``: all of them."""
+    max_steps: int = 1500
+
+    def validate(self) -> "MissionConfig":
+        self.scenario.validate()
+        if not (isinstance(self.zone_radius, (int, float)) and math.isfinite(self.zone_radius) and self.zone_radius > 0):
+            raise ValueError(f"zone_radius must be a positive finite number, got {self.zone_radius!r}")
+        k = self.coalitions_per_zone
+        if k is not None and (not isinstance(k, int) or k < 1):
+            raise ValueError(f"coalitions_per_zone (K) must be None or an integer >= 1, got {k!r}")
+        if not isinstance(self.max_steps, int) or self.max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+        return self

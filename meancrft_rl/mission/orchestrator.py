@@ -1,0 +1,315 @@
+"""Coalition orchestration (SPEC section 4, paper section 3): zones, coalition groups, phases.
+
+Plain numpy over the batched :class:`~meancrft_rl.world.WorldState`; nothing here is learned.
+A *coalition* is a UGV and the UAVs it carries; coalitions are split into *groups* of ``K``
+that serve one zone together. Per group:
+
+1. ``TRAVEL``: the group takes the next open zone; its UGVs drive to the zone's staging point
+   (its centre, moved out of any obstacle) with the UGV policy, UAVs carried.
+2. ``WORK`` (per coalition, from its UGV's arrival): its UAVs take off for the zone's aerial
+   targets, one target each at a time, re-assigned as targets are reached; its UGV takes the
+   zone's ground targets. UAVs land on the nearest UGV with room (that UGV pauses, battery
+   rules included: :mod:`meancrft_rl.world.simulator`).
+3. The zone is clear when its targets are reached and no UAV of the group is airborne; the
+   group takes the next zone, or is ``DONE``.
+
+The orchestrator tells the world what to do only through the state's teams (which agent may
+take which target), ``uav_deployable`` and the anchors, plus travel waypoints and the UGVs
+to hold still, which the mission task puts into observations and actions.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from ..world import CARRIED, FLYING, NO_TEAM, World
+from ..zoning import assign_zones
+from .config import MethodConfig
+
+TRAVEL, WORK, DONE = 0, 1, 2
+GOAL_NONE, GOAL_TARGET, GOAL_WAYPOINT = 0, 1, 2
+DETOUR_ALLOWANCE = 2.0
+"""Metres of the battery a UAV keeps for going around obstacles (see :attr:`Orchestrator.launch_reach`)."""
+PHASES = ("travel", "work", "done")
+OPEN, TAKEN, CLEAR = 0, 1, 2
+NO_ZONE = -1
+
+
+class Orchestrator:
+    """Phases and zones of every env of a :class:`~meancrft_rl.world.World`.
+
+    Parameters
+    ----------
+    world: the world whose state it drives.
+    method: zoning and zone choice.
+    zone_radius: ``R`` of the zoning.
+    coalitions_per_zone: ``K`` (``None``: all coalitions form one group).
+    """
+
+    def __init__(self, world: World, method: MethodConfig, zone_radius: float, coalitions_per_zone: Optional[int] = None):
+        self.world, self.method, self.zone_radius = world, method.validate(), float(zone_radius)
+        s = world.state
+        B, G, A = s.batch_size, s.n_ugvs, s.n_uavs
+        k = G if coalitions_per_zone is None else min(int(coalitions_per_zone), G)
+        self.n_groups = -(-G // k)
+        self.ugv_group = np.broadcast_to(np.arange(G) // k, (B, G)).copy()
+        Z = max(s.ground_pos.shape[1] + s.aerial_pos.shape[1], 1)
+        self.zone_centre = np.zeros((B, Z, 2))
+        self.zone_stage = np.zeros((B, Z, 2))
+        self.zone_status = np.full((B, Z), CLEAR, dtype=np.int8)
+        self.zone_count = np.zeros(B, dtype=np.int64)
+        self.zone_owner = np.full((B, Z), -1)
+        self.ground_zone = np.full((B, s.ground_pos.shape[1]), NO_ZONE)
+        self.aerial_zone = np.full((B, s.aerial_pos.shape[1]), NO_ZONE)
+        self.group_zone = np.full((B, self.n_groups), NO_ZONE)
+        self.ugv_arrived = np.zeros((B, G), dtype=bool)
+        self.uav_group = np.zeros((B, A), dtype=np.int64)
+        self.ugv_goal_kind = np.zeros((B, G), dtype=np.int64)
+        self.ugv_waypoint = np.zeros((B, G, 2))
+
+    # ----------------------------------------------------------------------- episode start
+    def reset(self, rows: np.ndarray) -> None:
+        """Zone the targets of the envs selected by ``rows`` and send every group off."""
+        s = self.world.state
+        self.zone_status[rows] = CLEAR
+        self.group_zone[rows] = NO_ZONE
+        self.ugv_arrived[rows] = False
+        for b in np.flatnonzero(rows):
+            self._zone_episode(b)
+        self.zone_stage[rows] = self._staging_points(self.zone_centre[rows], rows)
+        carrier = np.maximum(s.uav_carrier, 0)
+        self.uav_group[rows] = np.take_along_axis(self.ugv_group, carrier, axis=1)[rows]
+        for g in range(self.n_groups):
+            self._take_next_zone(g, rows)
+        if self.method.zoning == "none":  # worked where the vehicles stand: no travel
+            self.ugv_arrived[rows] = True
+        self.update(rows)
+
+    def _zone_episode(self, b: int) -> None:
+        s, m = self.world.state, self.method
+        ground = np.flatnonzero(s.ground_valid[b])
+        aerial = np.flatnonzero(s.aerial_valid[b])
+        points = np.concatenate([s.ground_pos[b, ground], s.aerial_pos[b, aerial]])
+        depot = s.ugv_pos[b].mean(axis=0)
+        if m.zoning == "none":
+            centres, labels = depot[None], np.zeros(len(points), dtype=np.int64)
+        elif m.zoning == "per_target":
+            centres, labels = points, np.arange(len(points))
+        else:
+            zoning = assign_zones(points, self.zone_radius, method=m.zoning, order=m.zone_order, start=depot)
+            centres, labels = zoning.centers, zoning.labels
+        n = len(centres)
+        self.zone_count[b] = n
+        self.zone_centre[b] = 0.0
+        self.zone_centre[b, :n] = centres
+        self.zone_status[b, :n] = OPEN
+        self.ground_zone[b] = NO_ZONE
+        self.aerial_zone[b] = NO_ZONE
+        self.ground_zone[b, ground] = labels[: len(ground)]
+        self.aerial_zone[b, aerial] = labels[len(ground):]
+        self._sweep_owners(b, depot)
+
+    def _staging_points(self, centre: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Zone centres moved just outside any obstacle or rough terrain they lie in."""
+        s, p = self.world.state, self.world.physics
+        stage = centre.copy()
+        for pos, valid, radius in ((s.obstacle_pos[rows], s.obstacle_valid[rows], p.obstacle_radius),
+                                   (s.terrain_pos[rows], s.terrain_valid[rows], p.terrain_radius)):
+            clear = radius + p.ugv_radius + 1.0
+            offset = stage[:, :, None, :] - pos[:, None, :, :]
+            dist = np.sqrt((offset**2).sum(-1))
+            inside = valid[:, None, :] & (dist < clear)
+            direction = np.where(dist[..., None] > 1e-9, offset / np.maximum(dist, 1e-9)[..., None], [1.0, 0.0])
+            push = np.where(inside[..., None], (clear - dist)[..., None] * direction, 0.0).sum(axis=2)
+            stage = stage + push
+        return stage
+
+    # ------------------------------------------------------------------------ every step
+    def update(self, rows: Optional[np.ndarray] = None) -> None:
+        """Advance the phases after a world step (or a reset of ``rows``) and write the teams,
+        deployability and anchors into the world state; the assignment is re-solved where they
+        changed."""
+        s = self.world.state
+        B, G = s.batch_size, s.n_ugvs
+        before = (s.ugv_team.copy(), s.uav_team.copy(), s.ground_team.copy(), s.aerial_team.copy())
+        carried = s.uav_status == CARRIED
+        self.uav_group = np.where(carried, np.take_along_axis(self.ugv_group, np.maximum(s.uav_carrier, 0), axis=1),
+                                  self.uav_group)
+        env = np.arange(B)[:, None]
+
+        # Arrival at the zone's staging point.
+        zone = np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+        self.ugv_arrived |= (zone != NO_ZONE) & self._near_stage(zone)
+
+        # Zones cleared, then free groups take their next zone (one group at a time, so two
+        # groups never take the same zone).
+        remaining = self._remaining_targets()
+        flying = s.uav_status == FLYING
+        for g in range(self.n_groups):
+            zone_g = self.group_zone[:, g]
+            holding = zone_g != NO_ZONE
+            left = remaining[np.arange(B), np.maximum(zone_g, 0)]
+            airborne = (flying & (self.uav_group == g)).any(axis=1)
+            cleared = holding & (left == 0) & ~airborne
+            self.zone_status[cleared, zone_g[cleared]] = CLEAR
+            if cleared.any():
+                self._take_next_zone(g, cleared)
+        zone = np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+        active = zone != NO_ZONE
+
+        # What the world sees: teams and anchors.
+        zone_team = np.full(self.zone_status.shape, NO_TEAM)
+        for g in range(self.n_groups):
+            has = self.group_zone[:, g] != NO_ZONE
+            zone_team[has, self.group_zone[has, g]] = g
+        s.ground_team = self._target_team(zone_team, self.ground_zone)
+        s.aerial_team = self._target_team(zone_team, self.aerial_zone)
+        working = active & self.ugv_arrived
+        s.ugv_team = np.where(working, self.ugv_group, NO_TEAM)
+        carrier_working = np.take_along_axis(working, np.maximum(s.uav_carrier, 0), axis=1)
+        s.uav_team = np.where(flying | (carried & carrier_working), self.uav_group, NO_TEAM)
+        centre = self.zone_centre[env, np.maximum(zone, 0)]
+        s.ugv_anchor = np.where(active[..., None], centre, s.ugv_pos)
+        uav_zone = np.take_along_axis(self.group_zone, self.uav_group, axis=1)
+        s.uav_anchor = np.where((uav_zone != NO_ZONE)[..., None], self.zone_centre[env, np.maximum(uav_zone, 0)], s.uav_pos)
+
+        changed = ((s.ugv_team != before[0]).any(1) | (s.uav_team != before[1]).any(1)
+                   | (s.ground_team != before[2]).any(1) | (s.aerial_team != before[3]).any(1))
+        if rows is not None:
+            changed |= rows
+        if changed.any():
+            self.world.reassign(changed)
+        self._plan_moves(active, working, carried, flying)
+
+    def _plan_moves(self, active: np.ndarray, working: np.ndarray, carried: np.ndarray, flying: np.ndarray) -> None:
+        """Take-offs and UGV goals once targets are assigned.
+
+        A carried UAV takes off when its target is within a round trip of its UGV (with
+        ``carry_to_reach``; otherwise at once). A working UGV goes, in this order of priority,
+        to its ground target; toward the target of a UAV it carries that is out of reach; stays
+        where it is while UAVs of its group are airborne; back to the staging point.
+        """
+        s, p = self.world.state, self.world.physics
+        B, G = s.batch_size, s.n_ugvs
+        env = np.arange(B)[:, None]
+        has_target = carried & (s.uav_target >= 0)
+        if s.aerial_pos.shape[1]:
+            target_pos = s.aerial_pos[env, np.maximum(s.uav_target, 0)]
+        else:
+            target_pos = np.zeros(s.uav_pos.shape)
+        gap = np.sqrt(((target_pos - s.uav_pos) ** 2).sum(-1)) - (p.uav_radius + p.target_radius)
+        in_reach = gap <= self.launch_reach if self.method.carry_to_reach else np.ones(gap.shape, bool)
+        s.uav_deployable = has_target & in_reach
+        pending = has_target & ~in_reach  # [B, A]: its UGV should carry it closer
+
+        carries = pending[:, None, :] & (s.uav_carrier[:, None, :] == np.arange(G)[:, None])  # [B, G, A]
+        first = np.argmax(carries, axis=2)
+        carry_goal = np.take_along_axis(target_pos, first[..., None], axis=1)
+        carrying = carries.any(axis=2)
+        group_airborne = np.stack([(flying & (self.uav_group == g)).any(axis=1) for g in range(self.n_groups)], axis=1)
+        waiting = np.take_along_axis(group_airborne, self.ugv_group, axis=1)
+        zone = self.ugv_zone
+        stage = self.zone_stage[env, np.maximum(zone, 0)]
+        own_target = s.ugv_target >= 0
+        self.ugv_goal_kind = np.select(
+            [~active, ~working, own_target, carrying, waiting, ~self._near_stage(zone)],
+            [GOAL_NONE, GOAL_WAYPOINT, GOAL_TARGET, GOAL_WAYPOINT, GOAL_NONE, GOAL_WAYPOINT], GOAL_NONE)
+        self.ugv_waypoint = np.where((working & ~own_target & carrying)[..., None], carry_goal, stage)
+
+    @property
+    def launch_reach(self) -> float:
+        """Largest gap to its target (metres) from which a UAV takes off: the round trip back to
+        the launch point fits the battery with its margin and a few metres of detour."""
+        p = self.world.physics
+        return 0.5 * (p.uav_battery - p.battery_margin - p.landing_distance) - DETOUR_ALLOWANCE
+
+    @property
+    def ugv_hold(self) -> np.ndarray:
+        """``[B, G]`` UGVs with nowhere to go (their actions are replaced by standing still)."""
+        return self.ugv_goal_kind == GOAL_NONE
+
+    def _near_stage(self, zone: np.ndarray) -> np.ndarray:
+        env = np.arange(zone.shape[0])[:, None]
+        stage = self.zone_stage[env, np.maximum(zone, 0)]
+        s = self.world.state
+        return np.sqrt(((s.ugv_pos - stage) ** 2).sum(-1)) <= self.method.arrival_distance
+
+    def _remaining_targets(self) -> np.ndarray:
+        """``[B, Z]`` unreached targets per zone."""
+        s = self.world.state
+        B, Z = self.zone_status.shape
+        counts = np.zeros((B, Z), dtype=np.int64)
+        env = np.broadcast_to(np.arange(B)[:, None], self.ground_zone.shape)
+        todo = s.ground_valid & ~s.ground_reached
+        np.add.at(counts, (env[todo], self.ground_zone[todo]), 1)
+        env = np.broadcast_to(np.arange(B)[:, None], self.aerial_zone.shape)
+        todo = s.aerial_valid & ~s.aerial_reached
+        np.add.at(counts, (env[todo], self.aerial_zone[todo]), 1)
+        return counts
+
+    def _take_next_zone(self, g: int, rows: np.ndarray) -> None:
+        """Group ``g`` takes, in ``rows``, its next own open zone in service order (``next_zone="order"``),
+        else the open zone nearest to it (always, with ``next_zone="nearest"``)."""
+        s = self.world.state
+        open_ = (self.zone_status == OPEN) & rows[:, None]
+        members = self.ugv_group == g
+        here = (s.ugv_pos * members[..., None]).sum(1) / np.maximum(members.sum(1), 1)[:, None]
+        nearest_key = np.where(open_, np.sqrt(((self.zone_centre - here[:, None, :]) ** 2).sum(-1)), np.inf)
+        if self.method.next_zone == "order":
+            own = open_ & (self.zone_owner == g)
+            order_key = np.where(own, np.arange(open_.shape[1]), np.inf)
+            key = np.where(own.any(axis=1, keepdims=True), order_key, nearest_key)
+        else:
+            key = nearest_key
+        has_open = open_.any(axis=1)
+        nxt = np.argmin(key, axis=1)
+        self.group_zone[rows, g] = np.where(has_open[rows], nxt[rows], NO_ZONE)
+        took = rows & has_open
+        self.zone_status[took, nxt[took]] = TAKEN
+        if self.method.zoning != "none":
+            self.ugv_arrived[rows[:, None] & members] = False
+
+    def _sweep_owners(self, b: int, depot: np.ndarray) -> None:
+        """Share the zones of episode ``b`` among the groups by angle around the depot (the sweep
+        heuristic of vehicle routing): each group gets a sector with as many zones as the others."""
+        n = self.zone_count[b]
+        angle = np.arctan2(*(self.zone_centre[b, :n] - depot).T[::-1])
+        rank = np.empty(n, dtype=np.int64)
+        rank[np.argsort(angle, kind="stable")] = np.arange(n)
+        self.zone_owner[b] = -1
+        self.zone_owner[b, :n] = rank * self.n_groups // max(n, 1)
+
+    @staticmethod
+    def _target_team(zone_team: np.ndarray, target_zone: np.ndarray) -> np.ndarray:
+        team = np.take_along_axis(zone_team, np.maximum(target_zone, 0), axis=1)
+        return np.where(target_zone != NO_ZONE, team, NO_TEAM)
+
+    # ------------------------------------------------------------------------- read-outs
+    @property
+    def ugv_phase(self) -> np.ndarray:
+        """``[B, G]`` phase of each coalition (:data:`PHASES` index)."""
+        zone = np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+        return np.where(zone == NO_ZONE, DONE, np.where(self.ugv_arrived, WORK, TRAVEL))
+
+    @property
+    def ugv_zone(self) -> np.ndarray:
+        """``[B, G]`` zone each coalition serves (``-1``: done)."""
+        return np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+
+    @property
+    def zones_clear(self) -> np.ndarray:
+        """``[B]`` zones cleared so far."""
+        exists = np.arange(self.zone_status.shape[1]) < self.zone_count[:, None]
+        return (exists & (self.zone_status == CLEAR)).sum(axis=1)
+
+    @property
+    def all_clear(self) -> np.ndarray:
+        """``[B]``: every zone is clear."""
+        return (self.zone_status == CLEAR).all(axis=1)
+
+    def waypoint_offset(self) -> tuple[np.ndarray, np.ndarray]:
+        """Offset ``[B, G, 2]`` and distance ``[B, G]`` from each UGV to its waypoint."""
+        offset = self.ugv_waypoint - self.world.state.ugv_pos
+        return offset, np.sqrt((offset**2).sum(-1))

@@ -1,0 +1,140 @@
+"""``MissionTask``: the combined environment (paper section 5) as a numpy task over one world.
+
+Both groups act (``"ugv"``, ``"uav"``) through the observation layouts they were trained with,
+so trained policies plug in unchanged: lists are cut to the trained slot counts (nearest
+first), positions are relative to the coalition's zone centre, and a travelling UGV sees its
+zone's staging point as its assigned target. The orchestration lives in
+:class:`~meancrft_rl.mission.orchestrator.Orchestrator`.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Union
+
+import numpy as np
+
+from ..world import CARRIED, RewardConfig, StepOutcome, Task, World
+from ..world.mission_scenario import generate_mission
+from ..world.observation import ObservationLayout, vehicle_layout
+from ..world.simulator import check_action
+from ..world.tasks import uav_reward, uav_status_blocks, ugv_reward
+from .config import MethodConfig, MissionConfig, method as resolve_method
+from .orchestrator import GOAL_NONE, GOAL_WAYPOINT, Orchestrator
+
+DEFAULT_LAYOUTS = {
+    "ugv": vehicle_layout(n_targets=2, n_obstacles=3, n_terrain=1, n_others=1, aerial=False),
+    "uav": vehicle_layout(n_targets=4, n_obstacles=2, n_terrain=0, n_others=3, aerial=True),
+}
+"""The layouts of ``UGVEnv()`` and ``UAVEnv()`` on their defaults (the fast preset)."""
+
+
+class MissionTask(Task):
+    """Zone-by-zone missions of UGV-UAV coalitions, batched over ``num_envs`` episodes.
+
+    Parameters
+    ----------
+    config: world, zone radius, ``K``, step limit.
+    method: a name of :data:`~meancrft_rl.mission.config.METHODS` or a :class:`MethodConfig`.
+    layouts: the observation layout per group of the trained policies
+        (``env.observation_layout(group)`` of their training envs); default :data:`DEFAULT_LAYOUTS`.
+    """
+
+    groups = ("ugv", "uav")
+
+    def __init__(self, config: MissionConfig = MissionConfig(), method: Union[str, MethodConfig] = "meancrft",
+                 num_envs: int = 1, seed: int = 0, reward: Optional[RewardConfig] = None,
+                 layouts: Optional[dict[str, ObservationLayout]] = None):
+        self.config = config.validate()
+        self.method = resolve_method(method)
+        scenario = config.scenario
+        n_ugvs = scenario.n_ugvs if self.method.n_ugvs is None else min(self.method.n_ugvs, scenario.n_ugvs)
+        n_uavs = scenario.n_uavs if self.method.n_uavs is None else min(self.method.n_uavs, scenario.n_uavs)
+        if n_uavs < 1:
+            raise ValueError("a mission needs at least one UAV (scenario.n_uavs >= 1)")
+
+        def draw(rng: np.random.Generator, n: int):
+            # Every method draws the full fleet's episode, so methods compare on the same maps.
+            return generate_mission(scenario, rng, n).with_vehicles(n_ugvs, n_uavs)
+
+        super().__init__(World(scenario.physics, scenario.half_size, draw, num_envs, seed), reward or RewardConfig(),
+                         config.max_steps)
+        self.layouts = dict(DEFAULT_LAYOUTS if layouts is None else layouts)
+        missing = set(self.groups) - set(self.layouts)
+        if missing:
+            raise ValueError(f"layouts must give a layout for each group; missing {sorted(missing)}")
+        self.orchestrator = Orchestrator(self.world, self.method, config.zone_radius, config.coalitions_per_zone)
+        self.orchestrator.reset(np.ones(num_envs, dtype=bool))
+
+    def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
+        if rows is None:
+            rows = np.ones(self.num_envs, dtype=bool)
+        self.world.reset(rows)
+        self.orchestrator.reset(rows)
+        return self.observe()
+
+    def _advance(self, actions: dict[str, np.ndarray]) -> StepOutcome:
+        s = self.state
+        ugv_action = check_action("ugv", actions.get("ugv"), (s.batch_size, s.n_ugvs, 2))
+        ugv_action = np.where(self.orchestrator.ugv_hold[..., None], 0.0, ugv_action)
+        outcome = self.world.step(ugv_action, actions.get("uav"))
+        self.orchestrator.update()
+        return outcome
+
+    # ----------------------------------------------------------------------- observations
+    def _zone_targets(self, target_zone: np.ndarray, valid: np.ndarray, agent_zone: np.ndarray) -> np.ndarray:
+        """``[B, n, M]``: the targets of each agent's current zone."""
+        return valid[:, None, :] & (target_zone[:, None, :] == agent_zone[:, :, None]) & (agent_zone[:, :, None] >= 0)
+
+    def _uav_zone(self) -> np.ndarray:
+        o = self.orchestrator
+        return np.take_along_axis(o.group_zone, o.uav_group, axis=1)
+
+    def _observe_ugv(self) -> np.ndarray:
+        s, o = self.state, self.orchestrator
+        offset, dist = self.world.relations("ugv", "ground")
+        held = np.maximum(s.ugv_target, 0)
+        if offset.shape[2]:
+            target_offset = np.take_along_axis(offset, held[..., None, None], axis=2)[:, :, 0]
+            target_dist = np.take_along_axis(dist, held[..., None], axis=2)[..., 0]
+        else:
+            target_offset, target_dist = np.zeros(held.shape + (2,)), np.zeros(held.shape)
+        way_offset, way_dist = o.waypoint_offset()
+        waypoint = o.ugv_goal_kind == GOAL_WAYPOINT
+        goal = (np.where(waypoint[..., None], way_offset, target_offset), np.where(waypoint, way_dist, target_dist),
+                o.ugv_goal_kind != GOAL_NONE)
+        visible = self._zone_targets(o.ground_zone, s.ground_valid, o.ugv_zone)
+        return self._observe_vehicle("ugv", visible, goal=goal)
+
+    def _observe_uav(self) -> np.ndarray:
+        s, o = self.state, self.orchestrator
+        visible = self._zone_targets(o.aerial_zone, s.aerial_valid, self._uav_zone())
+        return self._observe_vehicle("uav", visible, extra=uav_status_blocks(self.world))
+
+    # ---------------------------------------------------------------- rewards and endings
+    def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
+        s = self.state
+        in_service = s.ground_valid & ~s.ground_reached & (s.ground_team >= 0)
+        return {"ugv": ugv_reward(self.world, outcome, self.reward_config, unreached=in_service),
+                "uav": uav_reward(self.world, outcome, self.reward_config)}
+
+    def _terminated(self) -> np.ndarray:
+        return self.orchestrator.all_clear
+
+    def _success(self) -> np.ndarray:
+        """Task completion (paper section 5): every target reached and every UAV landed."""
+        s = self.state
+        reached = (s.ground_reached | ~s.ground_valid).all(axis=1) & (s.aerial_reached | ~s.aerial_valid).all(axis=1)
+        return reached & (s.uav_status == CARRIED).all(axis=1)
+
+    def info(self) -> dict[str, np.ndarray]:
+        o, s = self.orchestrator, self.state
+        info = super().info()
+        info.update({
+            "ugv_phase": o.ugv_phase.astype(np.int64),
+            "ugv_zone": o.ugv_zone.astype(np.int64),
+            "ugv_target": s.ugv_target.astype(np.int64),
+            "uav_target": s.uav_target.astype(np.int64),
+            "zones_total": o.zone_count.copy(),
+            "zones_clear": o.zones_clear,
+        })
+        return info
