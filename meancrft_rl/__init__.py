@@ -11,7 +11,8 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "MADDPG": "meancrft_rl.algos", "MAPPO": "meancrft_rl.algos", "evaluate_policy": "meancrft_rl.algos",
-    "UGVEnv": "meancrft_rl.envs", "UAVEnv": "meancrft_rl.envs", "ScriptedPolicy": "meancrft_rl.policies",
+    "UGVEnv": "meancrft_rl.envs", "UAVEnv": "meancrft_rl.envs", "MissionEnv": "meancrft_rl.envs",
+    "MissionConfig": "meancrft_rl.mission", "evaluate_methods": "meancrft_rl.mission.evaluate", "ScriptedPolicy": "meancrft_rl.policies",
     "assign_zones": "meancrft_rl.zoning",
 }
 __all__ = sorted(_EXPORTS)

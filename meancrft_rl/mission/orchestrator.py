@@ -286,6 +286,15 @@ class Orchestrator:
         team = np.take_along_axis(zone_team, np.maximum(target_zone, 0), axis=1)
         return np.where(target_zone != NO_ZONE, team, NO_TEAM)
 
+    _PER_ENV = ("ugv_group", "zone_centre", "zone_stage", "zone_status", "zone_count", "zone_owner", "ground_zone",
+                "aerial_zone", "group_zone", "ugv_arrived", "uav_group", "ugv_goal_kind", "ugv_waypoint")
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the envs selected by ``rows`` (after :meth:`World.keep`): finished episodes
+        leave the batch so an evaluation does not keep stepping them."""
+        for name in self._PER_ENV:
+            setattr(self, name, getattr(self, name)[rows])
+
     # ------------------------------------------------------------------------- read-outs
     @property
     def ugv_phase(self) -> np.ndarray:

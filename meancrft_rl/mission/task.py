@@ -72,6 +72,11 @@ class MissionTask(Task):
         self.orchestrator.reset(rows)
         return self.observe()
 
+    def keep(self, rows: np.ndarray) -> None:
+        """Drop the envs not selected by ``rows`` from the batch (finished evaluation episodes)."""
+        self.world.keep(rows)
+        self.orchestrator.keep(rows)
+
     def _advance(self, actions: dict[str, np.ndarray]) -> StepOutcome:
         s = self.state
         ugv_action = check_action("ugv", actions.get("ugv"), (s.batch_size, s.n_ugvs, 2))

@@ -111,6 +111,12 @@ class World:
         self.refresh()
         self.reassign(rows)
 
+    def keep(self, rows: np.ndarray) -> None:
+        """Shrink the batch to the envs selected by ``rows`` (bool ``[B]``), in order."""
+        self.state = self.state.take(rows)
+        self.batch_size = self.state.batch_size
+        self.refresh()
+
     # ------------------------------------------------------------------ helpers
     def _uav_free(self, s: WorldState) -> np.ndarray:
         """UAVs that may hold a target: airborne or carried, not lost, not on the way back."""

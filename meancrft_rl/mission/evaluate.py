@@ -1,0 +1,92 @@
+"""Batched mission evaluation: every episode of a method in one rollout, metrics per method.
+
+>>> from meancrft_rl.mission import MissionConfig
+>>> from meancrft_rl.mission.evaluate import evaluate_methods
+>>> metrics = evaluate_methods(MissionConfig(), ["meancrft", "iadrl", "no_zones"], "scripted", episodes=1000)
+
+The controllers are ``"scripted"`` or trained models ``{"ugv": ugv_model, "uav": uav_model}``;
+every method runs the same episodes (same seed, same maps).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from ..world.observation import ObservationLayout
+from .config import MethodConfig, MissionConfig, method as resolve_method
+from .controllers import Controller, ModelController, ScriptedController
+from .metrics import EpisodeRecords, mission_metrics
+from .task import MissionTask
+
+RECORD_KEYS = ("success", "targets_reached", "targets_total", "collisions_agent_agent", "collisions_agent_obstacle",
+               "steps", "uavs_lost")
+
+ControllerSpec = Union[str, Mapping[str, object]]
+
+
+def make_controllers(spec: ControllerSpec, task: MissionTask) -> dict[str, Controller]:
+    """``"scripted"``, or a trained model (anything with ``predict``) or controller per group."""
+    if isinstance(spec, str):
+        if spec != "scripted":
+            raise ValueError(f"unknown controller {spec!r}: use 'scripted' or {{'ugv': model, 'uav': model}}")
+        return {g: ScriptedController(task.layouts[g], task.physics.clearance_range) for g in task.groups}
+    missing = set(task.groups) - set(spec)
+    if missing:
+        raise ValueError(f"controllers must be given for every group; missing {sorted(missing)}")
+    return {g: ModelController(c) if hasattr(c, "predict") else c for g, c in spec.items() if g in task.groups}
+
+
+def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=None) -> EpisodeRecords:
+    """Run every env of a freshly reset ``task`` to the end of its episode; finished episodes
+    leave the batch (:meth:`MissionTask.keep`). Returns one record per env, in env order."""
+    n = task.num_envs
+    ids = np.arange(n)
+    final = {k: np.zeros(n, dtype=bool if k == "success" else np.int64) for k in RECORD_KEYS}
+    observation = task.observe()
+    while ids.size:
+        step = task.step({g: controllers[g](observation[g]) for g in task.groups})
+        ended = step.terminated | step.truncated
+        observation = step.observation
+        if ended.any():
+            for k in RECORD_KEYS:
+                final[k][ids[ended]] = step.info[k][ended]
+            ids = ids[~ended]
+            if ids.size:
+                task.keep(~ended)
+                observation = {g: o[~ended] for g, o in observation.items()}
+            if progress is not None:
+                progress.update(int(ended.sum()))
+    return EpisodeRecords.from_info(final)
+
+
+def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodConfig]], controllers: ControllerSpec,
+                     episodes: int = 1000, seed: int = 0, layouts: Optional[dict[str, ObservationLayout]] = None,
+                     progress_bar: bool = False) -> dict[str, dict]:
+    """Metrics (:func:`~meancrft_rl.mission.metrics.mission_metrics`) of each method on the same
+    ``episodes`` episodes, each method as one batched rollout."""
+    if not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    resolved = [resolve_method(m) for m in methods]
+    if not resolved:
+        raise ValueError("no methods to evaluate")
+    results = {}
+    for m in resolved:
+        task = MissionTask(config, m, num_envs=int(episodes), seed=seed, layouts=layouts)
+        progress = _progress(progress_bar, int(episodes), m.name)
+        try:
+            records = rollout(task, make_controllers(controllers, task), progress)
+        finally:
+            if progress is not None:
+                progress.close()
+        results[m.name] = mission_metrics(records, config.max_steps)
+    return results
+
+
+def _progress(enabled: bool, total: int, name: str):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit="episode", desc=name, dynamic_ncols=True)
