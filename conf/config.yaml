@@ -1,9 +1,10 @@
-# python train.py [algo=mappo|maddpg|mappo_paper|maddpg_paper] [group=ugv|uav|all] [env=fast|paper] [logger=csv|wandb] [seed=0] ...
+# python train.py [algo=mappo|maddpg|mappo_paper|maddpg_paper] [group=ugv|uav|all] [env=fast|paper] [coalition.n_uavs=8] [logger=csv|wandb] [seed=0] ...
 defaults:
   - train_schema
   - algo: mappo
   - group: all
   - env: fast
+  - coalition: default
   - logger: csv
   - _self_
 
@@ -16,6 +17,12 @@ demo_episodes: 512      # UGV demo episodes recorded for the UAV stage
 eval_episodes: 500      # fresh episodes of the final evaluation of each stage
 eval_freq: 250000        # frames between evaluations during training (best model kept)
 progress_bar: true
+mission:                # stage "mission" of group=all (see evaluate.yaml)
+  episodes: 200
+  methods: [meancrft, iadrl, no_zones]
+  controllers: [learned, scripted]
+  zoning: null          # null: the method's own (cover); or meanshift | exact
+  media: true
 
 hydra:
   run:

@@ -21,3 +21,15 @@ uav:
   zone_radius: 25.0
   max_steps: 100
 eval_num_envs: 500
+
+# The mission world (MissionEnv): clusters of targets in a 300 m square, vehicles at the centre.
+mission:
+  world_size: 300.0
+  n_targets: 10
+  aerial_fraction: 0.5
+  n_clusters: [2, 3]
+  cluster_radius: 30.0
+  obstacles_per_cluster: [1, 6]
+  terrain_per_cluster: [0, 2]
+  depot_radius: 10.0
+  max_steps: 1500

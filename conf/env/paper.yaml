@@ -22,3 +22,16 @@ uav:
   zone_radius: 25.0
   max_steps: 150
 eval_num_envs: 500
+
+# The paper's combined environment: a 2000 m square, targets in 2-4 clusters, 1-6 obstacles per
+# cluster, vehicles starting at the centre (docs/results.md explains the cluster reading).
+mission:
+  world_size: 2000.0
+  n_targets: 10
+  aerial_fraction: 0.5
+  n_clusters: [2, 4]
+  cluster_radius: 40.0
+  obstacles_per_cluster: [1, 6]
+  terrain_per_cluster: [0, 2]
+  depot_radius: 10.0
+  max_steps: 8000

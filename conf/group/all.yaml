@@ -2,5 +2,5 @@ defaults:
   - group_schema
   - _self_
 
-# Both stages in order: UGVs, demos, UAVs.
-stages: [ugv, uav]
+# The whole pipeline: UGVs, demos, UAVs, then the mission against the baselines and report.md.
+stages: [ugv, uav, mission]

@@ -49,10 +49,32 @@ class UAVEnvSchema(UGVEnvSchema):
 
 
 @dataclass
+class MissionWorldSchema:
+    world_size: float = MISSING
+    n_targets: Any = MISSING  # int or [min, max]
+    aerial_fraction: float = MISSING
+    n_clusters: Any = MISSING
+    cluster_radius: float = MISSING
+    obstacles_per_cluster: Any = MISSING
+    terrain_per_cluster: Any = MISSING
+    depot_radius: float = MISSING
+    max_steps: int = MISSING
+
+
+@dataclass
 class EnvSchema:
     ugv: UGVEnvSchema = MISSING
     uav: UAVEnvSchema = MISSING
     eval_num_envs: int = MISSING
+    mission: MissionWorldSchema = MISSING
+
+
+@dataclass
+class CoalitionSchema:
+    n_ugvs: int = MISSING
+    n_uavs: int = MISSING
+    zone_radius: float = MISSING
+    coalitions_per_zone: Optional[int] = None
 
 
 @dataclass
@@ -82,11 +104,24 @@ class MAPPOSchema:
 
 
 @dataclass
+class MissionEvalSchema:
+    """The mission evaluation of ``evaluate.py`` and of ``train.py group=all``."""
+
+    episodes: int = 1000
+    methods: List[str] = field(default_factory=lambda: ["meancrft", "iadrl", "no_zones"])
+    controllers: List[str] = field(default_factory=lambda: ["learned", "scripted"])
+    zoning: Optional[str] = None  # overrides the zoning of the meancrft method: cover | meanshift | exact
+    media: bool = True  # zones picture and mission GIF
+
+
+@dataclass
 class TrainSchema:
     algo: Any = MISSING
     group: GroupSchema = MISSING
     env: EnvSchema = MISSING
+    coalition: CoalitionSchema = MISSING
     logger: LoggerSchema = MISSING
+    mission: MissionEvalSchema = field(default_factory=MissionEvalSchema)
     seed: int = 0
     total_timesteps: Optional[int] = None
     threads: int = 1
@@ -98,9 +133,25 @@ class TrainSchema:
     progress_bar: bool = True
 
 
+@dataclass
+class EvaluateSchema:
+    env: EnvSchema = MISSING
+    coalition: CoalitionSchema = MISSING
+    logger: LoggerSchema = MISSING
+    mission: MissionEvalSchema = field(default_factory=MissionEvalSchema)
+    run: Optional[str] = None  # a train.py group=all run directory: its models and training config
+    ugv_model: Optional[str] = None
+    uav_model: Optional[str] = None
+    seed: int = 0
+    threads: int = 1
+    progress_bar: bool = True
+
+
 def register() -> None:
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainSchema)
+    cs.store(name="evaluate_schema", node=EvaluateSchema)
+    cs.store(group="coalition", name="coalition_schema", node=CoalitionSchema)
     cs.store(group="algo", name="maddpg_schema", node=MADDPGSchema)
     cs.store(group="algo", name="mappo_schema", node=MAPPOSchema)
     cs.store(group="group", name="group_schema", node=GroupSchema)

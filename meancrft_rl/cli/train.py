@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from ..algos import (MADDPG, MAPPO, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy,
                      load_model)
 from ..envs import UAVEnv, UGVEnv, record_ugv_demos
+from .evaluate import evaluate_mission
 from ..io import atomic_write_text
 from ..plots import training_curves
 
@@ -145,15 +146,20 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
         if "uav" in stages and "ugv" not in stages and ugv_checkpoint is None:
             log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")
             stages = ["ugv", *stages]
+        models = {}
         for group in stages:
+            if group == "mission":
+                results["mission"] = evaluate_mission(cfg, out, models, cfg.env, cfg.algo.name, sinks)
+                continue
             stage = Stage(cfg, out, group, sinks, interrupt)
             resume = cfg.resume if resume_group == group else None
             if group == "ugv":
-                _, results["ugv"], path = stage.run(resume)
+                models["ugv"], results["ugv"], path = stage.run(resume)
                 ugv_checkpoint = str(path)
             else:
                 demos = _record_demos(cfg, out, ugv_checkpoint)
-                _, results["uav"], _ = stage.run(resume, ugv_demos=demos)
+                models["uav"], results["uav"], _ = stage.run(resume, ugv_demos=demos)
+            atomic_write_text(out / "results.json", json.dumps(results, indent=2))
         atomic_write_text(out / "results.json", json.dumps(results, indent=2))
     finally:
         if wandb_run is not None:

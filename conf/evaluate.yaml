@@ -1,0 +1,30 @@
+# python evaluate.py run=<train.py group=all run directory> [episodes=1000] [mission.methods=[meancrft,iadrl,no_zones]]
+#                    [mission.controllers=[learned,scripted]] [env=fast|paper] [coalition.n_uavs=8] ...
+defaults:
+  - evaluate_schema
+  - env: fast
+  - coalition: default
+  - logger: csv
+  - _self_
+
+run: null          # models and training config of a train.py run (ugv_model.pt, uav_model.pt, config.yaml)
+ugv_model: null    # or the two checkpoints
+uav_model: null
+seed: 0
+threads: 1
+progress_bar: true
+mission:
+  episodes: 1000
+  methods: [meancrft, iadrl, no_zones]
+  controllers: [learned, scripted]
+  zoning: null
+  media: true
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}-evaluate
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
