@@ -1,0 +1,19 @@
+# @package _global_
+# Paper figure "varying the radius of zones": R = 10-25 m, 10 targets, 2 UGVs + 8 UAVs.
+#   python evaluate.py +experiment=radius run=<train.py run directory> [hydra/launcher=joblib]
+defaults:
+  - override /env: paper
+  - override /coalition: default
+
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      coalition.zone_radius: 10,15,20,25
+  callbacks:
+    experiment_figure:
+      _target_: meancrft_rl.cli.experiments.ExperimentFigure
+      name: radius
+      x: coalition.zone_radius
+      xlabel: zone radius R (m)
+      title: Varying the zone radius (10 targets, 2 UGVs + 8 UAVs)

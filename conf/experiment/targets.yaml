@@ -1,0 +1,19 @@
+# @package _global_
+# Paper figure "varying the number of targets": 4-12 targets, 2 UGVs + 8 UAVs, R = 25 m.
+#   python evaluate.py +experiment=targets run=<train.py run directory> [hydra/launcher=joblib]
+defaults:
+  - override /env: paper
+  - override /coalition: default
+
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      env.mission.n_targets: 4,6,8,10,12
+  callbacks:
+    experiment_figure:
+      _target_: meancrft_rl.cli.experiments.ExperimentFigure
+      name: targets
+      x: env.mission.n_targets
+      xlabel: number of targets
+      title: Varying the number of targets (2 UGVs + 8 UAVs, R = 25 m)

@@ -1,0 +1,117 @@
+"""The paper's three experiments as Hydra multiruns: a callback gathers every job's
+``metrics.json`` into one CSV and one figure of four panels (steps per episode, collisions per
+1K episodes, completion rate, accuracy), one line per method and controller.
+
+``conf/experiment/{targets,mixes,radius}.yaml`` install it; parallel jobs come from Hydra's
+joblib launcher (``hydra/launcher=joblib``), a cluster from the submitit launcher
+(``docs/results.md``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+from pathlib import Path
+from typing import Any, Sequence
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+from ..io import atomic_path, atomic_write_text
+
+log = logging.getLogger("meancrft_rl.experiments")
+
+PANELS = (("steps_per_episode", "steps per episode"), ("collisions_per_1k", "collisions per 1K episodes"),
+          ("completion_rate", "task completion rate"), ("accuracy", "target reaching accuracy"))
+
+
+def collect(sweep_dir: Path, x_keys: Sequence[str]) -> list[dict[str, Any]]:
+    """One row per job and method/controller: the swept value (``x_keys`` of the job's resolved
+    config, joined with "-") and the metrics."""
+    rows = []
+    for job in sorted((p for p in Path(sweep_dir).iterdir() if (p / "metrics.json").is_file()),
+                      key=lambda p: int(p.name) if p.name.isdigit() else p.name):
+        cfg = OmegaConf.load(job / "config.yaml")
+        x = "-".join(str(OmegaConf.select(cfg, k)) for k in x_keys)
+        for name, m in json.loads((job / "metrics.json").read_text()).items():
+            rows.append({"x": x, "method": name, "steps_per_episode": m["steps_per_episode"],
+                         "collisions_per_1k": m["collisions_per_1k"]["total"], "completion_rate": m["completion_rate"],
+                         "accuracy": m["accuracy"], "episodes": m["episodes"], "job": job.name})
+    return rows
+
+
+def rows_csv(rows: list[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=["x", "method", "steps_per_episode", "collisions_per_1k", "completion_rate",
+                                                "accuracy", "episodes", "job"])
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def figure(rows: list[dict[str, Any]], path: Path, xlabel: str, title: str) -> Path:
+    """Four panels like the paper's figures; bars when the swept values are not numbers (mixes)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    xs = list(dict.fromkeys(r["x"] for r in rows))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    numeric = all(_is_number(x) for x in xs)
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
+    for ax, (key, label) in zip(axes, PANELS):
+        for i, method in enumerate(methods):
+            values = {r["x"]: r[key] for r in rows if r["method"] == method}
+            y = [np.nan if values.get(x) is None else values[x] for x in xs]
+            if numeric:
+                ax.plot([float(x) for x in xs], y, marker="o", label=method)
+            else:
+                width = 0.8 / len(methods)
+                ax.bar(np.arange(len(xs)) + (i - (len(methods) - 1) / 2) * width, y, width, label=method)
+        if not numeric:
+            ax.set_xticks(np.arange(len(xs)), xs)
+        ax.set_xlabel(xlabel)
+        ax.set_title(label, fontsize=10)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    episodes = sorted({r["episodes"] for r in rows})
+    fig.suptitle(f"{title} ({'/'.join(map(str, episodes))} episodes per point)", fontsize=11)
+    fig.tight_layout()
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def _is_number(x: str) -> bool:
+    try:
+        float(x)
+        return True
+    except ValueError:
+        return False
+
+
+class ExperimentFigure(Callback):
+    """Hydra callback: after a multirun, write ``<name>.csv`` and ``<name>.png`` in its sweep directory.
+
+    ``x``: the config key(s) swept (a list is joined with "-", e.g. the vehicle mix "2-8").
+    """
+
+    def __init__(self, name: str, x: Any, xlabel: str, title: str = ""):
+        self.name, self.xlabel = name, xlabel
+        self.x_keys = [x] if isinstance(x, str) else list(x)
+        self.title = title or name
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep_dir = Path(config.hydra.sweep.dir)
+        rows = collect(sweep_dir, self.x_keys)
+        if not rows:
+            log.warning("no metrics.json under %s: no figure", sweep_dir)
+            return
+        atomic_write_text(sweep_dir / f"{self.name}.csv", rows_csv(rows))
+        figure(rows, sweep_dir / f"{self.name}.png", self.xlabel, self.title)
+        log.info("wrote %s and %s", sweep_dir / f"{self.name}.csv", sweep_dir / f"{self.name}.png")
