@@ -46,7 +46,7 @@ def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=N
     final = {k: np.zeros(n, dtype=bool if k == "success" else np.int64) for k in RECORD_KEYS}
     observation = task.observe()
     while ids.size:
-        step = task.step({g: controllers[g](observation[g]) for g in task.groups})
+        step = task.step({g: controllers[g](observation[g]) for g in task.groups}, with_reward=False)
         ended = step.terminated | step.truncated
         observation = step.observation
         if ended.any():

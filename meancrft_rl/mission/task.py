@@ -13,11 +13,11 @@ from typing import Optional, Union
 
 import numpy as np
 
-from ..world import CARRIED, RewardConfig, StepOutcome, Task, World
+from ..world import CARRIED, FLYING, RewardConfig, StepOutcome, Task, World
 from ..world.mission_scenario import generate_mission
 from ..world.observation import ObservationLayout, vehicle_layout
 from ..world.simulator import check_action
-from ..world.tasks import uav_reward, uav_status_blocks, ugv_reward
+from ..world.tasks import uav_reward, uav_status_blocks, ugv_reward, vehicle_observation
 from .config import MethodConfig, MissionConfig, method as resolve_method
 from .orchestrator import GOAL_NONE, GOAL_WAYPOINT, Orchestrator
 
@@ -111,9 +111,19 @@ class MissionTask(Task):
         return self._observe_vehicle("ugv", visible, goal=goal)
 
     def _observe_uav(self) -> np.ndarray:
+        """Observations of the UAVs, computed only in envs where one flies or is about to take
+        off (zeros elsewhere: a carried UAV's action is ignored); travel is most of a mission."""
         s, o = self.state, self.orchestrator
         visible = self._zone_targets(o.aerial_zone, s.aerial_valid, self._uav_zone())
-        return self._observe_vehicle("uav", visible, extra=uav_status_blocks(self.world))
+        active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
+        if active.all():
+            return self._observe_vehicle("uav", visible, extra=uav_status_blocks(self.world))
+        out = np.zeros((s.batch_size, s.n_uavs, self.layouts["uav"].dim), dtype=np.float32)
+        if active.any():
+            world = self.world.view(active)
+            out[active] = vehicle_observation(world, "uav", self.layouts["uav"], visible[active],
+                                              extra=uav_status_blocks(world))
+        return out
 
     # ---------------------------------------------------------------- rewards and endings
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:

@@ -111,6 +111,15 @@ class World:
         self.refresh()
         self.reassign(rows)
 
+    def view(self, rows: np.ndarray) -> "World":
+        """A copy of the envs selected by ``rows`` to read from (observations of a subset of envs)."""
+        sub = object.__new__(World)
+        sub.physics, sub.half_size, sub.scenario, sub.rng = self.physics, self.half_size, self.scenario, self.rng
+        sub.state = self.state.take(rows)
+        sub.batch_size = sub.state.batch_size
+        sub.refresh()
+        return sub
+
     def keep(self, rows: np.ndarray) -> None:
         """Shrink the batch to the envs selected by ``rows`` (bool ``[B]``), in order."""
         self.state = self.state.take(rows)

@@ -74,14 +74,16 @@ class Task:
         self.world.reset(rows)
         return self.observe()
 
-    def step(self, actions: dict[str, np.ndarray]) -> TaskStep:
+    def step(self, actions: dict[str, np.ndarray], with_reward: bool = True) -> TaskStep:
+        """One step of every env; ``with_reward=False`` skips the rewards (an evaluation needs none)."""
         unknown = set(actions) - set(self.groups)
         if unknown:
             raise ValueError(f"actions for unknown group(s) {sorted(unknown)}; this task's groups are {list(self.groups)}")
         outcome = self._advance(actions)
         terminated = self._terminated()
         truncated = (self.state.steps >= self.max_steps) & ~terminated
-        return TaskStep(self.observe(), self._reward(outcome), terminated, truncated, self.info())
+        reward = self._reward(outcome) if with_reward else {}
+        return TaskStep(self.observe(), reward, terminated, truncated, self.info())
 
     def _advance(self, actions: dict[str, np.ndarray]) -> StepOutcome:
         return self.world.step(actions.get("ugv"), actions.get("uav"))

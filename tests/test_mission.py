@@ -1,0 +1,598 @@
+"""The mission (paper section 5): scripted missions that complete, the orchestrator's rules
+(zone clearing, landing pause, critical battery, lost UAVs), the metrics on hand-built
+records, determinism of an evaluation, method configs, bad input, the TorchRL boundary and
+the orchestrator's invariants (hypothesis)."""
+
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from torchrl.envs.utils import check_env_specs
+
+from meancrft_rl.envs.mission import MissionEnv
+from meancrft_rl.mission import METHODS, MethodConfig, MissionConfig, MissionTask
+from meancrft_rl.mission.config import method as resolve_method
+from meancrft_rl.mission.evaluate import evaluate_methods, make_controllers, rollout
+from meancrft_rl.mission.metrics import (METRIC_KEYS, EpisodeRecords, accuracy, collisions_per_1k, completion_rate,
+                                         completion_time, mission_metrics, steps_per_episode, uavs_lost)
+from meancrft_rl.mission.orchestrator import CLEAR, DONE, NO_ZONE, OPEN, TAKEN, TRAVEL, WORK
+from meancrft_rl.world import CARRIED, FLYING, LOST, PhysicsConfig
+from meancrft_rl.world.mission_scenario import MissionScenarioConfig
+
+from conftest import scene, world_from
+
+# One tight cluster (radius 8 m, so every target lies within 16 m of every other): a zone of
+# radius 25 m around any target covers them all, so the cover zoning gives exactly one zone.
+ONE_ZONE = MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1, cluster_radius=8.0,
+                                 obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
+# Three clusters, zones of radius 12 m: two or three zones per episode (checked per test).
+SEVERAL_ZONES = MissionScenarioConfig(world_size=160.0, n_ugvs=2, n_uavs=4, n_targets=6, n_clusters=3,
+                                      cluster_radius=8.0, obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
+# Hand-built scenes inside a mission: one UGV, aerial targets only, one zone, nothing in the way.
+HAND = dict(world_size=120.0, n_ugvs=1, n_targets=2, aerial_fraction=1.0, n_clusters=1, cluster_radius=8.0,
+            obstacles_per_cluster=0, terrain_per_cluster=0)
+
+
+def _run_scripted(config, method="meancrft", num_envs=8, seed=0):
+    task = MissionTask(config, method, num_envs=num_envs, seed=seed)
+    zones = task.info()["zones_total"].copy()
+    np.testing.assert_array_equal(zones, task.orchestrator.zone_count)
+    records = rollout(task, make_controllers("scripted", task))
+    return zones, records
+
+
+def _rollout_counts(records, num_envs):
+    assert len(records) == num_envs, "one record per env, every episode ran to its end"
+    return completion_rate(records), accuracy(records)
+
+
+# ------------------------------------------------------------------ 1. missions that complete
+# The margins below were checked by running: the one-zone world completed every episode on
+# 40 seeds x 16 envs (K=1 and K=None); the several-zone world completed every episode on 40
+# seeds x 16 envs with K=None and 638 of 640 with K=1 (seed 6: a UGV wedged between a parked
+# UGV and an obstacle by the potential field; seed 10: the target swap documented in
+# test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever). The seeds used
+# here complete every episode, so the tests ask for 1.0.
+
+def test_one_zone_scripted_mission_completes():
+    config = MissionConfig(ONE_ZONE, zone_radius=25.0, max_steps=400)
+    zones, records = _run_scripted(config, num_envs=12, seed=0)
+    assert zones.tolist() == [1] * 12, "one cluster of radius 8 m is one zone of radius 25 m"
+    assert _rollout_counts(records, 12) == (1.0, 1.0)
+    assert (records.targets_reached == 4).all() and (records.uavs_lost == 0).all()
+    # Every episode ended by termination (all zones clear), well before the step limit.
+    assert (records.steps < 400).all()
+
+
+@pytest.mark.parametrize("k", [1, None], ids=["K=1", "K=all"])
+def test_several_zone_scripted_mission_completes(k):
+    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=k, max_steps=600)
+    zones, records = _run_scripted(config, num_envs=8, seed=0)
+    assert (zones >= 2).all(), zones
+    assert zones.max() == 3
+    assert _rollout_counts(records, 8) == (1.0, 1.0)
+    assert (records.targets_reached == records.targets_total).all() and (records.targets_total == 6).all()
+    assert (records.uavs_lost == 0).all() and (records.steps < 600).all()
+
+
+def test_k1_splits_the_fleet_into_groups_that_work_different_zones():
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), num_envs=8, seed=0)
+    o = task.orchestrator
+    assert o.n_groups == 2
+    assert o.ugv_group[0].tolist() == [0, 1]
+    several = o.zone_count >= 2
+    assert several.all()
+    # Two groups at the start: each took a zone of its own, and they are different zones.
+    assert (o.group_zone[:, 0] != o.group_zone[:, 1]).all() and (o.group_zone >= 0).all()
+    assert (o.ugv_phase == TRAVEL).all()
+    everyone = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=None), num_envs=8, seed=0)
+    assert everyone.orchestrator.n_groups == 1
+    # One group: both UGVs head for the same zone.
+    assert (everyone.orchestrator.ugv_zone[:, 0] == everyone.orchestrator.ugv_zone[:, 1]).all()
+
+
+@pytest.mark.parametrize("name", ["meancrft_meanshift", "iadrl"])
+def test_other_zoned_methods_complete_the_several_zone_missions(name):
+    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=1500)
+    zones, records = _run_scripted(config, name, num_envs=8, seed=0)
+    if name == "iadrl":
+        assert (zones == 6).all(), "every target is its own zone"
+    assert _rollout_counts(records, 8) == (1.0, 1.0)
+
+
+# ------------------------------------------------------- hand-built scenes inside a mission
+def _hand_mission(n_uavs, max_steps=300, seed=0):
+    """A one-UGV mission of one zone; the UGV is put on the zone's staging point P. Returns the
+    task, P and the unit vector ``u`` from P toward the world's centre (offsets along ``u``
+    stay inside the world)."""
+    task = MissionTask(MissionConfig(MissionScenarioConfig(n_uavs=n_uavs, **HAND), max_steps=max_steps),
+                       num_envs=1, seed=seed)
+    o = task.orchestrator
+    assert o.zone_count.tolist() == [1]
+    P = o.zone_stage[0, 0].copy()
+    task.state.ugv_pos[0, 0] = P
+    u = -P / np.linalg.norm(P)
+    return task, P, u
+
+
+def _fly(s, a, pos, battery, returning, landing=0):
+    s.uav_status[0, a] = FLYING
+    s.uav_carrier[0, a] = -1
+    s.uav_landing[0, a] = landing
+    s.uav_pos[0, a] = pos
+    s.uav_battery[0, a] = battery
+    s.uav_returning[0, a] = returning
+
+
+def _settle(task):
+    """After editing the state by hand: geometry, assignment and orchestration again."""
+    task.world.refresh()
+    task.world.reassign(np.ones(task.num_envs, dtype=bool))
+    task.orchestrator.update()
+
+
+# ------------------------------------------------------------------- 2. the zone-clear rule
+def _several_zone_task(k, seed=0):
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=k), num_envs=1, seed=seed)
+    assert task.orchestrator.zone_count[0] == 3
+    return task
+
+
+def _reach_zone(task, zone):
+    o, s = task.orchestrator, task.state
+    s.ground_reached[0] |= s.ground_valid[0] & (o.ground_zone[0] == zone)
+    s.aerial_reached[0] |= s.aerial_valid[0] & (o.aerial_zone[0] == zone)
+
+
+def _carry(task, a, carrier):
+    s = task.state
+    s.uav_status[0, a] = CARRIED
+    s.uav_carrier[0, a] = carrier
+    s.uav_pos[0, a] = s.ugv_pos[0, carrier]
+    s.uav_returning[0, a] = False
+    s.uav_landing[0, a] = -1
+    task.world.refresh()
+
+
+def test_zone_is_not_clear_while_a_uav_of_its_group_is_airborne():
+    task = _several_zone_task(None)
+    o, s = task.orchestrator, task.state
+    # One group (K=None) owning every zone: it serves them in index order, zone 0 first.
+    assert o.group_zone[0].tolist() == [0]
+    assert o.zone_status[0, :3].tolist() == [TAKEN, OPEN, OPEN]
+    # Every target of every zone reached, but UAV 0 (carried by UGV 0, group 0) in the air.
+    for z in range(3):
+        _reach_zone(task, z)
+    s.uav_pos[0, 0] = s.ugv_pos[0, 0] + [5.0, 0.0]
+    _fly(s, 0, s.uav_pos[0, 0].copy(), battery=40.0, returning=True)
+    task.world.refresh()
+    for _ in range(3):  # however often the orchestrator looks, an airborne UAV keeps the zone open
+        o.update()
+        assert o.zone_status[0, :3].tolist() == [TAKEN, OPEN, OPEN]
+        assert o.group_zone[0].tolist() == [0] and not o.all_clear[0]
+    assert task.info()["zones_clear"].tolist() == [0]
+    # It lands: zone 0 is clear and the group takes the next zone and travels there.
+    _carry(task, 0, 0)
+    o.update()
+    assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, OPEN]
+    assert o.group_zone[0].tolist() == [1]
+    assert o.ugv_phase[0].tolist() == [TRAVEL, TRAVEL], "arrival is reset for the new zone"
+    assert o.ugv_zone[0].tolist() == [1, 1]
+    # Zones 1 and 2 have nothing left either: one zone per update, then the group is done.
+    o.update()
+    assert o.zone_status[0, :3].tolist() == [CLEAR, CLEAR, TAKEN] and o.group_zone[0].tolist() == [2]
+    o.update()
+    assert o.zone_status[0, :3].tolist() == [CLEAR, CLEAR, CLEAR] and o.group_zone[0].tolist() == [NO_ZONE]
+    assert o.ugv_phase[0].tolist() == [DONE, DONE] and o.all_clear[0]
+    info = task.info()
+    assert info["zones_clear"].tolist() == [3] and info["zones_total"].tolist() == [3]
+    assert info["ugv_zone"].tolist() == [[-1, -1]]
+
+
+def test_only_the_groups_own_airborne_uavs_keep_its_zone_open():
+    task = _several_zone_task(1)
+    o, s = task.orchestrator, task.state
+    z0, z1 = o.group_zone[0].tolist()
+    assert z0 != z1 and o.zone_status[0, z0] == TAKEN and o.zone_status[0, z1] == TAKEN
+    (spare,) = {0, 1, 2} - {z0, z1}
+    assert o.zone_status[0, spare] == OPEN
+    # UAVs ride round-robin: UAVs 0, 2 on UGV 0 (group 0), UAVs 1, 3 on UGV 1 (group 1).
+    assert o.uav_group[0].tolist() == [0, 1, 0, 1]
+    _reach_zone(task, z0)
+    # UAV 1 (group 1) is airborne: it does not hold group 0's zone.
+    _fly(s, 1, s.ugv_pos[0, 1] + [4.0, 0.0], battery=40.0, returning=True, landing=1)
+    task.world.refresh()
+    o.update()
+    assert o.zone_status[0, z0] == CLEAR, "group 0's zone is clear though a UAV of group 1 flies"
+    assert o.zone_status[0, z1] == TAKEN, "group 1's zone still has targets"
+    # Group 0 helps with the last open zone (it owns no other); group 1 keeps its own.
+    assert o.group_zone[0].tolist() == [spare, z1]
+    assert o.zone_status[0, spare] == TAKEN
+    # Group 1's zone reached too, but its UAV still flies: not clear until it lands.
+    _reach_zone(task, z1)
+    o.update()
+    assert o.zone_status[0, z1] == TAKEN and o.group_zone[0, 1] == z1
+    _carry(task, 1, 1)
+    o.update()
+    assert o.zone_status[0, z1] == CLEAR
+    assert o.group_zone[0, 1] == NO_ZONE, "no open zone left for group 1: done"
+    assert o.ugv_phase[0, 1] == DONE
+
+
+# ------------------------------------------------------------------- 3. the landing pause
+def test_ugv_pauses_while_a_uav_returning_to_it_is_within_approach_distance():
+    physics = PhysicsConfig(approach_distance=10.0)
+    s = scene(n_ugvs=2, n_uavs=1, ugv_pos=[[6.0, -6.0], [0.0, 0.0]])
+    s.uav_status[0, 0] = FLYING
+    s.uav_carrier[0, 0] = -1
+    s.uav_pos[0, 0] = [11.5, 0.0]
+    s.uav_returning[0, 0] = True
+    s.uav_landing[0, 0] = 1  # its place is on UGV 1
+    world = world_from(s, physics)
+    north = np.array([[[0.0, 1.0], [0.0, 1.0]]])
+    west = np.array([[[-1.0, 0.0]]])
+    world.step(north, west)
+    # UAV (10.5, 0), UGV 1 (0, 1): sqrt(10.5^2 + 1) = 10.55 m > 10 m: no pause yet.
+    np.testing.assert_allclose(world.state.uav_pos[0, 0], [10.5, 0.0])
+    assert world.state.ugv_paused[0].tolist() == [False, False]
+    world.step(north, west)
+    # UAV (9.5, 0), UGV 1 (0, 2): sqrt(9.5^2 + 4) = 9.71 m <= 10 m: UGV 1 pauses. UGV 0 at
+    # (6, -4) is nearer (5.32 m) but the UAV lands on UGV 1, so UGV 0 goes on.
+    np.testing.assert_allclose(world.state.ugv_pos[0], [[6.0, -4.0], [0.0, 2.0]])
+    assert world.state.ugv_paused[0].tolist() == [False, True]
+    steps = 0
+    while world.state.uav_status[0, 0] == FLYING:
+        to_ugv = world.state.ugv_pos[0, 1] - world.state.uav_pos[0, 0]
+        world.step(north, (to_ugv / np.linalg.norm(to_ugv))[None, None])
+        steps += 1
+        if world.state.uav_status[0, 0] == FLYING:
+            assert world.state.ugv_paused[0].tolist() == [False, True]
+        np.testing.assert_allclose(world.state.ugv_pos[0, 1], [0.0, 2.0])  # action (0, 1) ignored
+        np.testing.assert_allclose(world.state.ugv_vel[0, 1], [0.0, 0.0])
+        np.testing.assert_allclose(world.state.ugv_vel[0, 0], [0.0, 1.0])
+        assert steps < 20
+    # 9.71 m to go, 1 m per step, landing within 2 m: the 8th step (1.71 m) lands it.
+    assert steps == 8
+    assert world.state.uav_carrier[0, 0] == 1 and world.state.ugv_load[0].tolist() == [0, 1]
+    assert world.state.ugv_paused[0].tolist() == [False, False], "landed: the pause ends in the same step"
+    world.step(north, np.zeros((1, 1, 2)))
+    np.testing.assert_allclose(world.state.ugv_pos[0, 1], [0.0, 3.0])
+    np.testing.assert_allclose(world.state.uav_pos[0, 0], [0.0, 3.0])  # rides along
+
+
+def test_mission_ugv_pauses_for_its_landing_uav_despite_its_action():
+    task, P, u = _hand_mission(n_uavs=1)
+    s = task.state
+    s.aerial_reached[0] = True
+    _fly(s, 0, P + 6.0 * u, battery=30.0, returning=True)
+    _settle(task)
+    out = task.step({"ugv": np.ones((1, 1, 2)), "uav": np.zeros((1, 1, 2))})  # UAV hovers 6 m away
+    assert s.ugv_paused[0, 0] and not out.terminated[0]
+    np.testing.assert_allclose(s.ugv_pos[0, 0], P)
+    out = task.step({"ugv": np.ones((1, 1, 2)), "uav": np.zeros((1, 1, 2))})
+    np.testing.assert_allclose(s.ugv_vel[0, 0], [0.0, 0.0])
+    np.testing.assert_allclose(s.ugv_pos[0, 0], P)
+    for _ in range(4):  # 6 -> 2 m
+        out = task.step({"ugv": np.zeros((1, 1, 2)), "uav": -u[None, None]})
+    assert s.uav_status[0, 0] == CARRIED and not s.ugv_paused[0, 0]
+    assert out.terminated[0] and out.info["success"][0]
+
+
+# ------------------------------------------------------------- 4. critical battery returns
+@pytest.mark.parametrize("battery, returns", [(12.0, True), (13.0, False)])
+def test_critical_battery_in_a_mission_returns_and_lands(battery, returns):
+    task, P, u = _hand_mission(n_uavs=1)
+    s, p = task.state, task.physics
+    s.aerial_pos[0] = [P + 30.0 * u, P + 40.0 * u]
+    s.aerial_reached[0] = [False, True]
+    _fly(s, 0, P + 8.0 * u, battery=battery, returning=False)
+    _settle(task)
+    assert s.uav_target[0].tolist() == [0]
+    zeros = np.zeros((1, 1, 2))
+    task.step({"ugv": zeros, "uav": u[None, None]})
+    # 9 m from its UGV after the step: critical below 9 - landing 2 + margin 5 = 12 m.
+    np.testing.assert_allclose(s.uav_pos[0, 0], P + 9.0 * u)
+    assert s.uav_battery[0, 0] == battery - p.uav_max_speed * p.dt
+    assert s.uav_returning[0, 0] == returns
+    if not returns:
+        assert s.uav_target[0, 0] == 0, "11 m of battery left is not below 12 m: it goes on"
+        task.step({"ugv": zeros, "uav": u[None, None]})
+        # 10 m away with 11 m left: 11 < 10 - 2 + 5 = 13, now it returns.
+        assert s.uav_returning[0, 0] and s.uav_battery[0, 0] == 11.0
+        distance = 10.0
+    else:
+        distance = 9.0
+    assert s.uav_target[0, 0] == -1, "the target is released"
+    assert s.aerial_team[0, 0] == 0 and not s.aerial_reached[0, 0], "still a target of the zone"
+    assert s.uav_landing[0, 0] == 0
+    # Back at 1 m per step; it lands at 2 m: distance - 2 steps with 11 m of battery.
+    steps = 0
+    while s.uav_status[0, 0] == FLYING:
+        task.step({"ugv": zeros, "uav": -u[None, None]})
+        steps += 1
+        assert steps < 20
+    assert steps == distance - p.landing_distance
+    assert s.uav_status[0, 0] == CARRIED and s.uav_carrier[0, 0] == 0
+    assert s.uav_battery[0, 0] == p.uav_battery, "recharged on landing"
+    assert s.uavs_lost[0] == 0
+    # Landed with its zone's target unreached: the target is the UAV's again, and 30 m is out
+    # of launch reach (27 m gap > 19.5 m), so the UGV carries it closer instead of launching.
+    assert s.uav_target[0].tolist() == [0] and not s.uav_deployable[0, 0]
+    assert task.orchestrator.launch_reach == 0.5 * (50.0 - 5.0 - 2.0) - 2.0
+
+
+# --------------------------------------------------------------- 5. UAVs lost in the air
+def _lost_scene():
+    task, P, u = _hand_mission(n_uavs=2, max_steps=50)
+    s = task.state
+    s.aerial_reached[0] = True  # every target of the mission reached
+    _fly(s, 0, P + 10.0 * u, battery=1.0, returning=True)  # 10 m out, 1 m of battery
+    _fly(s, 1, P + 2.5 * u, battery=1.0, returning=True)  # 2.5 m out: lands as the battery empties
+    _settle(task)
+    return task, P, u
+
+
+def test_uav_with_an_empty_battery_in_the_air_is_lost_and_the_mission_fails():
+    task, P, u = _lost_scene()
+    s = task.state
+    out = task.step({"ugv": np.zeros((1, 1, 2)), "uav": np.stack([-u, -u])[None]})
+    assert s.uav_status[0].tolist() == [LOST, CARRIED], "the landing this step comes before the loss"
+    np.testing.assert_allclose(s.uav_battery[0], [0.0, 50.0])
+    np.testing.assert_allclose(s.uav_pos[0, 0], P + 9.0 * u)
+    assert s.uavs_lost.tolist() == [1] and out.info["uavs_lost"].tolist() == [1]
+    assert not s.uav_returning[0, 0] and s.uav_landing[0, 0] == -1
+    # Nothing left to do and nothing airborne: the zone is clear and the episode ends, but a
+    # UAV is missing, so the task is not completed.
+    assert task.orchestrator.zone_status[0, 0] == CLEAR
+    assert out.terminated.tolist() == [True] and out.truncated.tolist() == [False]
+    assert out.info["targets_reached"].tolist() == out.info["targets_total"].tolist() == [2]
+    assert out.info["success"].tolist() == [False]
+    assert out.info["uavs_landed"].tolist() == [1]
+    task.step({"ugv": np.zeros((1, 1, 2)), "uav": np.zeros((1, 2, 2))})
+    assert s.uav_status[0, 0] == LOST and s.uavs_lost[0] == 1, "lost stays lost, counted once"
+
+
+def test_rollout_records_a_lost_uav_as_an_incomplete_episode():
+    task, _, _ = _lost_scene()
+    records = rollout(task, make_controllers("scripted", task))
+    assert records.completed.tolist() == [False]
+    assert records.uavs_lost.tolist() == [1] and records.steps.tolist() == [1]
+    m = mission_metrics(records, max_steps=50)
+    assert m["completion_rate"] == 0.0 and m["accuracy"] == 1.0 and m["uavs_lost"] == 1.0
+    assert m["steps_per_episode"] is None and m["completion_time"] == 50.0
+
+
+# ------------------------------------------------------------------- 6. metrics by hand
+def _records():
+    return EpisodeRecords(
+        completed=np.array([True, False, True, False]),
+        targets_reached=np.array([4, 2, 5, 0]),
+        targets_total=np.array([4, 4, 5, 3]),
+        collisions_agent_agent=np.array([1, 0, 2, 0]),
+        collisions_agent_obstacle=np.array([0, 3, 1, 1]),
+        steps=np.array([100, 300, 200, 300]),
+        uavs_lost=np.array([0, 2, 0, 1]),
+    )
+
+
+def test_each_metric_against_hand_computed_values():
+    r = _records()
+    assert len(r) == 4
+    assert completion_rate(r) == 0.5
+    # 3 agent-agent and 5 agent-obstacle events in 4 episodes: 750 and 1250 per 1,000.
+    assert collisions_per_1k(r) == {"agent_agent": 750.0, "agent_obstacle": 1250.0, "total": 2000.0}
+    assert steps_per_episode(r) == 150.0  # (100 + 200) / 2: completed episodes only
+    assert accuracy(r) == pytest.approx((1.0 + 0.5 + 1.0 + 0.0) / 4)  # 0.625
+    assert completion_time(r, max_steps=500) == (100 + 500 + 200 + 500) / 4  # 325
+    assert uavs_lost(r) == 0.75
+    m = mission_metrics(r, max_steps=500)
+    assert tuple(m) == METRIC_KEYS and set(m) == set(METRIC_KEYS)
+    assert m == {"completion_rate": 0.5, "collisions_per_1k": {"agent_agent": 750.0, "agent_obstacle": 1250.0,
+                                                               "total": 2000.0},
+                 "steps_per_episode": 150.0, "accuracy": pytest.approx(0.625), "completion_time": 325.0,
+                 "uavs_lost": 0.75, "episodes": 4}
+
+
+def test_metrics_when_no_episode_completed():
+    r = _records()
+    r.completed = np.zeros(4, dtype=bool)
+    assert completion_rate(r) == 0.0
+    assert steps_per_episode(r) is None
+    assert completion_time(r, max_steps=400) == 400.0
+    assert accuracy(r) == pytest.approx(0.625), "accuracy does not depend on completion"
+    assert mission_metrics(r, 400)["steps_per_episode"] is None
+
+
+def test_records_from_info_and_bad_records():
+    info = {"success": np.array([1, 0]), "targets_reached": np.array([3, 1]), "targets_total": np.array([3, 4]),
+            "collisions_agent_agent": np.array([0, 1]), "collisions_agent_obstacle": np.array([2, 0]),
+            "steps": np.array([10, 20]), "uavs_lost": np.array([0, 1]), "ignored": np.array([9, 9])}
+    r = EpisodeRecords.from_info(info)
+    assert r.completed.dtype == bool and r.completed.tolist() == [True, False]
+    assert accuracy(r) == pytest.approx((1.0 + 0.25) / 2)
+    with pytest.raises(ValueError, match=r"same length, got lengths \[2, 3\]"):
+        EpisodeRecords(np.ones(2, bool), *[np.zeros(2)] * 5, np.zeros(3))
+    empty = EpisodeRecords(*[np.zeros(0)] * 7)
+    with pytest.raises(ValueError, match="no episodes"):
+        mission_metrics(empty, 10)
+
+
+# ------------------------------------------------------------------------- 7. determinism
+def test_evaluation_is_deterministic_for_a_fixed_seed():
+    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=600)
+    a = evaluate_methods(config, ["meancrft", "iadrl"], "scripted", episodes=8, seed=3)
+    b = evaluate_methods(config, ["meancrft", "iadrl"], "scripted", episodes=8, seed=3)
+    assert a == b
+    assert list(a) == ["meancrft", "iadrl"]
+    for metrics in a.values():
+        assert tuple(metrics) == METRIC_KEYS and metrics["episodes"] == 8
+    c = evaluate_methods(config, ["meancrft", "iadrl"], "scripted", episodes=8, seed=4)
+    assert any(a[m][k] != c[m][k] for m in a for k in METRIC_KEYS), "another seed gives other episodes"
+
+
+# --------------------------------------------------------------- 8. configs and bad input
+SMALL = MissionConfig(ONE_ZONE, zone_radius=25.0, max_steps=100)
+
+
+@pytest.mark.parametrize("name", list(METHODS))
+def test_every_method_validates_and_builds_a_task(name):
+    config = METHODS[name]
+    assert config.name == name
+    assert config.validate() is config and resolve_method(name) is config
+    task = MissionTask(SMALL, name, num_envs=3, seed=1)
+    assert task.method is config
+    assert task.state.n_ugvs == (ONE_ZONE.n_ugvs if config.n_ugvs is None else config.n_ugvs)
+    assert task.state.n_uavs == (ONE_ZONE.n_uavs if config.n_uavs is None else config.n_uavs)
+    obs = task.observe()
+    assert obs["ugv"].shape == (3, task.state.n_ugvs, task.layouts["ugv"].dim)
+    assert obs["uav"].shape == (3, task.state.n_uavs, task.layouts["uav"].dim)
+    phases = task.info()["ugv_phase"]
+    assert phases.shape == (3, task.state.n_ugvs)
+    # Zoned methods start by travelling; no_zones works where the vehicles stand.
+    assert (phases == (WORK if config.zoning == "none" else TRAVEL)).all()
+
+
+def test_iadrl_uses_one_ugv_and_one_uav_on_the_same_map():
+    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0)
+    full = MissionTask(config, "meancrft", num_envs=4, seed=5)
+    iadrl = MissionTask(config, "iadrl", num_envs=4, seed=5)
+    assert (full.state.n_ugvs, full.state.n_uavs) == (2, 4)
+    assert (iadrl.state.n_ugvs, iadrl.state.n_uavs) == (1, 1)
+    for name in ("ground_pos", "ground_valid", "aerial_pos", "aerial_valid", "obstacle_pos", "obstacle_valid"):
+        np.testing.assert_array_equal(getattr(iadrl.state, name), getattr(full.state, name), err_msg=name)
+    np.testing.assert_array_equal(iadrl.state.ugv_pos[:, 0], full.state.ugv_pos[:, 0])
+    assert iadrl.state.uav_carrier.tolist() == [[0]] * 4
+    # Per-target zones: six targets, six zones.
+    assert iadrl.orchestrator.zone_count.tolist() == [6] * 4
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: MissionTask(SMALL, "qmix"), "unknown method 'qmix'"),
+    (lambda: MissionTask(SMALL, MethodConfig("grid", zoning="grid")), "unknown zoning 'grid'"),
+    (lambda: MissionTask(SMALL, MethodConfig(next_zone="random")), "unknown next_zone 'random'"),
+    (lambda: MissionTask(SMALL, MethodConfig(n_ugvs=0)), "n_ugvs must be None or an integer >= 1"),
+    (lambda: MissionTask(MissionConfig(ONE_ZONE, zone_radius=-5.0)), "zone_radius must be a positive finite number"),
+    (lambda: MissionTask(MissionConfig(ONE_ZONE, zone_radius=float("nan"))), "zone_radius must be a positive finite"),
+    (lambda: MissionTask(MissionConfig(ONE_ZONE, coalitions_per_zone=0)),
+     re.escape("coalitions_per_zone (K) must be None or an integer >= 1, got 0")),
+    (lambda: MissionTask(MissionConfig(ONE_ZONE, max_steps=0)), "max_steps must be a positive integer"),
+    (lambda: MissionTask(MissionConfig(MissionScenarioConfig(n_ugvs=1, n_uavs=5))),
+     "n_uavs=5 is more than the UGVs can carry: 1 UGVs x capacity 4 = 4"),
+    (lambda: MissionScenarioConfig(n_ugvs=2, n_uavs=9).validate(), "n_uavs=9 is more than the UGVs can carry"),
+    (lambda: MissionTask(SMALL, num_envs=0), "num_envs"),
+    (lambda: evaluate_methods(SMALL, ["meancrft"], "scripted", episodes=0), "episodes must be a positive integer"),
+    (lambda: evaluate_methods(SMALL, [], "scripted", episodes=1), "no methods to evaluate"),
+    (lambda: make_controllers("random", MissionTask(SMALL)), "unknown controller 'random'"),
+])
+def test_bad_mission_input_names_the_problem(build, message):
+    with pytest.raises(ValueError, match=message):
+        build()
+
+
+@pytest.mark.parametrize("group", ["ugv", "uav"])
+def test_nan_actions_are_rejected_and_never_enter_the_state(group):
+    task = MissionTask(SMALL, num_envs=2, seed=0)
+    before = task.state.copy()
+    actions = {g: np.zeros((2, task.n_agents(g), 2)) for g in task.groups}
+    actions[group][1, 0, 0] = np.nan
+    with pytest.raises(ValueError, match=f"{group} action contains NaN or infinite values"):
+        task.step(actions)
+    np.testing.assert_array_equal(task.state.ugv_pos, before.ugv_pos)
+    np.testing.assert_array_equal(task.state.uav_pos, before.uav_pos)
+    assert task.state.steps.tolist() == [0, 0]
+    with pytest.raises(ValueError, match=r"ugv action must have shape \(2, 2, 2\)"):
+        task.step({"ugv": np.zeros((2, 3, 2)), "uav": np.zeros((2, 4, 2))})
+
+
+# --------------------------------------------------------------------------- 9. MissionEnv
+@pytest.mark.parametrize("name", list(METHODS))
+def test_mission_env_specs(name):
+    env = MissionEnv(SMALL, name, num_envs=2, seed=0)
+    check_env_specs(env)
+    td = env.reset()
+    n_ugvs = 1 if name == "iadrl" else 2
+    assert td["info", "ugv_phase"].shape == (2, n_ugvs)
+    assert td["info", "ugv_zone"].shape == (2, n_ugvs)
+    assert td["info", "zones_total"].shape[0] == 2
+    assert td["ugv", "observation"].shape[:2] == (2, n_ugvs)
+    assert env.group_map["uav"] == [f"uav_{i}" for i in range(1 if name == "iadrl" else 4)]
+
+
+# ------------------------------------------------------------ 10. orchestrator invariants
+def _check_orchestrator(task):
+    s, o = task.state, task.orchestrator
+    for b in range(s.batch_size):
+        for i, t in enumerate(s.ugv_target[b]):
+            if t >= 0:
+                assert o.ground_zone[b, t] == o.ugv_zone[b, i], f"env {b}: UGV {i} holds target {t} of another zone"
+                assert not s.ground_reached[b, t]
+        for a, t in enumerate(s.uav_target[b]):
+            if t >= 0:
+                assert o.aerial_zone[b, t] == o.group_zone[b, o.uav_group[b, a]], f"env {b}: UAV {a} outside its zone"
+                assert s.uav_status[b, a] != LOST and not s.uav_returning[b, a]
+        held = o.group_zone[b][o.group_zone[b] != NO_ZONE]
+        assert len(set(held.tolist())) == len(held), f"env {b}: two groups hold one zone {o.group_zone[b]}"
+        assert (o.zone_status[b, held] == TAKEN).all()
+        taken = np.flatnonzero(o.zone_status[b] == TAKEN)
+        assert set(taken.tolist()) == set(held.tolist()), "a taken zone is held by some group"
+        for z in np.flatnonzero(o.zone_status[b, :o.zone_count[b]] == CLEAR):
+            assert not (s.ground_valid[b] & ~s.ground_reached[b] & (o.ground_zone[b] == z)).any()
+            assert not (s.aerial_valid[b] & ~s.aerial_reached[b] & (o.aerial_zone[b] == z)).any()
+
+
+INVARIANT_WORLD = MissionScenarioConfig(world_size=160.0, n_ugvs=3, n_uavs=5, n_targets=(3, 6), n_clusters=(1, 3),
+                                        cluster_radius=8.0, obstacles_per_cluster=(0, 1), terrain_per_cluster=(0, 1))
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), k=st.sampled_from([1, 2, None]), name=st.sampled_from(sorted(METHODS)))
+def test_orchestrator_invariants_under_scripted_control(seed, k, name):
+    task = MissionTask(MissionConfig(INVARIANT_WORLD, zone_radius=12.0, coalitions_per_zone=k, max_steps=200), name,
+                       num_envs=4, seed=seed)
+    controllers = make_controllers("scripted", task)
+    observation = task.observe()
+    _check_orchestrator(task)
+    clear_before = task.orchestrator.zones_clear.copy()
+    for _ in range(80):
+        step = task.step({g: controllers[g](observation[g]) for g in task.groups})
+        observation = step.observation
+        _check_orchestrator(task)
+        assert (task.orchestrator.zones_clear >= clear_before).all(), "a clear zone stays clear"
+        clear_before = task.orchestrator.zones_clear.copy()
+
+
+# ---------------------------------------------------------------- a bug the tests revealed
+def test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever():
+    """Seed 10, env 7 of the several-zone world with K=1, rebuilt by hand: a UGV stands still
+    9.6 m from the last aerial target of its zone with two UAVs. UAV 0 flies to the target;
+    UAV 1 returns and is about to land.
+
+    When UAV 1 lands, the change of free UAVs triggers a new minimum-distance assignment, which
+    gives the target to the carried UAV 1 (9.6 m away at the UGV's centre) over the airborne
+    UAV 0 (~10.2 m away, pushed aside by UAV 1). UAV 0, holding nothing, returns; UAV 1 takes
+    off from its launch pad 2 m farther out (11.55 m); UAV 0 lands and takes the target back;
+    and so on: the UAVs swap the target every few steps, never reach it, and the mission runs to
+    its step limit with full batteries. A nearby target and a stationary UGV must be served.
+    """
+    task, P, _ = _hand_mission(n_uavs=2, max_steps=300)
+    s = task.state
+    s.aerial_pos[0] = [P + [-9.31, 2.34], P + [0.0, 30.0]]
+    s.aerial_reached[0] = [False, True]
+    _fly(s, 0, P + [1.59, -1.33], battery=45.0, returning=False)
+    _fly(s, 1, P + [0.78, 1.96], battery=45.0, returning=True)
+    s.uav_vel[0] = [[-0.53, -0.85], [-0.86, 0.5]]
+    _settle(task)
+    assert s.uav_target[0].tolist() == [0, -1]
+    assert task.orchestrator.ugv_phase[0].tolist() == [WORK] and task.orchestrator.ugv_hold[0, 0]
+    controllers = make_controllers("scripted", task)
+    observation = task.observe()
+    for _ in range(100):
+        step = task.step({g: controllers[g](observation[g]) for g in task.groups})
+        observation = step.observation
+        if step.terminated[0]:
+            break
+    assert s.aerial_reached[0, 0], (f"after {int(s.steps[0])} steps the target 9.6 m from the UGV is still "
+                                    f"unreached: UAV targets {s.uav_target[0].tolist()}, batteries "
+                                    f"{s.uav_battery[0].tolist()}")
+    assert step.terminated[0] and step.info["success"][0]
