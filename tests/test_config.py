@@ -25,9 +25,11 @@ def _compose(*overrides):
 def test_every_group_composes(algo, group, env, logger):
     cfg = _compose(f"algo={algo}", f"group={group}", f"env={env}", f"logger={logger}")
     assert cfg.algo.name == algo.split("_")[0]
-    assert list(cfg.group.stages) == {"ugv": ["ugv"], "uav": ["uav"], "all": ["ugv", "uav"]}[group]
+    assert list(cfg.group.stages) == {"ugv": ["ugv"], "uav": ["uav"], "all": ["ugv", "uav", "mission"]}[group]
     assert cfg.env.ugv.n_ugvs == cfg.env.uav.n_ugvs
     assert cfg.algo.hyperparameters.gamma == 0.99
+    assert cfg.env.mission.world_size == {"fast": 300.0, "paper": 2000.0}[env]
+    assert (cfg.coalition.n_ugvs, cfg.coalition.n_uavs, cfg.coalition.zone_radius) == (2, 8, 25.0)
 
 
 def test_paper_presets_are_the_papers_hyperparameters():

@@ -102,17 +102,19 @@ def test_other_zoned_methods_complete_the_several_zone_missions(name):
 
 
 # ------------------------------------------------------- hand-built scenes inside a mission
-def _hand_mission(n_uavs, max_steps=300, seed=0):
-    """A one-UGV mission of one zone; the UGV is put on the zone's staging point P. Returns the
-    task, P and the unit vector ``u`` from P toward the world's centre (offsets along ``u``
-    stay inside the world)."""
-    task = MissionTask(MissionConfig(MissionScenarioConfig(n_uavs=n_uavs, **HAND), max_steps=max_steps),
-                       num_envs=1, seed=seed)
+def _hand_mission(n_uavs, max_steps=300, seed=0, aerial_fraction=1.0):
+    """A one-UGV mission of one zone; the UGV is put on the whole-metre point P next to the
+    zone's staging point (so it has arrived). Returns the task, P and ``u``, the x axis toward
+    the world's centre (offsets along ``u`` stay inside the world, and whole-metre positions
+    moved by whole-metre steps keep the hand-computed distances exact)."""
+    scenario = MissionScenarioConfig(n_uavs=n_uavs, **{**HAND, "aerial_fraction": aerial_fraction})
+    task = MissionTask(MissionConfig(scenario, max_steps=max_steps), num_envs=1, seed=seed)
     o = task.orchestrator
     assert o.zone_count.tolist() == [1]
-    P = o.zone_stage[0, 0].copy()
+    P = np.round(o.zone_stage[0, 0])
+    assert np.linalg.norm(P - o.zone_stage[0, 0]) < o.method.arrival_distance
     task.state.ugv_pos[0, 0] = P
-    u = -P / np.linalg.norm(P)
+    u = np.array([-1.0 if P[0] > 0 else 1.0, 0.0])
     return task, P, u
 
 
@@ -193,31 +195,31 @@ def test_zone_is_not_clear_while_a_uav_of_its_group_is_airborne():
 def test_only_the_groups_own_airborne_uavs_keep_its_zone_open():
     task = _several_zone_task(1)
     o, s = task.orchestrator, task.state
-    z0, z1 = o.group_zone[0].tolist()
-    assert z0 != z1 and o.zone_status[0, z0] == TAKEN and o.zone_status[0, z1] == TAKEN
-    (spare,) = {0, 1, 2} - {z0, z1}
-    assert o.zone_status[0, spare] == OPEN
+    # The sweep around the depot shares the 3 zones as rank * 2 // 3: zones 0 and 2 to group 0,
+    # zone 1 to group 1; each group starts with its first own zone.
+    assert o.zone_owner[0, :3].tolist() == [0, 1, 0]
+    assert o.group_zone[0].tolist() == [0, 1]
+    assert o.zone_status[0, :3].tolist() == [TAKEN, TAKEN, OPEN]
     # UAVs ride round-robin: UAVs 0, 2 on UGV 0 (group 0), UAVs 1, 3 on UGV 1 (group 1).
     assert o.uav_group[0].tolist() == [0, 1, 0, 1]
-    _reach_zone(task, z0)
+    _reach_zone(task, 0)
     # UAV 1 (group 1) is airborne: it does not hold group 0's zone.
     _fly(s, 1, s.ugv_pos[0, 1] + [4.0, 0.0], battery=40.0, returning=True, landing=1)
     task.world.refresh()
     o.update()
-    assert o.zone_status[0, z0] == CLEAR, "group 0's zone is clear though a UAV of group 1 flies"
-    assert o.zone_status[0, z1] == TAKEN, "group 1's zone still has targets"
-    # Group 0 helps with the last open zone (it owns no other); group 1 keeps its own.
-    assert o.group_zone[0].tolist() == [spare, z1]
-    assert o.zone_status[0, spare] == TAKEN
+    assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, TAKEN], "zone 0 clear though a UAV of group 1 flies"
+    assert o.group_zone[0].tolist() == [2, 1], "group 0 goes on with its own next zone"
+    assert o.ugv_phase[0].tolist() == [TRAVEL, TRAVEL]
     # Group 1's zone reached too, but its UAV still flies: not clear until it lands.
-    _reach_zone(task, z1)
+    _reach_zone(task, 1)
     o.update()
-    assert o.zone_status[0, z1] == TAKEN and o.group_zone[0, 1] == z1
+    assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, TAKEN] and o.group_zone[0].tolist() == [2, 1]
     _carry(task, 1, 1)
     o.update()
-    assert o.zone_status[0, z1] == CLEAR
-    assert o.group_zone[0, 1] == NO_ZONE, "no open zone left for group 1: done"
-    assert o.ugv_phase[0, 1] == DONE
+    assert o.zone_status[0, :3].tolist() == [CLEAR, CLEAR, TAKEN]
+    assert o.group_zone[0].tolist() == [2, NO_ZONE], "no open zone left for group 1: done"
+    assert o.ugv_phase[0].tolist() == [TRAVEL, DONE]
+    assert task.info()["zones_clear"].tolist() == [2]
 
 
 # ------------------------------------------------------------------- 3. the landing pause
@@ -261,22 +263,40 @@ def test_ugv_pauses_while_a_uav_returning_to_it_is_within_approach_distance():
     np.testing.assert_allclose(world.state.uav_pos[0, 0], [0.0, 3.0])  # rides along
 
 
-def test_mission_ugv_pauses_for_its_landing_uav_despite_its_action():
-    task, P, u = _hand_mission(n_uavs=1)
-    s = task.state
+def test_mission_ugv_on_its_way_to_a_ground_target_pauses_for_its_landing_uav():
+    # One ground and one aerial target; the UGV holds the ground target (so the orchestrator
+    # does not hold it still: its goal is that target), the aerial one is reached.
+    task, P, u = _hand_mission(n_uavs=1, aerial_fraction=0.5)
+    s, o = task.state, task.orchestrator
+    assert (s.ground_valid.sum(), s.aerial_valid.sum()) == (1, 1)
+    s.ground_pos[0, 0] = P - 10.0 * u
     s.aerial_reached[0] = True
-    _fly(s, 0, P + 6.0 * u, battery=30.0, returning=True)
+    _fly(s, 0, P + 5.0 * u, battery=30.0, returning=True)
     _settle(task)
-    out = task.step({"ugv": np.ones((1, 1, 2)), "uav": np.zeros((1, 1, 2))})  # UAV hovers 6 m away
-    assert s.ugv_paused[0, 0] and not out.terminated[0]
-    np.testing.assert_allclose(s.ugv_pos[0, 0], P)
-    out = task.step({"ugv": np.ones((1, 1, 2)), "uav": np.zeros((1, 1, 2))})
-    np.testing.assert_allclose(s.ugv_vel[0, 0], [0.0, 0.0])
-    np.testing.assert_allclose(s.ugv_pos[0, 0], P)
-    for _ in range(4):  # 6 -> 2 m
-        out = task.step({"ugv": np.zeros((1, 1, 2)), "uav": -u[None, None]})
-    assert s.uav_status[0, 0] == CARRIED and not s.ugv_paused[0, 0]
-    assert out.terminated[0] and out.info["success"][0]
+    assert s.ugv_target[0].tolist() == [0] and not o.ugv_hold[0, 0]
+    west, hover, home = (-u)[None, None], np.zeros((1, 1, 2)), (-u)[None, None]
+    assert not s.ugv_paused[0, 0]
+    task.step({"ugv": west, "uav": hover})
+    # The UGV moved 1 m before the UAV's approach was seen; now it is 6 m off: paused.
+    np.testing.assert_allclose(s.ugv_pos[0, 0], P - u)
+    assert s.ugv_paused[0, 0]
+    steps = 0
+    while s.uav_status[0, 0] == FLYING:
+        task.step({"ugv": west, "uav": home})
+        steps += 1
+        np.testing.assert_allclose(s.ugv_pos[0, 0], P - u)  # its action is ignored
+        np.testing.assert_allclose(s.ugv_vel[0, 0], [0.0, 0.0])
+        assert s.ugv_paused[0, 0] == (s.uav_status[0, 0] == FLYING)
+        assert steps < 20
+    assert steps == 4, "6 m to go, 1 m per step, lands within 2 m"
+    assert s.uav_carrier[0, 0] == 0
+    # It moves again, reaches the ground target (touching at 3 m, from 7 m out) and the mission ends.
+    out = task.step({"ugv": west, "uav": hover})
+    np.testing.assert_allclose(s.ugv_pos[0, 0], P - 2.0 * u)
+    for _ in range(5):
+        out = task.step({"ugv": west, "uav": hover})
+    np.testing.assert_allclose(s.ugv_pos[0, 0], P - 7.0 * u)
+    assert s.ground_reached[0, 0] and out.terminated[0] and out.info["success"][0]
 
 
 # ------------------------------------------------------------- 4. critical battery returns
@@ -570,7 +590,7 @@ def test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever(
 
     When UAV 1 lands, the change of free UAVs triggers a new minimum-distance assignment, which
     gives the target to the carried UAV 1 (9.6 m away at the UGV's centre) over the airborne
-    UAV 0 (~10.2 m away, pushed aside by UAV 1). UAV 0, holding nothing, returns; UAV 1 takes
+    UAV 0 (about 10-11 m away, pushed aside by UAV 1). UAV 0, holding nothing, returns; UAV 1 takes
     off from its launch pad 2 m farther out (11.55 m); UAV 0 lands and takes the target back;
     and so on: the UAVs swap the target every few steps, never reach it, and the mission runs to
     its step limit with full batteries. A nearby target and a stationary UGV must be served.

@@ -14,12 +14,13 @@ from hydra import compose, initialize_config_dir
 
 from meancrft_rl.algos import MAPPO
 from meancrft_rl.cli import schema, train
+from meancrft_rl.mission.metrics import METRIC_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]
 schema.register()
 SMALL_RUN = ["total_timesteps=1024", "env.ugv.num_envs=32", "env.uav.num_envs=32", "env.eval_num_envs=16",
              "eval_episodes=16", "demo_episodes=16", "eval_freq=512", "progress_bar=false", "env.ugv.max_steps=30",
-             "env.uav.max_steps=30"]
+             "env.uav.max_steps=30", "mission.episodes=6", "env.mission.max_steps=90"]
 SMALL_MAPPO = ["algo=mappo", "algo.hyperparameters.frames_per_batch=512", "algo.hyperparameters.minibatch_size=256",
                "algo.hyperparameters.epochs=1"]
 TINY = SMALL_RUN + SMALL_MAPPO
@@ -33,9 +34,16 @@ def _cfg(*overrides, base=TINY):
 def test_group_all_writes_every_file_of_a_run(tmp_path):
     results = train.run(_cfg("group=all"), tmp_path)
     for name in ("config.yaml", "results.json", "metrics_ugv.csv", "metrics_uav.csv", "ugv_model.pt", "uav_model.pt",
-                 "ugv_demos.npz", "training_curve_ugv.png", "training_curve_uav.png"):
+                 "ugv_demos.npz", "training_curve_ugv.png", "training_curve_uav.png", "metrics.json", "metrics.csv",
+                 "report.md", "zones.png", "mission.gif"):
         assert (tmp_path / name).exists(), name
-    assert set(results) == {"ugv", "uav"} and 0.0 <= results["uav"]["success_rate"] <= 1.0
+    assert set(results) == {"ugv", "uav", "mission"} and 0.0 <= results["uav"]["success_rate"] <= 1.0
+    # The mission stage: every method with the trained models and with the scripted controller.
+    assert set(results["mission"]) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones") for c in ("mappo", "scripted")}
+    assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 6 for m in results["mission"].values())
+    assert json.loads((tmp_path / "metrics.json").read_text()) == results["mission"]
+    report = (tmp_path / "report.md").read_text()
+    assert "| meancrft/mappo |" in report and "training_curve_uav.png" in report and "mission.gif" in report
     assert json.loads((tmp_path / "results.json").read_text()) == results
     assert np.load(tmp_path / "ugv_demos.npz")["ugv_positions"].shape == (16, 31, 2, 2)
 

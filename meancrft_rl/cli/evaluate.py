@@ -206,6 +206,7 @@ def report(cfg: DictConfig, results: dict, media: dict, timings: dict, out: Path
 def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
     """``evaluate.py``: load the models (``run=`` or ``ugv_model=``/``uav_model=``) and evaluate."""
     torch.set_num_threads(int(cfg.threads))
+    methods(cfg)  # fail on an unknown method before loading anything
     ugv_model, uav_model, env_cfg = _resolve_models(cfg)
     models = None
     algo = "learned"

@@ -1,0 +1,106 @@
+"""evaluate.py and the experiment sweeps: models of a run, scripted controllers, bad input,
+and a joblib multirun with 2 jobs producing its figure and CSV."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from meancrft_rl.cli import evaluate, schema, train
+from meancrft_rl.mission.metrics import METRIC_KEYS
+
+ROOT = Path(__file__).resolve().parents[1]
+schema.register()
+QUICK = ["mission.episodes=4", "env.mission.max_steps=120", "mission.media=false", "progress_bar=false"]
+
+
+def _cfg(name, *overrides):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        return compose(config_name=name, overrides=list(overrides))
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    """A group=ugv,uav run on a tiny budget (its models are untrained, which is all these tests need)."""
+    out = tmp_path_factory.mktemp("run")
+    cfg = _cfg("config", "group=uav", "total_timesteps=512", "env.ugv.num_envs=16", "env.uav.num_envs=16",
+               "env.eval_num_envs=8", "eval_episodes=8", "demo_episodes=8", "progress_bar=false",
+               "env.ugv.max_steps=20", "env.uav.max_steps=20", "algo.hyperparameters.frames_per_batch=256",
+               "algo.hyperparameters.minibatch_size=128", "algo.hyperparameters.epochs=1")
+    train.run(cfg, out)
+    return out
+
+
+def test_evaluate_a_run_directory(trained_run, tmp_path):
+    results = evaluate.run(_cfg("evaluate", f"run={trained_run}", *QUICK), tmp_path)
+    assert set(results) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones") for c in ("mappo", "scripted")}
+    assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 4 for m in results.values())
+    assert json.loads((tmp_path / "metrics.json").read_text()) == results
+    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    assert {(r["method"], r["controller"]) for r in rows} == {tuple(k.split("/")) for k in results}
+    assert (tmp_path / "report.md").exists() and (tmp_path / "config.yaml").exists()
+
+
+def test_scripted_only_needs_no_models_and_is_deterministic(tmp_path):
+    cfg = _cfg("evaluate", "mission.controllers=[scripted]", "mission.methods=[meancrft,iadrl]", *QUICK)
+    a = evaluate.run(cfg, tmp_path / "a")
+    b = evaluate.run(cfg, tmp_path / "b")
+    assert a == b and set(a) == {"meancrft/scripted", "iadrl/scripted"}
+
+
+def test_media_are_written(tmp_path):
+    evaluate.run(_cfg("evaluate", "mission.controllers=[scripted]", "mission.methods=[meancrft]", "mission.episodes=2",
+                      "env.mission.max_steps=60", "progress_bar=false"), tmp_path)
+    assert (tmp_path / "zones.png").stat().st_size > 0 and (tmp_path / "mission.gif").stat().st_size > 0
+    assert "![mission](mission.gif)" in (tmp_path / "report.md").read_text()
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["mission.methods=[meancrft,nonsense]"], "unknown method 'nonsense'"),
+    (["mission.controllers=[learned]"], "pass run="),
+    (["mission.controllers=[telepathy]"], "unknown controller 'telepathy'"),
+    (["run=/nonexistent/run"], "not a train.py run directory"),
+    (["coalition.zone_radius=-5", "mission.controllers=[scripted]"], "zone_radius must be a positive"),
+    (["coalition.n_uavs=12", "coalition.n_ugvs=2", "mission.controllers=[scripted]"], "more than the UGVs can carry"),
+])
+def test_bad_input_is_a_clear_error(tmp_path, overrides, message):
+    with pytest.raises(ValueError, match=message):
+        evaluate.run(_cfg("evaluate", *QUICK, *overrides), tmp_path)
+
+
+@pytest.mark.parametrize("experiment, key, values", [
+    ("targets", "env.mission.n_targets", "4,6,8,10,12"),
+    ("radius", "coalition.zone_radius", "10,15,20,25"),
+    ("mixes", "coalition", "mix_1_1,mix_2_6,mix_2_8,mix_3_6,mix_3_8,mix_4_8"),
+])
+def test_experiment_presets_compose(experiment, key, values):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose(config_name="evaluate", overrides=[f"+experiment={experiment}"], return_hydra_config=True)
+    assert cfg.hydra.sweeper.params[key] == values
+    assert cfg.hydra.callbacks.experiment_figure.name == experiment
+    assert cfg.env.mission.world_size == 2000.0  # the paper preset
+
+
+@pytest.mark.parametrize("mix, ugvs, uavs", [("mix_1_1", 1, 1), ("mix_3_6", 3, 6), ("mix_4_8", 4, 8)])
+def test_vehicle_mixes(mix, ugvs, uavs):
+    cfg = _cfg("evaluate", f"coalition={mix}")
+    assert (cfg.coalition.n_ugvs, cfg.coalition.n_uavs, cfg.coalition.zone_radius) == (ugvs, uavs, 25.0)
+
+
+def test_radius_sweep_with_two_joblib_jobs(tmp_path):
+    sweep = tmp_path / "sweep"
+    cmd = [sys.executable, "evaluate.py", "+experiment=radius", "env=fast", "mission.controllers=[scripted]",
+           "mission.episodes=3", "env.mission.max_steps=100", "mission.media=false", "progress_bar=false",
+           "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}"]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "Joblib.Parallel(n_jobs=2" in done.stdout + done.stderr
+    rows = list(csv.DictReader((sweep / "radius.csv").open()))
+    assert sorted({float(r["x"]) for r in rows}) == [10.0, 15.0, 20.0, 25.0]
+    assert {r["method"] for r in rows} == {"meancrft/scripted", "iadrl/scripted", "no_zones/scripted"}
+    assert all(r["episodes"] == "3" for r in rows)
+    assert (sweep / "radius.png").stat().st_size > 0
