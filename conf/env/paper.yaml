@@ -34,4 +34,4 @@ mission:
   obstacles_per_cluster: [1, 6]
   terrain_per_cluster: [0, 2]
   depot_radius: 10.0
-  max_steps: 8000
+  max_steps: 6000
