@@ -30,9 +30,9 @@ class MethodConfig:
     """Service order of the zones (:data:`meancrft_rl.zoning.ORDERS`): ``tour`` from the depot, or
     ``density``/``found`` (the paper's densest first)."""
     next_zone: str = "order"
-    """``order``: the zones are shared among the coalition groups by sectors around the depot
-    (the sweep heuristic), each group serves its own in service order, then helps with the
-    nearest open zone; ``nearest``: a free group always takes the nearest open zone (IADRL's
+    """``order``: the service order is cut into one stretch of zones per coalition group (the
+    cuts that make the longest job shortest), each group serves its stretch from its nearer
+    end, then helps with the nearest open zone; ``nearest``: a free group always takes the nearest open zone (IADRL's
     nearest target first)."""
     n_ugvs: Optional[int] = None
     """Use only this many of the fleet's UGVs (IADRL: 1); ``None``: all."""

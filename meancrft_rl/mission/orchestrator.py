@@ -61,6 +61,7 @@ class Orchestrator:
         self.zone_status = np.full((B, Z), CLEAR, dtype=np.int8)
         self.zone_count = np.zeros(B, dtype=np.int64)
         self.zone_owner = np.full((B, Z), -1)
+        self.zone_rank = np.zeros((B, Z), dtype=np.int64)
         self.ground_zone = np.full((B, s.ground_pos.shape[1]), NO_ZONE)
         self.aerial_zone = np.full((B, s.aerial_pos.shape[1]), NO_ZONE)
         self.group_zone = np.full((B, self.n_groups), NO_ZONE)
@@ -109,7 +110,7 @@ class Orchestrator:
         self.aerial_zone[b] = NO_ZONE
         self.ground_zone[b, ground] = labels[: len(ground)]
         self.aerial_zone[b, aerial] = labels[len(ground):]
-        self._sweep_owners(b, depot)
+        self._split_tour(b, depot)
 
     def _staging_points(self, centre: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """Zone centres moved just outside any obstacle or rough terrain they lie in."""
@@ -259,7 +260,7 @@ class Orchestrator:
         nearest_key = np.where(open_, np.sqrt(((self.zone_centre - here[:, None, :]) ** 2).sum(-1)), np.inf)
         if self.method.next_zone == "order":
             own = open_ & (self.zone_owner == g)
-            order_key = np.where(own, np.arange(open_.shape[1]), np.inf)
+            order_key = np.where(own, self.zone_rank, np.inf)
             key = np.where(own.any(axis=1, keepdims=True), order_key, nearest_key)
         else:
             key = nearest_key
@@ -271,22 +272,52 @@ class Orchestrator:
         if self.method.zoning != "none":
             self.ugv_arrived[rows[:, None] & members] = False
 
-    def _sweep_owners(self, b: int, depot: np.ndarray) -> None:
-        """Share the zones of episode ``b`` among the groups by angle around the depot (the sweep
-        heuristic of vehicle routing): each group gets a sector with as many zones as the others."""
-        n = self.zone_count[b]
-        angle = np.arctan2(*(self.zone_centre[b, :n] - depot).T[::-1])
-        rank = np.empty(n, dtype=np.int64)
-        rank[np.argsort(angle, kind="stable")] = np.arange(n)
+    def _split_tour(self, b: int, depot: np.ndarray) -> None:
+        """Share the zones of episode ``b`` among the groups: the service order (a tour from the
+        depot) is cut into one contiguous stretch per group, each served from the depot starting
+        at its nearer end, with the cuts that make the longest job shortest ("route first,
+        cluster second"; exact dynamic programme over the cut points). A job costs its travel
+        plus a UAV round trip (``2 R``) per zone."""
+        n, m = int(self.zone_count[b]), self.n_groups
         self.zone_owner[b] = -1
-        self.zone_owner[b, :n] = rank * self.n_groups // max(n, 1)
+        self.zone_rank[b] = 0
+        if n == 0:
+            return
+        c = self.zone_centre[b, :n]
+        from_depot = np.sqrt(((c - depot) ** 2).sum(-1))
+        legs = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(c, axis=0) ** 2).sum(-1)))])
+        work = 2 * self.zone_radius
+
+        def job(i: int, j: int) -> float:  # zones i..j-1
+            return min(from_depot[i], from_depot[j - 1]) + legs[j - 1] - legs[i] + work * (j - i)
+
+        best = np.full((m + 1, n + 1), np.inf)  # best[k, j]: zones 0..j-1 with k groups
+        cut = np.zeros((m + 1, n + 1), dtype=np.int64)
+        best[0, 0] = 0.0
+        for k in range(1, m + 1):
+            for j in range(0, n + 1):
+                best[k, j], cut[k, j] = best[k - 1, j], j  # group k-1 gets nothing
+                for i in range(j):
+                    cost = max(best[k - 1, i], job(i, j))
+                    if cost < best[k, j]:
+                        best[k, j], cut[k, j] = cost, i
+        j = n
+        for k in range(m, 0, -1):
+            i = cut[k, j]
+            if i < j:
+                zones = np.arange(i, j)
+                if from_depot[j - 1] < from_depot[i]:
+                    zones = zones[::-1]
+                self.zone_owner[b, zones] = k - 1
+                self.zone_rank[b, zones] = np.arange(len(zones))
+            j = i
 
     @staticmethod
     def _target_team(zone_team: np.ndarray, target_zone: np.ndarray) -> np.ndarray:
         team = np.take_along_axis(zone_team, np.maximum(target_zone, 0), axis=1)
         return np.where(target_zone != NO_ZONE, team, NO_TEAM)
 
-    _PER_ENV = ("ugv_group", "zone_centre", "zone_stage", "zone_status", "zone_count", "zone_owner", "ground_zone",
+    _PER_ENV = ("ugv_group", "zone_centre", "zone_stage", "zone_status", "zone_count", "zone_owner", "zone_rank", "ground_zone",
                 "aerial_zone", "group_zone", "ugv_arrived", "uav_group", "ugv_goal_kind", "ugv_waypoint")
 
     def keep(self, rows: np.ndarray) -> None:
