@@ -1,0 +1,67 @@
+"""Mission evaluation speed and quality with the scripted controller (SPEC section 9:
+1,000 paper-preset episodes per method in under 2 minutes on 2 CPU cores).
+
+    python benchmarks/mission_eval.py [--episodes 1000] [--methods meancrft,iadrl,no_zones] [--k all,1] [--docs]
+
+Each method runs its episodes as one batched rollout (``evaluate_methods``), on the paper
+preset (2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.report import machine, update_section  # noqa: E402
+from meancrft_rl.mission import MissionConfig  # noqa: E402
+from meancrft_rl.mission.evaluate import evaluate_methods  # noqa: E402
+from meancrft_rl.world.mission_scenario import MissionScenarioConfig  # noqa: E402
+
+PAPER = MissionScenarioConfig(world_size=2000.0, n_targets=10, n_clusters=(2, 4), cluster_radius=40.0)
+RESULTS = Path(__file__).resolve().parent / "results" / "mission_eval.json"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--methods", default="meancrft,iadrl,no_zones")
+    parser.add_argument("--k", default="all,1", help="coalitions per zone for meancrft: 'all' and/or integers")
+    parser.add_argument("--docs", action="store_true", help="write the table into docs/benchmarks.md")
+    args = parser.parse_args()
+    import torch
+
+    torch.set_num_threads(1)
+    rows = []
+    for name in args.methods.split(","):
+        for k in (args.k.split(",") if name.startswith("meancrft") else ["all"]):
+            config = MissionConfig(scenario=PAPER, coalitions_per_zone=None if k == "all" else int(k), max_steps=6000)
+            started = time.perf_counter()
+            metrics = evaluate_methods(config, [name], "scripted", episodes=args.episodes, seed=0)[name]
+            seconds = time.perf_counter() - started
+            rows.append({"method": name, "K": k, "seconds": round(seconds, 1), **metrics})
+            print(json.dumps(rows[-1]))
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text(json.dumps(rows, indent=2))
+    if args.docs:
+        lines = [
+            "## Mission evaluation (paper preset, scripted controller)", "",
+            f"`python benchmarks/mission_eval.py --episodes {args.episodes} --docs` on {machine()}. Paper preset: "
+            "2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000; "
+            f"{args.episodes} episodes per row as one batched rollout (seed 0, the same maps for every row).", "",
+            "| method | K | seconds | completion | accuracy | steps/episode | completion time | collisions/1k | UAVs lost/episode |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in rows:
+            steps = "–" if r["steps_per_episode"] is None else f"{r['steps_per_episode']:.0f}"
+            lines.append(f"| {r['method']} | {r['K']} | {r['seconds']:.0f} | {r['completion_rate']:.3f} | {r['accuracy']:.3f} | "
+                         f"{steps} | {r['completion_time']:.0f} | {r['collisions_per_1k']['total']:.0f} | {r['uavs_lost']:.3f} |")
+        update_section("mission_eval", "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
