@@ -195,11 +195,11 @@ def test_zone_is_not_clear_while_a_uav_of_its_group_is_airborne():
 def test_only_the_groups_own_airborne_uavs_keep_its_zone_open():
     task = _several_zone_task(1)
     o, s = task.orchestrator, task.state
-    # The sweep around the depot shares the 3 zones as rank * 2 // 3: zones 0 and 2 to group 0,
-    # zone 1 to group 1; each group starts with its first own zone.
-    assert o.zone_owner[0, :3].tolist() == [0, 1, 0]
-    assert o.group_zone[0].tolist() == [0, 1]
-    assert o.zone_status[0, :3].tolist() == [TAKEN, TAKEN, OPEN]
+    # The tour is cut into one stretch per group: zones 0 and 1 for group 0, zone 2 for group 1
+    # (test_tour_is_cut_where_the_longest_job_is_shortest pins the rule); each starts with its first.
+    assert o.zone_owner[0, :3].tolist() == [0, 0, 1]
+    assert o.group_zone[0].tolist() == [0, 2]
+    assert o.zone_status[0, :3].tolist() == [TAKEN, OPEN, TAKEN]
     # UAVs ride round-robin: UAVs 0, 2 on UGV 0 (group 0), UAVs 1, 3 on UGV 1 (group 1).
     assert o.uav_group[0].tolist() == [0, 1, 0, 1]
     _reach_zone(task, 0)
@@ -208,18 +208,36 @@ def test_only_the_groups_own_airborne_uavs_keep_its_zone_open():
     task.world.refresh()
     o.update()
     assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, TAKEN], "zone 0 clear though a UAV of group 1 flies"
-    assert o.group_zone[0].tolist() == [2, 1], "group 0 goes on with its own next zone"
+    assert o.group_zone[0].tolist() == [1, 2], "group 0 goes on with its own next zone"
     assert o.ugv_phase[0].tolist() == [TRAVEL, TRAVEL]
     # Group 1's zone reached too, but its UAV still flies: not clear until it lands.
-    _reach_zone(task, 1)
+    _reach_zone(task, 2)
     o.update()
-    assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, TAKEN] and o.group_zone[0].tolist() == [2, 1]
+    assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, TAKEN] and o.group_zone[0].tolist() == [1, 2]
     _carry(task, 1, 1)
     o.update()
-    assert o.zone_status[0, :3].tolist() == [CLEAR, CLEAR, TAKEN]
-    assert o.group_zone[0].tolist() == [2, NO_ZONE], "no open zone left for group 1: done"
+    assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, CLEAR]
+    assert o.group_zone[0].tolist() == [1, NO_ZONE], "no open zone left for group 1: done"
     assert o.ugv_phase[0].tolist() == [TRAVEL, DONE]
     assert task.info()["zones_clear"].tolist() == [2]
+
+
+@pytest.mark.parametrize("groups, owners, ranks", [
+    (1, [0, 0, 0, 0], [0, 1, 2, 3]),
+    (2, [0, 0, 1, 1], [0, 1, 0, 1]),  # two groups: one stretch each, the second entered at its nearer end
+])
+def test_tour_is_cut_where_the_longest_job_is_shortest(groups, owners, ranks):
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=None if groups == 1 else 1),
+                       num_envs=1, seed=0)
+    o = task.orchestrator
+    # Depot at the origin; service order 100 -> 110 -> -100 -> -120 along x (legs 10, 210, 20).
+    o.zone_centre[0, :4] = [[100.0, 0.0], [110.0, 0.0], [-100.0, 0.0], [-120.0, 0.0]]
+    o.zone_count[0] = 4
+    o._split_tour(0, np.zeros(2))
+    # Jobs (travel + 2R per zone of 24 m): {0,1}: 100 + 10 + 48 = 158; {2,3}: 100 + 20 + 48 = 168;
+    # any other cut leaves a job of at least 110 + 210 + ... > 168, and one group alone: 388 + 96.
+    assert o.zone_owner[0, :4].tolist() == owners
+    assert o.zone_rank[0, :4].tolist() == ranks
 
 
 # ------------------------------------------------------------------- 3. the landing pause
