@@ -143,3 +143,15 @@ def test_env_rejects_nan_actions():
     td["ugv", "action"] = torch.full((2, 2, 2), float("nan"))
     with pytest.raises(ValueError, match="NaN or infinite"):
         env.step(td)
+
+
+@pytest.mark.parametrize("env_cls, group, kwargs", [
+    (UGVEnv, "ugv", {}), (UGVEnv, "ugv", dict(n_ugvs=3, n_targets=(1, 6), n_obstacles=(1, 6), n_terrain=(0, 2))),
+    (UAVEnv, "uav", {}), (UAVEnv, "uav", dict(n_uavs=8, n_targets=(2, 10), n_obstacles=(1, 6))),
+])
+def test_layout_of_a_scenario_without_building_the_env(env_cls, group, kwargs):
+    from meancrft_rl.world import UAVTask, UGVTask
+
+    task_cls = {"ugv": UGVTask, "uav": UAVTask}[group]
+    layout = task_cls.observation_layout(env_cls.scenario(**kwargs, num_envs=3, max_steps=7))
+    assert layout == env_cls(num_envs=2, **kwargs).observation_layout(group)

@@ -104,3 +104,15 @@ def test_radius_sweep_with_two_joblib_jobs(tmp_path):
     assert {r["method"] for r in rows} == {"meancrft/scripted", "iadrl/scripted", "no_zones/scripted"}
     assert all(r["episodes"] == "3" for r in rows)
     assert (sweep / "radius.png").stat().st_size > 0
+
+
+def test_gif_frames_carry_the_coalitions_phases():
+    from meancrft_rl.envs.render import EpisodeRecorder
+    from meancrft_rl.mission import MissionConfig, MissionTask
+
+    task = MissionTask(MissionConfig(coalitions_per_zone=1), num_envs=1, seed=0)
+    assert evaluate.phase_caption(task) == "meancrft  UGV 0: travel Z0 · UGV 1: travel Z1"
+    recorder = EpisodeRecorder(task, zones=None)
+    recorder.record(evaluate.phase_caption(task))
+    recorder.record()
+    assert recorder.captions == ["meancrft  UGV 0: travel Z0 · UGV 1: travel Z1", None] and len(recorder) == 2

@@ -25,9 +25,9 @@ from ..algos import load_model
 from ..envs import UAVEnv, UGVEnv
 from ..envs.render import EpisodeRecorder, ZoneCircles, save_png
 from ..io import atomic_write_text
-from ..mission import METHODS, MissionConfig, MissionTask
+from ..mission import METHODS, PHASES, MissionConfig, MissionTask
 from ..mission.evaluate import evaluate_methods, make_controllers
-from ..world import PhysicsConfig
+from ..world import PhysicsConfig, UAVTask, UGVTask
 from ..world.mission_scenario import MissionScenarioConfig
 
 log = logging.getLogger("meancrft_rl.evaluate")
@@ -55,8 +55,8 @@ def training_layouts(env_cfg: DictConfig) -> dict:
     """Observation layouts of the training environments the models were trained in."""
     ugv = _tuples(OmegaConf.to_container(env_cfg.ugv, resolve=True))
     uav = _tuples(OmegaConf.to_container(env_cfg.uav, resolve=True))
-    return {"ugv": UGVEnv(**{**ugv, "num_envs": 1}).observation_layout("ugv"),
-            "uav": UAVEnv(**{**uav, "num_envs": 1}).observation_layout("uav")}
+    return {"ugv": UGVTask.observation_layout(UGVEnv.scenario(**ugv).validate()),
+            "uav": UAVTask.observation_layout(UAVEnv.scenario(**uav).validate())}
 
 
 def methods(cfg: DictConfig) -> list:
@@ -157,16 +157,25 @@ def mission_media(mission: MissionConfig, method, controllers, layouts, out: Pat
     act = make_controllers(controllers, task)
     recorder = EpisodeRecorder(task, zones=zones)
     observation = task.observe()
-    recorder.record()
+    recorder.record(phase_caption(task))
     for t in range(mission.max_steps):
         step = task.step({g: act[g](observation[g]) for g in task.groups})
         observation = step.observation
         if t % GIF_STRIDE == 0 or step.terminated[0] or step.truncated[0]:
-            recorder.record()
+            recorder.record(phase_caption(task))
         if step.terminated[0] or step.truncated[0]:
             break
     recorder.save_gif(out / "mission.gif", fps=15)
     return {"zones": "zones.png", "gif": "mission.gif"}
+
+
+def phase_caption(task: MissionTask, env_index: int = 0) -> str:
+    """``"UGV 0: work Z1 · UGV 1: travel Z2"``: each coalition's phase and zone."""
+    o = task.orchestrator
+    parts = []
+    for g, (phase, zone) in enumerate(zip(o.ugv_phase[env_index], o.ugv_zone[env_index])):
+        parts.append(f"UGV {g}: {PHASES[phase]}" + (f" Z{zone}" if zone >= 0 else ""))
+    return f"{task.method.name}  " + " · ".join(parts)
 
 
 def _fmt(v) -> str:

@@ -146,12 +146,20 @@ class EpisodeRecorder:
         self.half_size = float(task.world.half_size)
         self.zones = arena_zone(task) if isinstance(zones, str) and zones == "arena" else zones
         self._frames: deque[WorldState] = deque(maxlen=max_frames)
+        self._captions: deque[Optional[str]] = deque(maxlen=max_frames)
 
-    def record(self) -> None:
+    def record(self, caption: Optional[str] = None) -> None:
+        """Keep the current state; ``caption`` is drawn above that frame (e.g. the mission's phases)."""
         self._frames.append(select_env(self.task.state, self.env_index))
+        self._captions.append(caption)
 
     def clear(self) -> None:
         self._frames.clear()
+        self._captions.clear()
+
+    @property
+    def captions(self) -> list[Optional[str]]:
+        return list(self._captions)
 
     @property
     def frames(self) -> list[WorldState]:
@@ -430,7 +438,9 @@ class FrameRenderer:
         self._background = None
         self._ax = None
 
-    def __call__(self, state: WorldState, env_index: int = 0, trails: Optional[Mapping[str, np.ndarray]] = None) -> np.ndarray:
+    def __call__(self, state: WorldState, env_index: int = 0, trails: Optional[Mapping[str, np.ndarray]] = None,
+                 title: Optional[str] = None) -> np.ndarray:
+        """The frame as ``[H, W, 3]`` uint8; ``title`` replaces the renderer's title for this frame."""
         s, b = state, _check_env_index(state, env_index)
         key = tuple(a[b].tobytes() for a in (s.obstacle_pos, s.obstacle_valid, s.terrain_pos, s.terrain_valid))
         canvas = self.figure.canvas
@@ -448,7 +458,7 @@ class FrameRenderer:
         try:
             for artist in artists:
                 ax.draw_artist(artist)
-            ax.title.set_text(_summary(s, b, self.title))
+            ax.title.set_text(_summary(s, b, self.title if title is None else title))
             ax.draw_artist(ax.title)
             return np.asarray(canvas.buffer_rgba())[..., :3].copy()
         finally:
@@ -499,9 +509,11 @@ def save_gif(
     """
     from PIL import Image
 
+    captions = None
     if isinstance(frames, EpisodeRecorder):
         recorder = frames
         frames = recorder.frames
+        captions = recorder.captions
         physics = recorder.physics if physics is None else physics
         half_size = recorder.half_size if half_size is None else half_size
         zones = recorder.zones if zones is None else zones
@@ -517,7 +529,8 @@ def save_gif(
         half_size = _infer_half_size(frames, physics, env_index)
     renderer = FrameRenderer(physics, half_size, zones=zones, figsize=figsize, dpi=dpi, **kwargs)
     steps = [int(f.steps[env_index]) for f in frames]
-    rgb = [renderer(frame, env_index=env_index, trails=_trails(frames, steps, t, trail_length, env_index))
+    rgb = [renderer(frame, env_index=env_index, trails=_trails(frames, steps, t, trail_length, env_index),
+                    title=None if captions is None else captions[t])
            for t, frame in enumerate(frames)]
     # One palette for every frame (from a sample of frames): fast, no flicker, and Pillow then
     # stores each frame as its difference from the previous one.

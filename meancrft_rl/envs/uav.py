@@ -40,10 +40,17 @@ class UAVEnv(MultiGroupEnv):
         reward: Optional[RewardConfig] = None,
         device: str = "cpu",
     ):
-        scenario = ScenarioConfig(
-            n_ugvs=n_ugvs, n_uavs=n_uavs, n_ground_targets=0, n_aerial_targets=n_targets, n_obstacles=n_obstacles,
-            n_terrain=n_terrain, zone_radius=zone_radius, physics=physics or PhysicsConfig())
+        scenario = self.scenario(n_ugvs, n_uavs, n_targets, n_obstacles, n_terrain, zone_radius, physics)
         if isinstance(ugv_demos, (str, PathLike)):
             ugv_demos = load_demos(ugv_demos)
         task = UAVTask(scenario, reward or RewardConfig(), num_envs=num_envs, max_steps=max_steps, seed=seed, ugv_demos=ugv_demos)
         super().__init__(task, device)
+
+    @staticmethod
+    def scenario(n_ugvs: int = 2, n_uavs: int = 4, n_targets: CountSpec = 4, n_obstacles: CountSpec = 2,
+                 n_terrain: CountSpec = 0, zone_radius: float = 25.0, physics: Optional[PhysicsConfig] = None,
+                 **_) -> ScenarioConfig:
+        """The scenario of ``UAVEnv(**kwargs)`` (other keywords are ignored)."""
+        return ScenarioConfig(n_ugvs=n_ugvs, n_uavs=n_uavs, n_ground_targets=0, n_aerial_targets=n_targets,
+                              n_obstacles=n_obstacles, n_terrain=n_terrain, zone_radius=zone_radius,
+                              physics=physics or PhysicsConfig())

@@ -41,7 +41,14 @@ class UGVEnv(MultiGroupEnv):
         reward: Optional[RewardConfig] = None,
         device: str = "cpu",
     ):
-        scenario = ScenarioConfig(
-            n_ugvs=n_ugvs, n_uavs=0, n_ground_targets=n_targets, n_aerial_targets=0, n_obstacles=n_obstacles,
-            n_terrain=n_terrain, zone_radius=zone_radius, physics=physics or PhysicsConfig())
+        scenario = self.scenario(n_ugvs, n_targets, n_obstacles, n_terrain, zone_radius, physics)
         super().__init__(UGVTask(scenario, reward or RewardConfig(), num_envs=num_envs, max_steps=max_steps, seed=seed), device)
+
+    @staticmethod
+    def scenario(n_ugvs: int = 2, n_targets: CountSpec = 2, n_obstacles: CountSpec = 3, n_terrain: CountSpec = 1,
+                 zone_radius: float = 25.0, physics: Optional[PhysicsConfig] = None, **_) -> ScenarioConfig:
+        """The scenario of ``UGVEnv(**kwargs)`` (other keywords are ignored), e.g. for its observation
+        layout without building an env: ``UGVTask.observation_layout(UGVEnv.scenario(**kwargs))``."""
+        return ScenarioConfig(n_ugvs=n_ugvs, n_uavs=0, n_ground_targets=n_targets, n_aerial_targets=0,
+                              n_obstacles=n_obstacles, n_terrain=n_terrain, zone_radius=zone_radius,
+                              physics=physics or PhysicsConfig())

@@ -249,8 +249,13 @@ class UGVTask(Task):
             raise ValueError(f"UGVTask has no UAVs, got n_uavs={scenario.n_uavs}")
         self.scenario = scenario.validate()
         super().__init__(_training_world(scenario, num_envs, seed), reward, max_steps)
-        self.layouts["ugv"] = obs.vehicle_layout(
-            scenario.max_ground_targets, scenario.max_obstacles, scenario.max_terrain, scenario.n_ugvs - 1, aerial=False)
+        self.layouts["ugv"] = self.observation_layout(scenario)
+
+    @staticmethod
+    def observation_layout(scenario: ScenarioConfig) -> obs.ObservationLayout:
+        """The UGV observation layout of a scenario (list sizes = its maximum counts)."""
+        return obs.vehicle_layout(scenario.max_ground_targets, scenario.max_obstacles, scenario.max_terrain,
+                                  scenario.n_ugvs - 1, aerial=False)
 
     def _observe_ugv(self) -> np.ndarray:
         return self._observe_vehicle("ugv", self.state.ground_valid)
@@ -291,9 +296,14 @@ class UAVTask(Task):
         super().__init__(_training_world(scenario, num_envs, seed), reward, max_steps)
         self.routes = np.zeros((num_envs, self.max_steps + 1, scenario.n_ugvs, 2))
         self.cursor = np.zeros((num_envs, scenario.n_ugvs), dtype=np.int64)
-        self.layouts["uav"] = obs.vehicle_layout(
-            scenario.max_aerial_targets, scenario.max_obstacles, scenario.max_terrain, scenario.n_uavs - 1, aerial=True)
+        self.layouts["uav"] = self.observation_layout(scenario)
         self.reset()
+
+    @staticmethod
+    def observation_layout(scenario: ScenarioConfig) -> obs.ObservationLayout:
+        """The UAV observation layout of a scenario."""
+        return obs.vehicle_layout(scenario.max_aerial_targets, scenario.max_obstacles, scenario.max_terrain,
+                                  scenario.n_uavs - 1, aerial=True)
 
     def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
         if rows is None:
