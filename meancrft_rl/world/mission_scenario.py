@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import PhysicsConfig, CountSpec, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
-from .scenario import START_GAP, Placer, sample_counts
+from .scenario import START_GAP, Placer, fresh_state, sample_counts
 from .state import WorldState
 
 MAX_CLUSTERS = 20
@@ -146,12 +146,5 @@ def generate_mission(config: MissionScenarioConfig, rng: np.random.Generator, ba
     terrain_pos, terrain_valid = place_static("terrain", config.terrain_per_cluster, "terrain_per_cluster",
                                               phys.terrain_radius)
 
-    state = WorldState.empty(B, G, A, ground_pos.shape[1], aerial_pos.shape[1], obstacle_pos.shape[1],
-                             terrain_pos.shape[1], battery=phys.uav_battery)
-    state.ugv_pos = ugv_pos
-    state.uav_pos = np.take_along_axis(ugv_pos, state.uav_carrier[..., None], axis=1)
-    state.ground_pos, state.ground_valid = ground_pos, ground_valid
-    state.aerial_pos, state.aerial_valid = aerial_pos, aerial_valid
-    state.obstacle_pos, state.obstacle_valid = obstacle_pos, obstacle_valid
-    state.terrain_pos, state.terrain_valid = terrain_pos, terrain_valid
-    return state
+    return fresh_state(A, phys.uav_battery, ugv_pos, (ground_pos, ground_valid), (aerial_pos, aerial_valid),
+                       (obstacle_pos, obstacle_valid), (terrain_pos, terrain_valid))

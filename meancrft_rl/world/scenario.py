@@ -130,12 +130,20 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     obstacle_pos, obstacle_valid = place_static("obstacle", config.n_obstacles, config.max_obstacles, phys.obstacle_radius, "n_obstacles")
     terrain_pos, terrain_valid = place_static("terrain", config.n_terrain, config.max_terrain, phys.terrain_radius, "n_terrain")
 
-    state = WorldState.empty(B, G, A, ground_pos.shape[1], aerial_pos.shape[1], obstacle_pos.shape[1],
-                             terrain_pos.shape[1], battery=phys.uav_battery)
+    return fresh_state(A, phys.uav_battery, ugv_pos, (ground_pos, ground_valid), (aerial_pos, aerial_valid),
+                       (obstacle_pos, obstacle_valid), (terrain_pos, terrain_valid))
+
+
+def fresh_state(n_uavs: int, battery: float, ugv_pos: np.ndarray, ground, aerial, obstacles, terrain) -> WorldState:
+    """A new episode's state from placed entities (``(positions, valid)`` pairs): UAVs carried
+    round-robin with a full battery, every target in team 0."""
+    B, G = ugv_pos.shape[:2]
+    state = WorldState.empty(B, G, n_uavs, ground[0].shape[1], aerial[0].shape[1], obstacles[0].shape[1],
+                             terrain[0].shape[1], battery=battery)
     state.ugv_pos = ugv_pos
     state.uav_pos = np.take_along_axis(ugv_pos, state.uav_carrier[..., None], axis=1)
-    state.ground_pos, state.ground_valid = ground_pos, ground_valid
-    state.aerial_pos, state.aerial_valid = aerial_pos, aerial_valid
-    state.obstacle_pos, state.obstacle_valid = obstacle_pos, obstacle_valid
-    state.terrain_pos, state.terrain_valid = terrain_pos, terrain_valid
+    state.ground_pos, state.ground_valid = ground
+    state.aerial_pos, state.aerial_valid = aerial
+    state.obstacle_pos, state.obstacle_valid = obstacles
+    state.terrain_pos, state.terrain_valid = terrain
     return state
