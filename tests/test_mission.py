@@ -172,7 +172,7 @@ def test_zone_is_not_clear_while_a_uav_of_its_group_is_airborne():
     for _ in range(3):  # however often the orchestrator looks, an airborne UAV keeps the zone open
         o.update()
         assert o.zone_status[0, :3].tolist() == [TAKEN, OPEN, OPEN]
-        assert o.group_zone[0].tolist() == [0] and not o.all_clear[0]
+        assert o.group_zone[0].tolist() == [0] and not o.all_done[0]
     assert task.info()["zones_clear"].tolist() == [0]
     # It lands: zone 0 is clear and the group takes the next zone and travels there.
     _carry(task, 0, 0)
@@ -186,7 +186,7 @@ def test_zone_is_not_clear_while_a_uav_of_its_group_is_airborne():
     assert o.zone_status[0, :3].tolist() == [CLEAR, CLEAR, TAKEN] and o.group_zone[0].tolist() == [2]
     o.update()
     assert o.zone_status[0, :3].tolist() == [CLEAR, CLEAR, CLEAR] and o.group_zone[0].tolist() == [NO_ZONE]
-    assert o.ugv_phase[0].tolist() == [DONE, DONE] and o.all_clear[0]
+    assert o.ugv_phase[0].tolist() == [DONE, DONE] and o.all_done[0]
     info = task.info()
     assert info["zones_clear"].tolist() == [3] and info["zones_total"].tolist() == [3]
     assert info["ugv_zone"].tolist() == [[-1, -1]]
@@ -634,3 +634,20 @@ def test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever(
                                     f"unreached: UAV targets {s.uav_target[0].tolist()}, batteries "
                                     f"{s.uav_battery[0].tolist()}")
     assert step.terminated[0] and step.info["success"][0]
+
+
+def test_a_zone_whose_uavs_are_all_lost_is_abandoned_and_the_mission_goes_on():
+    from meancrft_rl.mission.orchestrator import ABANDONED
+
+    task = _several_zone_task(None)
+    o, s = task.orchestrator, task.state
+    assert o.group_zone[0].tolist() == [0]
+    s.ground_reached[0] |= s.ground_valid[0] & (o.ground_zone[0] == 0)  # only aerial targets of zone 0 left
+    assert (s.aerial_valid[0] & (o.aerial_zone[0] == 0)).any()
+    s.uav_status[0, :3] = LOST
+    o.update()
+    assert o.zone_status[0, 0] == TAKEN, "one UAV of the group is still there: keep the zone"
+    s.uav_status[0, 3] = LOST
+    o.update()
+    assert o.zone_status[0, 0] == ABANDONED and o.group_zone[0].tolist() == [1]
+    assert not o.all_done[0] and task.info()["zones_clear"].tolist() == [0]

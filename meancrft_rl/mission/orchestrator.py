@@ -11,7 +11,8 @@ that serve one zone together. Per group:
    zone's ground targets. UAVs land on the nearest UGV with room (that UGV pauses, battery
    rules included: :mod:`meancrft_rl.world.simulator`).
 3. The zone is clear when its targets are reached and no UAV of the group is airborne; the
-   group takes the next zone, or is ``DONE``.
+   group takes the next zone, or is ``DONE``. A zone whose only targets left are aerial while
+   every UAV of the group is lost is given up (``ABANDONED``): nobody could reach them.
 
 The orchestrator tells the world what to do only through the state's teams (which agent may
 take which target), ``uav_deployable`` and the anchors, plus travel waypoints and the UGVs
@@ -24,7 +25,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..world import CARRIED, FLYING, NO_TEAM, World
+from ..world import CARRIED, FLYING, LOST, NO_TEAM, World
 from ..zoning import assign_zones
 from .config import MethodConfig
 
@@ -33,7 +34,7 @@ GOAL_NONE, GOAL_TARGET, GOAL_WAYPOINT = 0, 1, 2
 DETOUR_ALLOWANCE = 2.0
 """Metres of the battery a UAV keeps for going around obstacles (see :attr:`Orchestrator.launch_reach`)."""
 PHASES = ("travel", "work", "done")
-OPEN, TAKEN, CLEAR = 0, 1, 2
+OPEN, TAKEN, CLEAR, ABANDONED = 0, 1, 2, 3
 NO_ZONE = -1
 
 
@@ -146,17 +147,22 @@ class Orchestrator:
 
         # Zones cleared, then free groups take their next zone (one group at a time, so two
         # groups never take the same zone).
-        remaining = self._remaining_targets()
+        ground_left, aerial_left = self._remaining_targets()
         flying = s.uav_status == FLYING
         for g in range(self.n_groups):
             zone_g = self.group_zone[:, g]
             holding = zone_g != NO_ZONE
-            left = remaining[np.arange(B), np.maximum(zone_g, 0)]
+            at = (np.arange(B), np.maximum(zone_g, 0))
             airborne = (flying & (self.uav_group == g)).any(axis=1)
-            cleared = holding & (left == 0) & ~airborne
+            cleared = holding & (ground_left[at] == 0) & (aerial_left[at] == 0) & ~airborne
+            # Only aerial targets left and every UAV of the group lost: nobody can reach them, so
+            # the group gives the zone up and goes on with the rest of the mission.
+            no_uav = ~((s.uav_status != LOST) & (self.uav_group == g)).any(axis=1)
+            abandoned = holding & ~cleared & (ground_left[at] == 0) & no_uav
             self.zone_status[cleared, zone_g[cleared]] = CLEAR
-            if cleared.any():
-                self._take_next_zone(g, cleared)
+            self.zone_status[abandoned, zone_g[abandoned]] = ABANDONED
+            if (cleared | abandoned).any():
+                self._take_next_zone(g, cleared | abandoned)
         zone = np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
         active = zone != NO_ZONE
 
@@ -237,18 +243,18 @@ class Orchestrator:
         s = self.world.state
         return np.sqrt(((s.ugv_pos - stage) ** 2).sum(-1)) <= self.method.arrival_distance
 
-    def _remaining_targets(self) -> np.ndarray:
-        """``[B, Z]`` unreached targets per zone."""
+    def _remaining_targets(self) -> tuple[np.ndarray, np.ndarray]:
+        """``[B, Z]`` unreached ground targets and unreached aerial targets per zone."""
         s = self.world.state
-        B, Z = self.zone_status.shape
-        counts = np.zeros((B, Z), dtype=np.int64)
-        env = np.broadcast_to(np.arange(B)[:, None], self.ground_zone.shape)
-        todo = s.ground_valid & ~s.ground_reached
-        np.add.at(counts, (env[todo], self.ground_zone[todo]), 1)
-        env = np.broadcast_to(np.arange(B)[:, None], self.aerial_zone.shape)
-        todo = s.aerial_valid & ~s.aerial_reached
-        np.add.at(counts, (env[todo], self.aerial_zone[todo]), 1)
-        return counts
+        out = []
+        for zone, valid, reached in ((self.ground_zone, s.ground_valid, s.ground_reached),
+                                     (self.aerial_zone, s.aerial_valid, s.aerial_reached)):
+            counts = np.zeros(self.zone_status.shape, dtype=np.int64)
+            env = np.broadcast_to(np.arange(zone.shape[0])[:, None], zone.shape)
+            todo = valid & ~reached
+            np.add.at(counts, (env[todo], zone[todo]), 1)
+            out.append(counts)
+        return out[0], out[1]
 
     def _take_next_zone(self, g: int, rows: np.ndarray) -> None:
         """Group ``g`` takes, in ``rows``, its next own open zone in service order (``next_zone="order"``),
@@ -345,9 +351,9 @@ class Orchestrator:
         return (exists & (self.zone_status == CLEAR)).sum(axis=1)
 
     @property
-    def all_clear(self) -> np.ndarray:
-        """``[B]``: every zone is clear."""
-        return (self.zone_status == CLEAR).all(axis=1)
+    def all_done(self) -> np.ndarray:
+        """``[B]``: every zone is clear or given up (the episode is over)."""
+        return (self.zone_status >= CLEAR).all(axis=1)
 
     def waypoint_offset(self) -> tuple[np.ndarray, np.ndarray]:
         """Offset ``[B, G, 2]`` and distance ``[B, G]`` from each UGV to its waypoint."""

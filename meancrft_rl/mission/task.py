@@ -133,7 +133,7 @@ class MissionTask(Task):
                 "uav": uav_reward(self.world, outcome, self.reward_config)}
 
     def _terminated(self) -> np.ndarray:
-        return self.orchestrator.all_clear
+        return self.orchestrator.all_done
 
     def _success(self) -> np.ndarray:
         """Task completion (paper section 5): every target reached and every UAV landed."""
