@@ -23,7 +23,7 @@ from meancrft_rl.mission.evaluate import evaluate_methods  # noqa: E402
 from meancrft_rl.world.mission_scenario import MissionScenarioConfig  # noqa: E402
 
 PAPER = MissionScenarioConfig(world_size=2000.0, n_targets=10, n_clusters=(2, 4), cluster_radius=40.0)
-RESULTS = Path(__file__).resolve().parent / "results" / "mission_eval.json"
+RESULTS = Path(__file__).resolve().parent / "results" / "mission" / "paper_scripted.json"
 
 
 def main() -> None:
@@ -45,7 +45,7 @@ def main() -> None:
             seconds = time.perf_counter() - started
             rows.append({"method": name, "K": k, "seconds": round(seconds, 1), **metrics})
             print(json.dumps(rows[-1]))
-    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(rows, indent=2))
     if args.docs:
         lines = [
