@@ -116,3 +116,12 @@ def test_gif_frames_carry_the_coalitions_phases():
     recorder.record(evaluate.phase_caption(task))
     recorder.record()
     assert recorder.captions == ["meancrft  UGV 0: travel Z0 · UGV 1: travel Z1", None] and len(recorder) == 2
+
+
+def test_mission_metrics_go_to_wandb_offline(tmp_path):
+    evaluate.run(_cfg("evaluate", "mission.controllers=[scripted]", "mission.methods=[iadrl]", "logger=wandb",
+                      "logger.mode=offline", *QUICK), tmp_path)
+    records = list((tmp_path / "wandb").glob("offline-run-*/run-*.wandb"))
+    assert len(records) == 1
+    data = records[0].read_bytes()
+    assert b"mission/iadrl/scripted/completion_rate" in data and b"collisions_per_1k_total" in data

@@ -29,6 +29,7 @@ from ..mission import METHODS, PHASES, MissionConfig, MissionTask
 from ..mission.evaluate import evaluate_methods, make_controllers
 from ..world import PhysicsConfig, UAVTask, UGVTask
 from ..world.mission_scenario import MissionScenarioConfig
+from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.evaluate")
 
@@ -230,4 +231,9 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
         algo = type(models["ugv"]).__name__.lower()
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    return evaluate_mission(cfg, out, models, env_cfg, algo)
+    sinks, wandb_run = start_wandb(cfg, out)
+    try:
+        return evaluate_mission(cfg, out, models, env_cfg, algo, sinks)
+    finally:
+        if wandb_run is not None:
+            wandb_run.finish()

@@ -23,6 +23,7 @@ from ..algos import (MADDPG, MAPPO, CheckpointCallback, EvalCallback, LambdaCall
                      load_model)
 from ..envs import UAVEnv, UGVEnv, record_ugv_demos
 from .evaluate import evaluate_mission
+from .wandb_run import start_wandb
 from ..io import atomic_write_text
 from ..plots import training_curves
 
@@ -137,7 +138,7 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
                          "the UAV stage replays the UGV model's trajectories")
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    sinks, wandb_run = _wandb(cfg, out)
+    sinks, wandb_run = start_wandb(cfg, out)
     results: dict[str, Any] = {}
     ugv_checkpoint: Optional[str] = cfg.ugv_model
     resume_group = _checkpoint_group(cfg.resume) if cfg.resume else None
@@ -182,22 +183,3 @@ def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str):
 
 def _checkpoint_group(path: str) -> str:
     return load_model(path).group
-
-
-def _wandb(cfg: DictConfig, out: Path):
-    if not cfg.logger.wandb or cfg.logger.mode == "disabled":
-        return [], None
-    import wandb
-
-    from hydra.core.hydra_config import HydraConfig
-
-    group = None
-    try:
-        hydra_cfg = HydraConfig.get()
-        if hydra_cfg.mode.name == "MULTIRUN":
-            group = Path(hydra_cfg.sweep.dir).name
-    except ValueError:
-        pass
-    run = wandb.init(project=cfg.logger.project, mode=cfg.logger.mode, dir=str(out), group=group,
-                     config=OmegaConf.to_container(cfg, resolve=True), reinit=True)
-    return [lambda row, step: run.log(row, step=step)], run
