@@ -357,7 +357,7 @@ def test_critical_battery_in_a_mission_returns_and_lands(battery, returns):
     # Landed with its zone's target unreached: the target is the UAV's again, and 30 m is out
     # of launch reach (27 m gap > 19.5 m), so the UGV carries it closer instead of launching.
     assert s.uav_target[0].tolist() == [0] and not s.uav_deployable[0, 0]
-    assert task.orchestrator.launch_reach == 0.5 * (50.0 - 5.0 - 2.0) - 2.0
+    assert task.world.launch_reach == 0.5 * (50.0 - 5.0 - 2.0) - 2.0
 
 
 # --------------------------------------------------------------- 5. UAVs lost in the air

@@ -31,8 +31,6 @@ from .config import MethodConfig
 
 TRAVEL, WORK, DONE = 0, 1, 2
 GOAL_NONE, GOAL_TARGET, GOAL_WAYPOINT = 0, 1, 2
-DETOUR_ALLOWANCE = 2.0
-"""Metres of the battery a UAV keeps for going around obstacles (see :attr:`Orchestrator.launch_reach`)."""
 PHASES = ("travel", "work", "done")
 OPEN, TAKEN, CLEAR, ABANDONED = 0, 1, 2, 3
 NO_ZONE = -1
@@ -198,16 +196,13 @@ class Orchestrator:
         to its ground target; toward the target of a UAV it carries that is out of reach; stays
         where it is while UAVs of its group are airborne; back to the staging point.
         """
-        s, p = self.world.state, self.world.physics
+        s = self.world.state
         B, G = s.batch_size, s.n_ugvs
         env = np.arange(B)[:, None]
         has_target = carried & (s.uav_target >= 0)
-        if s.aerial_pos.shape[1]:
-            target_pos = s.aerial_pos[env, np.maximum(s.uav_target, 0)]
-        else:
-            target_pos = np.zeros(s.uav_pos.shape)
-        gap = np.sqrt(((target_pos - s.uav_pos) ** 2).sum(-1)) - (p.uav_radius + p.target_radius)
-        in_reach = gap <= self.launch_reach if self.method.carry_to_reach else np.ones(gap.shape, bool)
+        in_reach, target_pos = self.world.targets_in_reach()
+        if not self.method.carry_to_reach:
+            in_reach = np.ones(in_reach.shape, bool)
         s.uav_deployable = has_target & in_reach
         pending = has_target & ~in_reach  # [B, A]: its UGV should carry it closer
 
@@ -224,13 +219,6 @@ class Orchestrator:
             [~active, ~working, own_target, carrying, waiting, ~self._near_stage(zone)],
             [GOAL_NONE, GOAL_WAYPOINT, GOAL_TARGET, GOAL_WAYPOINT, GOAL_NONE, GOAL_WAYPOINT], GOAL_NONE)
         self.ugv_waypoint = np.where((working & ~own_target & carrying)[..., None], carry_goal, stage)
-
-    @property
-    def launch_reach(self) -> float:
-        """Largest gap to its target (metres) from which a UAV takes off: the round trip back to
-        the launch point fits the battery with its margin and a few metres of detour."""
-        p = self.world.physics
-        return 0.5 * (p.uav_battery - p.battery_margin - p.landing_distance) - DETOUR_ALLOWANCE
 
     @property
     def ugv_hold(self) -> np.ndarray:

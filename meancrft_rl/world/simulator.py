@@ -22,6 +22,9 @@ from .state import CARRIED, FLYING, LOST, NO_ASSIGNMENT, NO_TEAM, WorldState
 
 ScenarioFn = Callable[[np.random.Generator, int], WorldState]
 
+DETOUR_ALLOWANCE = 2.0
+"""Metres of battery a UAV keeps for going around obstacles (see :attr:`World.launch_reach`)."""
+
 
 @dataclass
 class StepOutcome:
@@ -204,6 +207,23 @@ class World:
             index, d = nearest(dist[:, a:a + 1], allowed[:, None, :])
             take = returning[:, a] & np.isfinite(d[:, 0])
             s.uav_landing[take, a] = index[take, 0]
+
+    @property
+    def launch_reach(self) -> float:
+        """Largest gap to its target (metres) from which a UAV should take off: the round trip back
+        to the launch point fits the battery with its margin and a few metres of detour."""
+        p = self.physics
+        return 0.5 * (p.uav_battery - p.battery_margin - p.landing_distance) - DETOUR_ALLOWANCE
+
+    def targets_in_reach(self) -> tuple[np.ndarray, np.ndarray]:
+        """``[B, A]`` whether each UAV's assigned target is within :attr:`launch_reach` of it (False
+        without a target), and the targets' positions ``[B, A, 2]``."""
+        s, p = self.state, self.physics
+        if s.aerial_pos.shape[1] == 0:
+            return np.zeros(s.uav_target.shape, bool), np.zeros(s.uav_pos.shape)
+        target_pos = np.take_along_axis(s.aerial_pos, np.maximum(s.uav_target, 0)[..., None], axis=1)
+        gap = norm(target_pos - s.uav_pos) - (p.uav_radius + p.target_radius)
+        return (s.uav_target >= 0) & (gap <= self.launch_reach), target_pos
 
     def refresh(self) -> None:
         """Recompute derived geometry; call after changing positions in :attr:`state` by hand."""
