@@ -487,8 +487,12 @@ def test_every_method_validates_and_builds_a_task(name):
     assert obs["uav"].shape == (3, task.state.n_uavs, task.layouts["uav"].dim)
     phases = task.info()["ugv_phase"]
     assert phases.shape == (3, task.state.n_ugvs)
-    # Zoned methods start by travelling; no_zones works where the vehicles stand.
-    assert (phases == (WORK if config.zoning == "none" else TRAVEL)).all()
+    # Zoned methods start by travelling (a group left without a zone is done at once: meancrft_k1's
+    # second group on this one-zone map); no_zones works where the vehicles stand.
+    if config.zoning == "none":
+        assert (phases == WORK).all()
+    else:
+        assert ((phases == TRAVEL) | (phases == DONE)).all() and (phases[:, 0] == TRAVEL).all()
 
 
 def test_iadrl_uses_one_ugv_and_one_uav_on_the_same_map():

@@ -37,6 +37,8 @@ class MethodConfig:
     n_ugvs: Optional[int] = None
     """Use only this many of the fleet's UGVs (IADRL: 1); ``None``: all."""
     n_uavs: Optional[int] = None
+    coalitions_per_zone: Optional[int] = None
+    """When set, overrides the mission's ``K`` (``meancrft_k1``: every coalition serves its own zone)."""
     carry_to_reach: bool = True
     """A UGV carries a UAV toward its target until the round trip fits the battery, and the UAV
     takes off only then; ``False`` launches UAVs at once wherever they are (CRFT w/o zones)."""
@@ -55,16 +57,17 @@ class MethodConfig:
             raise ValueError(f"unknown zone_order {self.zone_order!r}; choose one of {list(ORDERS)}")
         if not (math.isfinite(self.arrival_distance) and self.arrival_distance > 0):
             raise ValueError(f"arrival_distance must be a positive number, got {self.arrival_distance!r}")
-        for name in ("n_ugvs", "n_uavs"):
+        for name in ("n_ugvs", "n_uavs", "coalitions_per_zone"):
             value = getattr(self, name)
-            if value is not None and (not isinstance(value, int) or value < (1 if name == "n_ugvs" else 0)):
-                raise ValueError(f"{name} must be None or an integer >= {1 if name == 'n_ugvs' else 0}, got {value!r}")
+            if value is not None and (not isinstance(value, int) or value < (0 if name == "n_uavs" else 1)):
+                raise ValueError(f"{name} must be None or an integer >= {0 if name == 'n_uavs' else 1}, got {value!r}")
         return self
 
 
 METHODS = {
     "meancrft": MethodConfig("meancrft", zoning="cover"),
     "meancrft_meanshift": MethodConfig("meancrft_meanshift", zoning="meanshift", zone_order="found"),
+    "meancrft_k1": MethodConfig("meancrft_k1", zoning="cover", coalitions_per_zone=1),
     "iadrl": MethodConfig("iadrl", zoning="per_target", next_zone="nearest", n_ugvs=1, n_uavs=1, arrival_distance=15.0),
     "no_zones": MethodConfig("no_zones", zoning="none", carry_to_reach=False),
 }

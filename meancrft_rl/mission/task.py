@@ -62,7 +62,8 @@ class MissionTask(Task):
         missing = set(self.groups) - set(self.layouts)
         if missing:
             raise ValueError(f"layouts must give a layout for each group; missing {sorted(missing)}")
-        self.orchestrator = Orchestrator(self.world, self.method, config.zone_radius, config.coalitions_per_zone)
+        k = self.method.coalitions_per_zone if self.method.coalitions_per_zone is not None else config.coalitions_per_zone
+        self.orchestrator = Orchestrator(self.world, self.method, config.zone_radius, k)
         self.orchestrator.reset(np.ones(num_envs, dtype=bool))
 
     def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
