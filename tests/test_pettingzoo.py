@@ -194,3 +194,17 @@ def test_torchrl_pettingzoo_wrapper():
     rollout = env.rollout(20, break_when_any_done=True)
     assert rollout["uav", "observation"].shape[-2:] == (2, env.observation_spec["uav", "observation"].shape[-1])
     assert rollout["next", "done"][-1].all()
+
+
+@pytest.mark.parametrize("method", ["meancrft", "iadrl"])
+def test_mission_parallel_env(method):
+    from meancrft_rl.envs.pettingzoo import mission_parallel_env
+    from meancrft_rl.mission import MissionConfig
+
+    env = mission_parallel_env(config=MissionConfig(max_steps=40), method=method, render_mode="rgb_array")
+    n_ugvs, n_uavs = (1, 1) if method == "iadrl" else (2, 8)
+    assert env.possible_agents == [f"ugv_{i}" for i in range(n_ugvs)] + [f"uav_{i}" for i in range(n_uavs)]
+    parallel_api_test(env, num_cycles=45)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8

@@ -23,7 +23,7 @@ from pettingzoo import ParallelEnv
 
 from ..world import INFO_KEYS, Task
 
-__all__ = ["MeancrftParallelEnv", "uav_parallel_env", "ugv_parallel_env"]
+__all__ = ["MeancrftParallelEnv", "mission_parallel_env", "uav_parallel_env", "ugv_parallel_env"]
 
 
 def _python(value) -> Union[int, float, bool]:
@@ -187,6 +187,14 @@ def uav_parallel_env(render_mode: Optional[str] = None, **kwargs) -> MeancrftPar
     from .uav import UAVEnv
 
     return MeancrftParallelEnv(UAVEnv(num_envs=_one(kwargs), **kwargs).task, render_mode=render_mode)
+
+
+def mission_parallel_env(render_mode: Optional[str] = None, **kwargs) -> MeancrftParallelEnv:
+    """A :class:`~meancrft_rl.envs.MissionEnv` task (keywords as there: ``config``, ``method``,
+    ``seed``, ...; ``num_envs`` fixed to 1) as a ParallelEnv with agents ``ugv_*`` and ``uav_*``."""
+    from ..mission import MissionTask
+
+    return MeancrftParallelEnv(MissionTask(num_envs=_one(kwargs), **kwargs), render_mode=render_mode)
 
 
 def _one(kwargs: dict) -> int:

@@ -66,9 +66,10 @@ class ZoneCircles:
     radius: Union[float, np.ndarray]
 
 
-def arena_zone(task) -> ZoneCircles:
-    """The one zone of a training arena (``UGVTask``/``UAVTask``): the disc of ``zone_radius`` at the origin."""
-    return ZoneCircles(np.zeros((1, 2)), float(task.scenario.zone_radius))
+def arena_zone(task, env_index: int = 0) -> ZoneCircles:
+    """The zones of a task's env: the one zone of a training arena (the disc of ``zone_radius`` at
+    the origin), or a mission's zones in service order."""
+    return ZoneCircles(*task.zones(env_index))
 
 
 def _zone_circles(zones, zone_radius) -> tuple[np.ndarray, np.ndarray]:

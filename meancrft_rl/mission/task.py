@@ -142,6 +142,10 @@ class MissionTask(Task):
         reached = (s.ground_reached | ~s.ground_valid).all(axis=1) & (s.aerial_reached | ~s.aerial_valid).all(axis=1)
         return reached & (s.uav_status == CARRIED).all(axis=1)
 
+    def zones(self, env_index: int = 0) -> tuple[np.ndarray, float]:
+        o = self.orchestrator
+        return o.zone_centre[env_index, :o.zone_count[env_index]].copy(), self.config.zone_radius
+
     def info(self) -> dict[str, np.ndarray]:
         o, s = self.orchestrator, self.state
         info = super().info()

@@ -124,8 +124,10 @@ class Task:
         }
         return info
 
-    def info_collision_groups(self) -> tuple[str, ...]:
-        return self.groups
+    def zones(self, env_index: int = 0) -> tuple[np.ndarray, float]:
+        """Zone centres ``[Z, 2]`` and radius of env ``env_index``, for pictures: a training arena
+        is one zone of ``zone_radius`` around the origin."""
+        return np.zeros((1, 2)), float(self.scenario.zone_radius)
 
     # -- observation pieces shared by both kinds ----------------------------------------------
     def _observe_vehicle(self, kind: str, target_visible: np.ndarray, goal: Optional[np.ndarray] = None,
