@@ -655,3 +655,12 @@ def test_a_zone_whose_uavs_are_all_lost_is_abandoned_and_the_mission_goes_on():
     o.update()
     assert o.zone_status[0, 0] == ABANDONED and o.group_zone[0].tolist() == [1]
     assert not o.all_done[0] and task.info()["zones_clear"].tolist() == [0]
+
+
+def test_world_and_mission_orchestration_do_not_import_torch():
+    import subprocess
+    import sys
+
+    code = ("import sys, meancrft_rl.world, meancrft_rl.world.mission_scenario, meancrft_rl.mission; "
+            "assert 'torch' not in sys.modules, sorted(m for m in sys.modules if m.startswith('torch'))[:3]")
+    subprocess.run([sys.executable, "-c", code], check=True)
