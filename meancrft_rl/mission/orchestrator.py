@@ -4,12 +4,14 @@ Plain numpy over the batched :class:`~meancrft_rl.world.WorldState`; nothing her
 A *coalition* is a UGV and the UAVs it carries; coalitions are split into *groups* of ``K``
 that serve one zone together. Per group:
 
-1. ``TRAVEL``: the group takes the next open zone; its UGVs drive to the zone's staging point
-   (its centre, moved out of any obstacle) with the UGV policy, UAVs carried.
-2. ``WORK`` (per coalition, from its UGV's arrival): its UAVs take off for the zone's aerial
-   targets, one target each at a time, re-assigned as targets are reached; its UGV takes the
-   zone's ground targets. UAVs land on the nearest UGV with room (that UGV pauses, battery
-   rules included: :mod:`meancrft_rl.world.simulator`).
+1. ``TRAVEL``: the group takes its next zone (its own stretch of the service order, then the
+   nearest open zone); its UGVs drive to the zone's staging point (its centre, moved out of
+   any obstacle) with the UGV policy, UAVs carried.
+2. ``WORK`` (per coalition, from its UGV's arrival): its UAVs get the zone's aerial targets,
+   one each at a time, re-assigned as targets are reached, and take off once the target is
+   within a round trip (the UGV carries them closer first); its UGV takes the zone's ground
+   targets. UAVs land on the UGV that promised them a place (that UGV pauses; battery rules
+   included: :mod:`meancrft_rl.world.simulator`).
 3. The zone is clear when its targets are reached and no UAV of the group is airborne; the
    group takes the next zone, or is ``DONE``. A zone whose only targets left are aerial while
    every UAV of the group is lost is given up (``ABANDONED``): nobody could reach them.
