@@ -664,3 +664,22 @@ def test_world_and_mission_orchestration_do_not_import_torch():
     code = ("import sys, meancrft_rl.world, meancrft_rl.world.mission_scenario, meancrft_rl.mission; "
             "assert 'torch' not in sys.modules, sorted(m for m in sys.modules if m.startswith('torch'))[:3]")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_computation():
+    from meancrft_rl.world.tasks import uav_status_blocks, vehicle_observation
+
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), num_envs=12, seed=2)
+    controllers = make_controllers("scripted", task)
+    observation = task.observe()
+    checked = 0
+    for _ in range(60):
+        observation = task.step({g: controllers[g](observation[g]) for g in task.groups}).observation
+        s, o = task.state, task.orchestrator
+        active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
+        visible = task._zone_targets(o.aerial_zone, s.aerial_valid, task._uav_zone())
+        full = vehicle_observation(task.world, "uav", task.layouts["uav"], visible, extra=uav_status_blocks(task.world))
+        np.testing.assert_array_equal(observation["uav"][active], full[active])
+        assert (observation["uav"][~active] == 0).all()
+        checked += int(active.any() and not active.all())
+    assert checked > 0, "some steps had both active and inactive envs"
