@@ -125,11 +125,11 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     atomic_write_text(out / "metrics.json", json.dumps(results, indent=2))
     atomic_write_text(out / "metrics.csv", metrics_csv(results))
     for sink in sinks:
-        sink({f"mission/{k}/{name}": v for k, m in results.items() for name, v in _flat(m).items()}, 0)
+        sink({f"mission/{k}/{name}": v for k, m in results.items() for name, v in _flat(m).items() if v is not None}, 0)
     media = {}
     if cfg.mission.media:
-        first = next(iter(controllers.items()))
-        media = mission_media(mission, methods(cfg)[0], first[1], layouts, out, seed)
+        # One episode of the first method with the first controller (the learned one when given).
+        media = mission_media(mission, methods(cfg)[0], next(iter(controllers.values())), layouts, out, seed)
     atomic_write_text(out / "report.md", report(cfg, results, media, timings, out))
     return results
 
