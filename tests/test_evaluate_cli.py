@@ -83,6 +83,7 @@ def test_experiment_presets_compose(experiment, key, values):
     assert cfg.hydra.sweeper.params[key] == values
     assert cfg.hydra.callbacks.experiment_figure.name == experiment
     assert cfg.env.mission.world_size == 2000.0  # the paper preset
+    assert list(cfg.mission.methods) == ["meancrft", "meancrft_k1", "iadrl", "no_zones"]
 
 
 @pytest.mark.parametrize("mix, ugvs, uavs", [("mix_1_1", 1, 1), ("mix_3_6", 3, 6), ("mix_4_8", 4, 8)])
@@ -101,7 +102,7 @@ def test_radius_sweep_with_two_joblib_jobs(tmp_path):
     assert "Joblib.Parallel(n_jobs=2" in done.stdout + done.stderr
     rows = list(csv.DictReader((sweep / "radius.csv").open()))
     assert sorted({float(r["x"]) for r in rows}) == [10.0, 15.0, 20.0, 25.0]
-    assert {r["method"] for r in rows} == {"meancrft/scripted", "iadrl/scripted", "no_zones/scripted"}
+    assert {r["method"] for r in rows} == {f"{m}/scripted" for m in ("meancrft", "meancrft_k1", "iadrl", "no_zones")}
     assert all(r["episodes"] == "3" for r in rows)
     assert (sweep / "radius.png").stat().st_size > 0
 

@@ -5,6 +5,9 @@ defaults:
   - override /env: paper
   - override /coalition: default
 
+mission:
+  methods: [meancrft, meancrft_k1, iadrl, no_zones]   # MEANCRFT with K = all and with K = 1
+
 hydra:
   mode: MULTIRUN
   sweeper:
