@@ -18,6 +18,7 @@ mission:
   methods: [meancrft, iadrl, no_zones]
   controllers: [learned, scripted]
   zoning: null
+  launch_reach: null    # metres; null: the battery's round trip (19.5 m)
   media: true
 
 hydra:

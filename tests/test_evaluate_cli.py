@@ -65,6 +65,7 @@ def test_media_are_written(tmp_path):
     (["mission.controllers=[telepathy]"], "unknown controller 'telepathy'"),
     (["run=/nonexistent/run"], "not a train.py run directory"),
     (["coalition.zone_radius=-5", "mission.controllers=[scripted]"], "zone_radius must be a positive"),
+    (["mission.launch_reach=-3", "mission.controllers=[scripted]"], "launch_reach must be None or a positive"),
     (["coalition.n_uavs=12", "coalition.n_ugvs=2", "mission.controllers=[scripted]"], "more than the UGVs can carry"),
 ])
 def test_bad_input_is_a_clear_error(tmp_path, overrides, message):
@@ -126,3 +127,12 @@ def test_mission_metrics_go_to_wandb_offline(tmp_path):
     assert len(records) == 1
     data = records[0].read_bytes()
     assert b"mission/iadrl/scripted/completion_rate" in data and b"collisions_per_1k_total" in data
+
+
+def test_launch_reach_override_reaches_the_meancrft_methods_only():
+    cfg = _cfg("evaluate", "mission.launch_reach=12", "mission.zoning=meanshift",
+               "mission.methods=[meancrft,meancrft_k1,iadrl]")
+    resolved = {m.name: m for m in evaluate.methods(cfg)}
+    assert resolved["meancrft"].launch_reach == 12.0 and resolved["meancrft"].zoning == "meanshift"
+    assert resolved["meancrft_k1"].launch_reach == 12.0 and resolved["meancrft_k1"].zoning == "cover"
+    assert resolved["iadrl"].launch_reach is None

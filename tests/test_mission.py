@@ -683,3 +683,18 @@ def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_comput
         assert (observation["uav"][~active] == 0).all()
         checked += int(active.any() and not active.all())
     assert checked > 0, "some steps had both active and inactive envs"
+
+
+@pytest.mark.parametrize("reach, expected", [(None, 19.5), (12.0, 12.0), (30.0, 19.5)])
+def test_launch_reach_of_a_method_is_capped_by_the_battery(reach, expected):
+    from dataclasses import replace
+
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), replace(METHODS["meancrft"], launch_reach=reach),
+                       num_envs=1, seed=0)
+    s, p = task.state, task.physics
+    s.uav_target[0, 0] = 0
+    s.uav_status[0, 0] = CARRIED
+    touch = p.uav_radius + p.target_radius
+    for gap, ok in ((expected - 0.1, True), (expected + 0.1, False)):
+        s.uav_pos[0, 0] = s.aerial_pos[0, 0] - [gap + touch, 0.0]
+        assert task.world.targets_in_reach(task.method.launch_reach)[0][0, 0] == ok, (gap, ok)

@@ -61,15 +61,18 @@ def training_layouts(env_cfg: DictConfig) -> dict:
 
 
 def methods(cfg: DictConfig) -> list:
-    """The configured methods; ``mission.zoning`` overrides the zoning of the MEANCRFT method."""
+    """The configured methods; ``mission.zoning`` overrides the zoning of the MEANCRFT method,
+    ``mission.launch_reach`` the take-off distance of the MEANCRFT methods."""
     out = []
     for name in cfg.mission.methods:
         if name not in METHODS:
             raise ValueError(f"unknown method {name!r}; choose from {sorted(METHODS)}")
         m = METHODS[name]
         if cfg.mission.zoning is not None and name == "meancrft":
-            m = replace(m, zoning=cfg.mission.zoning).validate()
-        out.append(m)
+            m = replace(m, zoning=cfg.mission.zoning)
+        if cfg.mission.launch_reach is not None and name.startswith("meancrft"):
+            m = replace(m, launch_reach=float(cfg.mission.launch_reach))
+        out.append(m.validate())
     return out
 
 

@@ -111,6 +111,7 @@ class MissionEvalSchema:
     methods: List[str] = field(default_factory=lambda: ["meancrft", "iadrl", "no_zones"])
     controllers: List[str] = field(default_factory=lambda: ["learned", "scripted"])
     zoning: Optional[str] = None  # overrides the zoning of the meancrft method: cover | meanshift | exact
+    launch_reach: Optional[float] = None  # overrides the take-off distance of the MEANCRFT methods (metres)
     media: bool = True  # zones picture and mission GIF
 
 

@@ -42,6 +42,10 @@ class MethodConfig:
     carry_to_reach: bool = True
     """A UGV carries a UAV toward its target until the round trip fits the battery, and the UAV
     takes off only then; ``False`` launches UAVs at once wherever they are (CRFT w/o zones)."""
+    launch_reach: Optional[float] = None
+    """Largest gap (metres) to its target from which a carried UAV takes off; ``None``: the
+    battery's round trip (:attr:`World.launch_reach`, 19.5 m by default). Shorter is kinder to a
+    learned UAV policy (12 m: no UAV lost, ``docs/results.md``)."""
     arrival_distance: float = 5.0
     """A travelling UGV this close to its zone's staging point has arrived and deploys its UAVs
     (IADRL: the launch distance from an aerial target)."""
@@ -55,6 +59,9 @@ class MethodConfig:
 
         if self.zone_order not in ORDERS:
             raise ValueError(f"unknown zone_order {self.zone_order!r}; choose one of {list(ORDERS)}")
+        if self.launch_reach is not None and not (isinstance(self.launch_reach, (int, float))
+                                                  and math.isfinite(self.launch_reach) and self.launch_reach > 0):
+            raise ValueError(f"launch_reach must be None or a positive number, got {self.launch_reach!r}")
         if not (math.isfinite(self.arrival_distance) and self.arrival_distance > 0):
             raise ValueError(f"arrival_distance must be a positive number, got {self.arrival_distance!r}")
         for name in ("n_ugvs", "n_uavs", "coalitions_per_zone"):

@@ -202,7 +202,7 @@ class Orchestrator:
         B, G = s.batch_size, s.n_ugvs
         env = np.arange(B)[:, None]
         has_target = carried & (s.uav_target >= 0)
-        in_reach, target_pos = self.world.targets_in_reach()
+        in_reach, target_pos = self.world.targets_in_reach(self.method.launch_reach)
         if not self.method.carry_to_reach:
             in_reach = np.ones(in_reach.shape, bool)
         s.uav_deployable = has_target & in_reach

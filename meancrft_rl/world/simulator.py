@@ -215,15 +215,16 @@ class World:
         p = self.physics
         return 0.5 * (p.uav_battery - p.battery_margin - p.landing_distance) - DETOUR_ALLOWANCE
 
-    def targets_in_reach(self) -> tuple[np.ndarray, np.ndarray]:
-        """``[B, A]`` whether each UAV's assigned target is within :attr:`launch_reach` of it (False
-        without a target), and the targets' positions ``[B, A, 2]``."""
+    def targets_in_reach(self, reach: Optional[float] = None) -> tuple[np.ndarray, np.ndarray]:
+        """``[B, A]`` whether each UAV's assigned target is within ``reach`` (default and at most
+        :attr:`launch_reach`) of it (False without a target), and the targets' positions ``[B, A, 2]``."""
         s, p = self.state, self.physics
+        reach = self.launch_reach if reach is None else min(reach, self.launch_reach)
         if s.aerial_pos.shape[1] == 0:
             return np.zeros(s.uav_target.shape, bool), np.zeros(s.uav_pos.shape)
         target_pos = np.take_along_axis(s.aerial_pos, np.maximum(s.uav_target, 0)[..., None], axis=1)
         gap = norm(target_pos - s.uav_pos) - (p.uav_radius + p.target_radius)
-        return (s.uav_target >= 0) & (gap <= self.launch_reach), target_pos
+        return (s.uav_target >= 0) & (gap <= reach), target_pos
 
     def refresh(self) -> None:
         """Recompute derived geometry; call after changing positions in :attr:`state` by hand."""
