@@ -10,6 +10,8 @@ rather than over the whole batch.
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
@@ -23,18 +25,24 @@ def assign_targets(
     target_team: np.ndarray,
     assignment: np.ndarray,
     rows: np.ndarray,
+    keep: Optional[np.ndarray] = None,
 ) -> None:
     """Re-solve the assignment in place for the envs selected by ``rows`` (bool ``[B]``).
 
     ``agent_team [B, N]`` is the team of each agent that may take a target (``NO_TEAM`` for
     the others), ``target_team [B, M]`` the team that may take each target (``NO_TEAM``: none).
-    Each agent gets a distinct target of its team while they last; the others get
-    ``NO_ASSIGNMENT``.
+    Agents marked in ``keep [B, N]`` hold on to their current target; every other agent gets a
+    distinct remaining target of its team while they last, the rest ``NO_ASSIGNMENT``.
     """
     for b in np.flatnonzero(rows):
+        kept = np.zeros(agent_team.shape[1], bool) if keep is None else keep[b]
+        held = assignment[b, kept]
         assignment[b] = NO_ASSIGNMENT
-        agents = np.flatnonzero(agent_team[b] != NO_TEAM)
-        targets = np.flatnonzero(target_team[b] != NO_TEAM)
+        assignment[b, kept] = held
+        agents = np.flatnonzero((agent_team[b] != NO_TEAM) & ~kept)
+        open_targets = target_team[b] != NO_TEAM
+        open_targets[held] = False
+        targets = np.flatnonzero(open_targets)
         if agents.size == 0 or targets.size == 0:
             continue
         offset = target_pos[b, targets][None, :, :] - agent_pos[b, agents][:, None, :]
@@ -46,5 +54,5 @@ def assign_targets(
         # team has more agents than targets, and those pairs are dropped below.
         cost[other_team] = cost.max() * (1 + agents.size) + 1.0
         agent_rows, target_cols = linear_sum_assignment(cost)
-        keep = ~other_team[agent_rows, target_cols]
-        assignment[b, agents[agent_rows[keep]]] = targets[target_cols[keep]]
+        keep_pair = ~other_team[agent_rows, target_cols]
+        assignment[b, agents[agent_rows[keep_pair]]] = targets[target_cols[keep_pair]]

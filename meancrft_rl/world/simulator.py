@@ -18,7 +18,7 @@ from .assignment import assign_targets
 from .config import PhysicsConfig
 from .geometry import nearest, norm, pairwise
 from .relations import Relations
-from .state import CARRIED, FLYING, LOST, NO_ASSIGNMENT, NO_TEAM, WorldState
+from .state import CARRIED, FLYING, LOST, NO_TEAM, WorldState
 
 ScenarioFn = Callable[[np.random.Generator, int], WorldState]
 
@@ -145,15 +145,11 @@ class World:
             # re-solving for everyone would let a UAV still aboard (nearer, at the UGV's centre)
             # take it over, and the two could trade it back and forth with every landing.
             target_team = np.where(s.aerial_valid & ~s.aerial_reached, s.aerial_team, NO_TEAM)
-            held = np.maximum(s.uav_target, 0)
-            keep = ((s.uav_status == FLYING) & ~s.uav_returning & (s.uav_target >= 0)
-                    & (np.take_along_axis(target_team, held, axis=1) == s.uav_team)) if target_team.shape[1] else \
-                np.zeros(s.uav_target.shape, bool)
-            kept = np.where(keep, s.uav_target, NO_ASSIGNMENT)
-            taken = (keep[..., None] & (held[..., None] == np.arange(target_team.shape[1]))).any(axis=1)
-            assign_targets(s.uav_pos, np.where(self._uav_free(s) & ~keep, s.uav_team, NO_TEAM), s.aerial_pos,
-                           np.where(taken, NO_TEAM, target_team), s.uav_target, rows)
-            s.uav_target[rows] = np.where(keep[rows], kept[rows], s.uav_target[rows])
+            keep = (s.uav_status == FLYING) & ~s.uav_returning & (s.uav_target >= 0)
+            if target_team.shape[1]:
+                keep &= np.take_along_axis(target_team, np.maximum(s.uav_target, 0), axis=1) == s.uav_team
+            assign_targets(s.uav_pos, np.where(self._uav_free(s), s.uav_team, NO_TEAM), s.aerial_pos, target_team,
+                           s.uav_target, rows, keep=keep)
 
     def _launch_pad_offsets(self, s: WorldState) -> np.ndarray:
         """``[B, A, 2]`` offset of each carried UAV's take-off pad from its UGV's centre.
