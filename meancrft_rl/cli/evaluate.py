@@ -29,6 +29,7 @@ from ..mission import METHODS, PHASES, MissionConfig, MissionTask
 from ..mission.evaluate import evaluate_methods, make_controllers
 from ..world import PhysicsConfig, UAVTask, UGVTask
 from ..world.mission_scenario import MissionScenarioConfig
+from .schema import kwargs_of
 from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.evaluate")
@@ -38,13 +39,9 @@ GIF_STRIDE = 3
 """Steps between GIF frames: a mission is hundreds of steps."""
 
 
-def _tuples(d: dict) -> dict:
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
-
-
 def mission_config(cfg: DictConfig) -> MissionConfig:
     """The :class:`MissionConfig` of ``cfg.env.mission`` (world) and ``cfg.coalition``."""
-    world = _tuples(OmegaConf.to_container(cfg.env.mission, resolve=True))
+    world = kwargs_of(cfg.env.mission)
     max_steps = world.pop("max_steps")
     c = cfg.coalition
     scenario = MissionScenarioConfig(n_ugvs=int(c.n_ugvs), n_uavs=int(c.n_uavs), physics=PhysicsConfig(), **world)
@@ -54,10 +51,8 @@ def mission_config(cfg: DictConfig) -> MissionConfig:
 
 def training_layouts(env_cfg: DictConfig) -> dict:
     """Observation layouts of the training environments the models were trained in."""
-    ugv = _tuples(OmegaConf.to_container(env_cfg.ugv, resolve=True))
-    uav = _tuples(OmegaConf.to_container(env_cfg.uav, resolve=True))
-    return {"ugv": UGVTask.observation_layout(UGVEnv.scenario(**ugv).validate()),
-            "uav": UAVTask.observation_layout(UAVEnv.scenario(**uav).validate())}
+    return {"ugv": UGVTask.observation_layout(UGVEnv.scenario(**kwargs_of(env_cfg.ugv)).validate()),
+            "uav": UAVTask.observation_layout(UAVEnv.scenario(**kwargs_of(env_cfg.uav)).validate())}
 
 
 def methods(cfg: DictConfig) -> list:
@@ -101,6 +96,7 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     given by ``train.py``; ``algo`` names the learned rows (``meancrft/mappo``).
     """
     mission = mission_config(cfg)
+    compared = methods(cfg)
     layouts = training_layouts(env_cfg if env_cfg is not None else cfg.env)
     controllers = {}
     for name in cfg.mission.controllers:
@@ -118,7 +114,7 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     timings = {}
     for label, spec in controllers.items():
         started = time.perf_counter()
-        metrics = evaluate_methods(mission, methods(cfg), spec, episodes=int(cfg.mission.episodes), seed=seed,
+        metrics = evaluate_methods(mission, compared, spec, episodes=int(cfg.mission.episodes), seed=seed,
                                    layouts=layouts, progress_bar=bool(cfg.progress_bar))
         timings[label] = time.perf_counter() - started
         for method_name, m in metrics.items():
@@ -132,7 +128,7 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     media = {}
     if cfg.mission.media:
         # One episode of the first method with the first controller (the learned one when given).
-        media = mission_media(mission, methods(cfg)[0], next(iter(controllers.values())), layouts, out, seed)
+        media = mission_media(mission, compared[0], next(iter(controllers.values())), layouts, out, seed)
     atomic_write_text(out / "report.md", report(cfg, results, media, timings, out))
     return results
 

@@ -148,6 +148,14 @@ class EvaluateSchema:
     progress_bar: bool = True
 
 
+def kwargs_of(node) -> dict[str, Any]:
+    """A config node as constructor keywords: resolved, with YAML lists (count ranges such as
+    ``[1, 6]``) as tuples."""
+    from omegaconf import OmegaConf
+
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(node, resolve=True).items()}
+
+
 def register() -> None:
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainSchema)

@@ -22,10 +22,11 @@ from omegaconf import DictConfig, OmegaConf
 from ..algos import (MADDPG, MAPPO, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy,
                      load_model)
 from ..envs import UAVEnv, UGVEnv, record_ugv_demos
-from .evaluate import evaluate_mission
-from .wandb_run import start_wandb
 from ..io import atomic_write_text
 from ..plots import training_curves
+from .evaluate import evaluate_mission
+from .schema import kwargs_of
+from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.train")
 
@@ -38,10 +39,6 @@ def algorithm_class(name: str):
         raise ValueError(f"unknown algorithm {name!r}; choose one of {sorted(ALGORITHMS)}")
     return ALGORITHMS[name]
 
-
-def _env_kwargs(cfg: DictConfig, group: str) -> dict[str, Any]:
-    kwargs = OmegaConf.to_container(cfg.env[group], resolve=True)
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
 
 
 class Interrupt:
@@ -84,7 +81,7 @@ class Stage:
         self.algo = algorithm_class(cfg.algo.name)
 
     def make_env(self, seed: int, num_envs: Optional[int] = None, **extra):
-        kwargs = _env_kwargs(self.cfg, self.group)
+        kwargs = kwargs_of(self.cfg.env[self.group])
         if num_envs is not None:
             kwargs["num_envs"] = num_envs
         return ENVS[self.group](seed=seed, **kwargs, **extra)
