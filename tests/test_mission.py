@@ -677,7 +677,7 @@ def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_comput
         observation = task.step({g: controllers[g](observation[g]) for g in task.groups}).observation
         s, o = task.state, task.orchestrator
         active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
-        visible = task._zone_targets(o.aerial_zone, s.aerial_valid, task._uav_zone())
+        visible = task._zone_targets(o.aerial_zone, s.aerial_valid, task.orchestrator.uav_zone)
         full = vehicle_observation(task.world, "uav", task.layouts["uav"], visible, extra=uav_status_blocks(task.world))
         np.testing.assert_array_equal(observation["uav"][active], full[active])
         assert (observation["uav"][~active] == 0).all()

@@ -142,7 +142,7 @@ class Orchestrator:
         env = np.arange(B)[:, None]
 
         # Arrival at the zone's staging point.
-        zone = np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+        zone = self.ugv_zone
         self.ugv_arrived |= (zone != NO_ZONE) & self._near_stage(zone)
 
         # Zones cleared, then free groups take their next zone (one group at a time, so two
@@ -163,7 +163,7 @@ class Orchestrator:
             self.zone_status[abandoned, zone_g[abandoned]] = ABANDONED
             if (cleared | abandoned).any():
                 self._take_next_zone(g, cleared | abandoned)
-        zone = np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+        zone = self.ugv_zone
         active = zone != NO_ZONE
 
         # What the world sees: teams and anchors.
@@ -179,7 +179,7 @@ class Orchestrator:
         s.uav_team = np.where(flying | (carried & carrier_working), self.uav_group, NO_TEAM)
         centre = self.zone_centre[env, np.maximum(zone, 0)]
         s.ugv_anchor = np.where(active[..., None], centre, s.ugv_pos)
-        uav_zone = np.take_along_axis(self.group_zone, self.uav_group, axis=1)
+        uav_zone = self.uav_zone
         s.uav_anchor = np.where((uav_zone != NO_ZONE)[..., None], self.zone_centre[env, np.maximum(uav_zone, 0)], s.uav_pos)
 
         changed = ((s.ugv_team != before[0]).any(1) | (s.uav_team != before[1]).any(1)
@@ -326,13 +326,18 @@ class Orchestrator:
     @property
     def ugv_phase(self) -> np.ndarray:
         """``[B, G]`` phase of each coalition (:data:`PHASES` index)."""
-        zone = np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+        zone = self.ugv_zone
         return np.where(zone == NO_ZONE, DONE, np.where(self.ugv_arrived, WORK, TRAVEL))
 
     @property
     def ugv_zone(self) -> np.ndarray:
         """``[B, G]`` zone each coalition serves (``-1``: done)."""
         return np.take_along_axis(self.group_zone, self.ugv_group, axis=1)
+
+    @property
+    def uav_zone(self) -> np.ndarray:
+        """``[B, A]`` zone of each UAV's group (``-1``: done)."""
+        return np.take_along_axis(self.group_zone, self.uav_group, axis=1)
 
     @property
     def zones_clear(self) -> np.ndarray:

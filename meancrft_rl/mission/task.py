@@ -91,10 +91,6 @@ class MissionTask(Task):
         """``[B, n, M]``: the targets of each agent's current zone."""
         return valid[:, None, :] & (target_zone[:, None, :] == agent_zone[:, :, None]) & (agent_zone[:, :, None] >= 0)
 
-    def _uav_zone(self) -> np.ndarray:
-        o = self.orchestrator
-        return np.take_along_axis(o.group_zone, o.uav_group, axis=1)
-
     def _observe_ugv(self) -> np.ndarray:
         s, o = self.state, self.orchestrator
         offset, dist = self.world.relations("ugv", "ground")
@@ -115,7 +111,7 @@ class MissionTask(Task):
         """Observations of the UAVs, computed only in envs where one flies or is about to take
         off (zeros elsewhere: a carried UAV's action is ignored); travel is most of a mission."""
         s, o = self.state, self.orchestrator
-        visible = self._zone_targets(o.aerial_zone, s.aerial_valid, self._uav_zone())
+        visible = self._zone_targets(o.aerial_zone, s.aerial_valid, o.uav_zone)
         active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
         if active.all():
             return self._observe_vehicle("uav", visible, extra=uav_status_blocks(self.world))
