@@ -45,7 +45,7 @@ class MethodConfig:
     launch_reach: Optional[float] = None
     """Largest gap (metres) to its target from which a carried UAV takes off; ``None``: the
     battery's round trip (:attr:`World.launch_reach`, 19.5 m by default). Shorter is kinder to a
-    learned UAV policy (12 m: no UAV lost, ``docs/results.md``)."""
+    learned UAV policy (12 m: lost UAVs fall from 0.3-1.3 to 0.02-0.16 per episode, ``docs/results.md``)."""
     arrival_distance: float = 5.0
     """A travelling UGV this close to its zone's staging point has arrived and deploys its UAVs
     (IADRL: the launch distance from an aerial target)."""
