@@ -35,3 +35,15 @@ def scene(n_ugvs=1, n_uavs=0, ground=(), aerial=(), obstacles=(), terrain=(), ug
         s.ugv_pos[0] = np.asarray(ugv_pos, float)
         s.uav_pos[0] = s.ugv_pos[0][s.uav_carrier[0]]
     return s
+
+
+def offline_wandb_record(out) -> bytes:
+    """The bytes of the one offline wandb run under ``out``, once the wandb service has written them.
+
+    The service process writes the record asynchronously; ``wandb.teardown`` waits for it to exit."""
+    import wandb
+
+    wandb.teardown()
+    records = list((out / "wandb").glob("offline-run-*/run-*.wandb"))
+    assert len(records) == 1
+    return records[0].read_bytes()

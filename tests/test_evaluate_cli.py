@@ -12,6 +12,7 @@ from hydra import compose, initialize_config_dir
 
 from meancrft_rl.cli import evaluate, schema, train
 from meancrft_rl.mission.metrics import METRIC_KEYS
+from conftest import offline_wandb_record
 
 ROOT = Path(__file__).resolve().parents[1]
 schema.register()
@@ -123,9 +124,7 @@ def test_gif_frames_carry_the_coalitions_phases():
 def test_mission_metrics_go_to_wandb_offline(tmp_path):
     evaluate.run(_cfg("evaluate", "mission.controllers=[scripted]", "mission.methods=[iadrl]", "logger=wandb",
                       "logger.mode=offline", *QUICK), tmp_path)
-    records = list((tmp_path / "wandb").glob("offline-run-*/run-*.wandb"))
-    assert len(records) == 1
-    data = records[0].read_bytes()
+    data = offline_wandb_record(tmp_path)
     assert b"mission/iadrl/scripted/completion_rate" in data and b"collisions_per_1k_total" in data
 
 

@@ -15,6 +15,7 @@ from hydra import compose, initialize_config_dir
 from meancrft_rl.algos import MAPPO
 from meancrft_rl.cli import schema, train
 from meancrft_rl.mission.metrics import METRIC_KEYS
+from conftest import offline_wandb_record
 
 ROOT = Path(__file__).resolve().parents[1]
 schema.register()
@@ -117,7 +118,5 @@ def test_missing_ugv_model_is_a_clear_error(tmp_path):
 
 def test_wandb_offline_run_gets_the_resolved_config(tmp_path):
     train.run(_cfg("group=ugv", "logger=wandb", "logger.mode=offline"), tmp_path)
-    records = list((tmp_path / "wandb").glob("offline-run-*/run-*.wandb"))
-    assert len(records) == 1
-    data = records[0].read_bytes()  # the offline record holds the config and the logged rows
+    data = offline_wandb_record(tmp_path)  # the offline record holds the config and the logged rows
     assert b"total_timesteps" in data and b"mappo" in data and b"ugv/fps" in data
