@@ -171,7 +171,9 @@ def test_deterministic_policy_ignores_the_exploration_mode():
     (dict(value_norm="batch"), "value_norm"),
     (dict(critic="mixer"), "critic"),
     (dict(share_params="yes"), "share_params"),
-    (dict(recurrent=True), "recurrent"),
+    (dict(recurrent=True, share_params=False), "share_params=True"),
+    (dict(recurrent=True, sequence_length=0), "sequence_length"),
+    (dict(recurrent=True, sequence_length=128, minibatch_size=64, frames_per_batch=128), "at least one sequence"),
     (dict(learning_rate=1e-3), "unknown hyperparameter"),
 ])
 def test_bad_hyperparameters(kwargs, field):
@@ -310,3 +312,81 @@ def test_trains_on_a_pettingzoo_parallel_env(tmp_path):
     obs = np.zeros((2, model.spec.observation_dim), np.float32)
     loaded = MAPPO.load(model.save(tmp_path / "pz.pt"), env=ugv_parallel_env(n_ugvs=2, n_targets=1, n_obstacles=1))
     np.testing.assert_allclose(loaded.predict(obs), model.predict(obs), atol=1e-6)
+
+
+# -------------------------------------------------------------------------------- recurrent
+RECURRENT = dict(TINY, recurrent=True, sequence_length=4, hidden=(16, 8))
+
+
+def test_recurrent_unroll_reproduces_what_collection_computed():
+    """The training unroll (from the hidden state stored at each sequence's start, zeroed where an
+    episode starts) gives exactly the policy outputs seen during collection, for whole batches
+    and for chunks; episodes of different lengths end and restart inside the batch."""
+    from torchrl.collectors import Collector
+    from torchrl.modules import set_recurrent_mode
+
+    model = MAPPO(tiny_env(max_steps=3, n_targets=[1, 2]), verbose=0, **RECURRENT)
+    collector = Collector(model._collection_env(), model._collection_policy(), frames_per_batch=128, total_frames=128,
+                          auto_register_policy_transforms=False)
+    batch = next(iter(collector))
+    collector.shutdown()
+    assert batch.shape == (16, 8) and batch["is_init"][:, 1:].any() and not batch["is_init"].all()
+    hidden = batch["ugv_actor_hidden"]
+    # Hidden states are carried: the input of step t+1 is the output of step t, unless an episode starts.
+    carried = ~batch["is_init"][:, 1:, 0]
+    torch.testing.assert_close(hidden[:, 1:][carried], batch["next", "ugv_actor_hidden"][:, :-1][carried])
+    assert not torch.equal(hidden[:, 1:][carried], torch.zeros_like(hidden[:, 1:][carried]))
+    chunks = batch.reshape(16, 2, 4).flatten(0, 1)
+    with torch.no_grad(), set_recurrent_mode(True):
+        for data in (batch, chunks):
+            replay = model.actor_module(data.select("is_init", "ugv_actor_hidden", ("ugv", "observation")).clone())
+            torch.testing.assert_close(replay["ugv", "loc"], data["ugv", "loc"], rtol=0, atol=1e-6)
+
+
+def test_recurrent_learns_ugv_navigation():
+    """GRU policy and critic, twice the MLP smoke test's budget (40k frames, ~6 s): success 0.00 ->
+    0.81-0.95 and return -55 -> -4..0 with seeds 0-2 (model, env and eval env seeds varied together)."""
+    env = UGVEnv(num_envs=64, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=0)
+    eval_env = UGVEnv(num_envs=128, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=4321)
+    model = MAPPO(env, seed=0, verbose=0, frames_per_batch=2048, minibatch_size=512, epochs=4, lr=1e-3,
+                  recurrent=True, sequence_length=16)
+    before = evaluate_policy(model, eval_env, 128)
+    model.learn(40_000)
+    after = evaluate_policy(model, eval_env, 128)
+    assert after["ugv"]["mean_reward"] > before["ugv"]["mean_reward"] + 30, (before, after)
+    assert after["success_rate"] >= 0.6 and before["success_rate"] <= 0.2, (before, after)
+
+
+def test_recurrent_save_load_and_predict_on_tensordicts(tmp_path):
+    from torchrl.envs import TransformedEnv
+    from torchrl.envs.utils import step_mdp
+
+    model = MAPPO(tiny_env(), seed=2, verbose=0, **RECURRENT).learn(256)
+    loaded = MAPPO.load(model.save(tmp_path / "gru.pt"), env=tiny_env())
+    assert_same_state(parameters(model), parameters(loaded))
+    outputs = []
+    for m in (model, loaded):
+        env = tiny_env(seed=9)
+        td, actions = env.reset(), []
+        for _ in range(5):  # the hidden state travels in the tensordict from step to step
+            td = m.predict(td)
+            actions.append(td["ugv", "action"].clone())
+            td = step_mdp(env.step(td))
+        assert td["ugv_actor_hidden"].abs().sum() > 0
+        outputs.append(torch.stack(actions))
+    torch.testing.assert_close(outputs[0], outputs[1], rtol=0, atol=1e-6)
+    with pytest.raises(ValueError, match="recurrent MAPPO carries a hidden state"):
+        model.predict(np.zeros((2, model.spec.observation_dim), np.float32))
+    from meancrft_rl.mission.controllers import ModelController
+
+    with pytest.raises(ValueError, match="recurrent .* feed-forward models only"):
+        ModelController(model)
+    rollout = TransformedEnv(tiny_env(seed=4), model.env_transform()).rollout(6, model.deterministic_policy())
+    assert rollout["is_init"][:, 0].all() and not rollout["is_init"][:, 1:].any()
+    assert rollout["ugv_actor_hidden"][:, 1:].abs().sum() > 0
+
+
+def test_recurrent_batch_must_split_into_sequences():
+    model = MAPPO(tiny_env(), verbose=0, **dict(RECURRENT, sequence_length=3, minibatch_size=66, frames_per_batch=128))
+    with pytest.raises(ValueError, match="sequence_length=3 must divide the 8 steps"):
+        model.learn(128)

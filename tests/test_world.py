@@ -233,3 +233,40 @@ def test_uavs_landing_together_do_not_collide_but_flying_ones_do():
     world = world_from(s)
     world.step(None, np.zeros((1, 2, 2)))
     assert world.state.collisions[0].tolist() == [0, 0, 0, 1, 0], "two flying UAVs 1.5 m apart collide"
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n_ugvs=st.integers(1, 3), uavs_per_ugv=st.integers(1, 4),
+       n_targets=st.integers(1, 10), use_demos=st.booleans())
+def test_uav_targets_start_within_the_battery_round_trip(seed, n_ugvs, uavs_per_ugv, n_targets, use_demos):
+    n_uavs = n_ugvs * uavs_per_ugv
+    scenario = ScenarioConfig(n_ugvs=n_ugvs, n_uavs=n_uavs, n_ground_targets=0, n_aerial_targets=n_targets, n_obstacles=2)
+    rng = np.random.default_rng(seed)
+    demos = rng.uniform(-20, 20, size=(3, 4, n_ugvs, 2)) if use_demos else None
+    task = UAVTask(scenario, RewardConfig(), num_envs=16, seed=seed, ugv_demos=demos)
+    s, p = task.state, task.physics
+    assert task.target_reach == task.world.launch_reach == 0.5 * (50 - 5 - 2) - 2
+    launch = s.uav_pos[:, np.arange(n_targets) % n_uavs]  # target j belongs to UAV j mod n_uavs
+    gap = np.linalg.norm(s.aerial_pos - launch, axis=-1) - p.uav_radius - p.target_radius
+    inside = np.linalg.norm(s.aerial_pos, axis=-1) <= scenario.zone_radius - p.target_radius + 1e-9
+    assert inside.all()
+    # Rejection sampling keeps a failed slot's last try (clipped into the zone): allow a rare miss.
+    assert (gap[s.aerial_valid] <= task.target_reach + 1e-9).mean() >= 0.98
+
+
+def test_infinite_target_reach_draws_targets_anywhere_in_the_zone():
+    scenario = ScenarioConfig(n_ugvs=2, n_uavs=4, n_ground_targets=0, n_aerial_targets=4, n_obstacles=0)
+    wide = UAVTask(scenario, RewardConfig(), num_envs=400, seed=0, target_reach=np.inf)
+    s, p = wide.state, wide.physics
+    gap = np.linalg.norm(s.aerial_pos - s.uav_pos, axis=-1) - p.uav_radius - p.target_radius
+    assert gap.max() > wide.world.launch_reach + 5  # beyond what the battery brings back
+    with pytest.raises(ValueError, match="target_reach must be > 0"):
+        UAVTask(scenario, RewardConfig(), target_reach=-1.0)
+
+
+def test_fixed_ugv_starts_are_checked():
+    from meancrft_rl.world.scenario import generate
+
+    scenario = ScenarioConfig(n_ugvs=2, n_uavs=2, n_ground_targets=0, n_aerial_targets=2)
+    with pytest.raises(ValueError, match=r"ugv_start must have shape \(4, 2, 2\)"):
+        generate(scenario, np.random.default_rng(0), 4, ugv_start=np.zeros((4, 3, 2)))

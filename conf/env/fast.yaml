@@ -20,6 +20,7 @@ uav:
   n_terrain: 0
   zone_radius: 25.0
   max_steps: 100
+  target_reach: null  # each UAV's first target within the battery's round trip (.inf: anywhere)
 eval_num_envs: 500
 
 # The mission world (MissionEnv): clusters of targets in a 300 m square, vehicles at the centre.

@@ -21,6 +21,7 @@ uav:
   n_terrain: 0
   zone_radius: 25.0
   max_steps: 150
+  target_reach: null  # each UAV's first target within the battery's round trip (.inf: anywhere)
 eval_num_envs: 500
 
 # The paper's combined environment: a 2000 m square, targets in 2-4 clusters, 1-6 obstacles per

@@ -196,6 +196,10 @@ class MultiAgentAlgorithm:
     def _collection_policy(self) -> TensorDictModuleBase:
         return TensorDictSequential(self._exploration_policy(), *self.other_policies.values())
 
+    def _collection_env(self) -> EnvBase:
+        """The environment the collector steps (recurrent policies add their transforms)."""
+        return self.env
+
     # -------------------------------------------------------------------------- learn
     def learn(self, total_timesteps: int, callback: Optional[Union[BaseCallback, list]] = None,
               progress_bar: bool = False) -> "MultiAgentAlgorithm":
@@ -229,7 +233,7 @@ class MultiAgentAlgorithm:
             callbacks.append(ProgressBarCallback())
         callback = CallbackList(callbacks)
         callback.init_callback(self)
-        collector = Collector(self.env, self._collection_policy(), frames_per_batch=frames_per_batch, total_frames=total,
+        collector = Collector(self._collection_env(), self._collection_policy(), frames_per_batch=frames_per_batch, total_frames=total,
                               device=self.device, auto_register_policy_transforms=False)
         self.episode_stats = EpisodeStats(self.group)
         callback.on_training_start(total_timesteps)

@@ -18,6 +18,11 @@ loads without an environment):
 One batch of ``frames_per_batch`` env frames gives one GAE pass (no gradient), then
 ``epochs`` passes of shuffled minibatches of ``minibatch_size`` env frames (all agents of a
 frame together) over the flattened batch; Adam over actor and critic, gradient norm clipped.
+
+With ``recurrent=True`` both networks are GRUs (:mod:`~meancrft_rl.algos.recurrent`): the
+collection env gets TorchRL's ``InitTracker`` and a ``TensorDictPrimer`` for the hidden states,
+GAE runs over the unrolled critic, and minibatches are whole sequences of
+``sequence_length`` steps that start from the hidden states seen during collection.
 """
 
 from __future__ import annotations
@@ -30,12 +35,16 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.modules import MultiAgentMLP, PopArtValueNorm, ProbabilisticActor, RunningValueNorm, TanhNormal
+from torchrl.envs import TransformedEnv
+from torchrl.modules import (MultiAgentMLP, PopArtValueNorm, ProbabilisticActor, RunningValueNorm, TanhNormal,
+                             set_recurrent_mode)
 from torchrl.modules.distributions import NormalParamExtractor
 from torchrl.objectives import ValueEstimators
 from torchrl.objectives.multiagent import MAPPOLoss
+from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
 
 from .base import MultiAgentAlgorithm
+from .recurrent import IS_INIT, RecurrentActor, RecurrentCritic, WithInitialState, hidden_keys, recurrent_env_transform
 
 __all__ = ["MAPPO", "MAPPOConfig"]
 
@@ -85,7 +94,11 @@ class MAPPOConfig:
     """``"shared"``: TorchRL's centralised MultiAgentMLP, one value for all agents; ``"per_agent"``:
     one trunk over all observations with one value output per agent."""
     recurrent: bool = False
-    """GRU policy and critic (paper's variant): not implemented yet."""
+    """GRU policy and critic (the paper's pseudo-code): ``hidden[:-1]`` MLP layers, then a GRU
+    cell of ``hidden[-1]`` units. Needs ``share_params``."""
+    sequence_length: int = 16
+    """Recurrent only: steps per training sequence; must divide the steps per env in a batch
+    (``frames_per_batch / num_envs``)."""
 
     def __post_init__(self):
         if not isinstance(self.hidden, (tuple, str)) and hasattr(self.hidden, "__iter__"):  # list, ListConfig
@@ -125,6 +138,7 @@ class MAPPOConfig:
         integer("epochs")
         integer("frames_per_batch")
         integer("minibatch_size")
+        integer("sequence_length")
         if self.minibatch_size > self.frames_per_batch:
             raise ValueError(f"MAPPO minibatch_size ({self.minibatch_size}) must not exceed frames_per_batch "
                              f"({self.frames_per_batch})")
@@ -137,8 +151,11 @@ class MAPPOConfig:
         if (not isinstance(self.hidden, tuple) or not self.hidden
                 or not all(isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in self.hidden)):
             raise ValueError(f"MAPPO hidden must be a non-empty tuple of positive layer sizes, got {self.hidden!r}")
-        if self.recurrent:
-            raise ValueError("recurrent MAPPO is not implemented yet: use recurrent=False")
+        if self.recurrent and not self.share_params:
+            raise ValueError("recurrent MAPPO shares one GRU policy among the agents: use share_params=True")
+        if self.recurrent and self.minibatch_size < self.sequence_length:
+            raise ValueError(f"MAPPO minibatch_size ({self.minibatch_size}) must hold at least one sequence of "
+                             f"sequence_length ({self.sequence_length}) frames")
         return self
 
 
@@ -204,7 +221,7 @@ def _orthogonal_init(module: nn.Module, hidden_gain: float, final_gain: float) -
 
 
 class MAPPO(MultiAgentAlgorithm):
-    """Multi-Agent PPO with a centralised critic (paper Algorithm 4, non-recurrent).
+    """Multi-Agent PPO with a centralised critic (paper Algorithm 4; GRU networks with ``recurrent=True``).
 
     Example::
 
@@ -229,12 +246,20 @@ class MAPPO(MultiAgentAlgorithm):
         mlp_kwargs = dict(depth=len(cfg.hidden), num_cells=list(cfg.hidden), activation_class=activation,
                           device=self.device)
 
-        policy_mlp = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
-                                   centralized=False, share_params=cfg.share_params, **mlp_kwargs)
-        _orthogonal_init(policy_mlp, hidden_gain, cfg.policy_final_gain)
-        self.actor_module = TensorDictModule(nn.Sequential(policy_mlp, NormalParamExtractor()),
-                                             in_keys=[self.key("observation")],
-                                             out_keys=[self.key("loc"), self.key("scale")])
+        actor_hidden, critic_hidden = hidden_keys(self.group)
+        if cfg.recurrent:
+            policy_net = RecurrentActor(obs_dim, act_dim, cfg.hidden, activation).to(self.device)
+            _orthogonal_init(policy_net, hidden_gain, cfg.policy_final_gain)
+            self.actor_module = TensorDictModule(
+                policy_net, in_keys=[self.key("observation"), IS_INIT, actor_hidden],
+                out_keys=[self.key("loc"), self.key("scale"), ("next", actor_hidden)])
+        else:
+            policy_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
+                                       centralized=False, share_params=cfg.share_params, **mlp_kwargs)
+            _orthogonal_init(policy_net, hidden_gain, cfg.policy_final_gain)
+            self.actor_module = TensorDictModule(nn.Sequential(policy_net, NormalParamExtractor()),
+                                                 in_keys=[self.key("observation")],
+                                                 out_keys=[self.key("loc"), self.key("scale")])
         self.actor = ProbabilisticActor(
             self.actor_module, in_keys=[self.key("loc"), self.key("scale")], out_keys=[self.key("action")],
             distribution_class=TanhNormal,
@@ -245,24 +270,28 @@ class MAPPO(MultiAgentAlgorithm):
             TensorDictModule(_TanhAction(spec.action_low, spec.action_high), in_keys=[self.key("loc")],
                              out_keys=[self.key("action")]))
 
-        if cfg.critic == "shared":
+        if cfg.recurrent:
+            critic_net = RecurrentCritic(n, obs_dim, cfg.hidden, activation, per_agent=cfg.critic == "per_agent")
+            critic_net = critic_net.to(self.device)
+            critic_in, critic_out = [self.key("observation"), IS_INIT, critic_hidden], [("next", critic_hidden)]
+        elif cfg.critic == "shared":
             critic_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=1, n_agents=n, centralized=True,
                                        share_params=True, **mlp_kwargs)
+            critic_in, critic_out = [self.key("observation")], []
         else:
             critic_net = _PerAgentCritic(n, obs_dim, cfg.hidden, activation).to(self.device)
+            critic_in, critic_out = [self.key("observation")], []
         _orthogonal_init(critic_net, hidden_gain, 1.0)
         self.critic_net = critic_net
         self.value_norm = {"popart": PopArtValueNorm, "running": RunningValueNorm}.get(cfg.value_norm)
         if self.value_norm is not None:
             self.value_norm = self.value_norm(shape=1, device=self.device)
             self.critic = TensorDictSequential(
-                TensorDictModule(critic_net, in_keys=[self.key("observation")],
-                                 out_keys=[self.key("state_value_normalized")]),
+                TensorDictModule(critic_net, in_keys=critic_in, out_keys=[self.key("state_value_normalized"), *critic_out]),
                 TensorDictModule(_Denormalize(self.value_norm), in_keys=[self.key("state_value_normalized")],
                                  out_keys=[self.key("state_value")]))
         else:
-            self.critic = TensorDictModule(critic_net, in_keys=[self.key("observation")],
-                                           out_keys=[self.key("state_value")])
+            self.critic = TensorDictModule(critic_net, in_keys=critic_in, out_keys=[self.key("state_value"), *critic_out])
 
         self.loss = MAPPOLoss(
             self.actor, self.critic, value_norm=self.value_norm, clip_epsilon=cfg.clip_epsilon,
@@ -273,6 +302,11 @@ class MAPPO(MultiAgentAlgorithm):
         self.loss.make_value_estimator(ValueEstimators.MAGAE, gamma=cfg.gamma, lmbda=cfg.gae_lambda)
         self._params = list(self.loss.parameters())
         self.optimizer = torch.optim.Adam(self._params, lr=cfg.lr)
+        if cfg.recurrent:
+            defaults = {actor_hidden: (n, cfg.hidden[-1]), critic_hidden: (cfg.hidden[-1],)}
+            self._deterministic = WithInitialState(self._deterministic, defaults)
+            self._recurrent_actor = WithInitialState(self.actor, defaults)
+            self._recurrent_env = None
 
     def _loss_keys(self) -> dict:
         """Loss keys under the group; reward and done fall back to the root entries when the
@@ -292,7 +326,37 @@ class MAPPO(MultiAgentAlgorithm):
 
     # ----------------------------------------------------------------------- policies
     def _exploration_policy(self):
-        return self.actor
+        return self._recurrent_actor if self.config.recurrent else self.actor
+
+    def _collection_policy(self):
+        if not self.config.recurrent:
+            return super()._collection_policy()
+        # The critic steps along with the actor so that its hidden state is collected too.
+        return TensorDictSequential(self.actor, self.critic, *self.other_policies.values())
+
+    def _collection_env(self):
+        if not self.config.recurrent:
+            return self.env
+        if self._recurrent_env is None:
+            self._recurrent_env = TransformedEnv(self.env, self.env_transform())
+        return self._recurrent_env
+
+    def env_transform(self):
+        """Recurrent models: the TorchRL transform an environment needs for rollouts with this
+        policy (``TransformedEnv(env, model.env_transform())``); ``collect_episodes`` and
+        :func:`~meancrft_rl.algos.evaluate_policy` work without it."""
+        if not self.config.recurrent:
+            raise ValueError("env_transform is for recurrent models (recurrent=True)")
+        cfg = self.config
+        return recurrent_env_transform(self.group, self.spec.n_agents, cfg.hidden[-1], cfg.hidden[-1])
+
+    def predict(self, observation, deterministic: bool = True):
+        if self.config.recurrent and not isinstance(observation, TensorDictBase):
+            raise ValueError("a recurrent MAPPO carries a hidden state from step to step: call predict with the "
+                             "environment's TensorDicts (the hidden state travels in them), not with arrays")
+        return super().predict(observation, deterministic)
+
+    predict.__doc__ = MultiAgentAlgorithm.predict.__doc__
 
     def deterministic_policy(self):
         return self._deterministic
@@ -300,19 +364,32 @@ class MAPPO(MultiAgentAlgorithm):
     # ----------------------------------------------------------------------- training
     def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
         cfg, loss = self.config, self.loss
-        with torch.no_grad():
-            loss.value_estimator(batch, params=loss.critic_network_params,
-                                 target_params=loss.target_critic_network_params)
         keep = (*loss.in_keys, self.key("advantage"), self.key("value_target"), self.key("state_value"))
-        data = batch.select(*keep, strict=False).reshape(-1)
+        if cfg.recurrent:
+            steps = batch.shape[-1]
+            if steps % cfg.sequence_length:
+                raise ValueError(f"recurrent MAPPO: sequence_length={cfg.sequence_length} must divide the "
+                                 f"{steps} steps per env of each batch (frames_per_batch / num_envs)")
+            batch = batch.reshape(-1, steps)  # [envs, T], also for an unbatched env
+            self._sequence_advantages(batch)
+            data = batch.select(*keep, strict=False)
+            data = data.reshape(data.shape[0], steps // cfg.sequence_length, cfg.sequence_length).flatten(0, 1)
+            size = max(cfg.minibatch_size // cfg.sequence_length, 1)  # sequences per minibatch
+        else:
+            with torch.no_grad():
+                loss.value_estimator(batch, params=loss.critic_network_params,
+                                     target_params=loss.target_critic_network_params)
+            data = batch.select(*keep, strict=False).reshape(-1)
+            size = cfg.minibatch_size
         n = data.shape[0]
-        size = min(cfg.minibatch_size, n)
+        size = min(size, n)
         count = n // size  # full minibatches only: a tiny last one would make noisy advantage stats
         for _ in range(cfg.epochs):
             order = torch.randperm(n, device=data.device)
             for i in range(count):
                 sub = data[order[i * size:(i + 1) * size]]
-                out = loss(sub)
+                with set_recurrent_mode(cfg.recurrent):
+                    out = loss(sub)
                 total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
                 self.optimizer.zero_grad(set_to_none=True)
                 total.backward()
@@ -322,6 +399,32 @@ class MAPPO(MultiAgentAlgorithm):
                 losses["loss"] = float(total.detach())
                 losses["grad_norm"] = float(grad_norm)
                 yield losses
+
+    @torch.no_grad()
+    def _sequence_advantages(self, batch: TensorDictBase) -> None:
+        """GAE over the unrolled GRU critic of a ``[envs, T]`` batch: writes the real-scale
+        ``state_value``, ``advantage`` and ``value_target`` of the group."""
+        cfg, keys = self.config, self.loss.tensor_keys
+        critic_hidden = hidden_keys(self.group)[1]
+        observation, is_init = batch.get(self.key("observation")), batch.get(IS_INIT)
+        with set_recurrent_mode(True):
+            value, hidden = self.critic_net(observation, is_init, batch.get(critic_hidden))
+        # The value of the next observation: one more step from the hidden state after this one
+        # (exact also where the episode ended and the env reset in between).
+        next_value, _ = self.critic_net(batch.get(("next", *self.key("observation"))), torch.zeros_like(is_init), hidden)
+        if self.value_norm is not None:
+            value, next_value = self.value_norm.denormalize(value), self.value_norm.denormalize(next_value)
+
+        def per_agent(key):  # team-shared signals [..., T, 1] broadcast over the agents
+            signal = batch.get(("next", *((key,) if isinstance(key, str) else key)))
+            return signal.unsqueeze(-2).expand_as(value) if signal.ndim == value.ndim - 1 else signal
+
+        advantage, target = vec_generalized_advantage_estimate(
+            cfg.gamma, cfg.gae_lambda, value, next_value, per_agent(keys.reward), per_agent(keys.done),
+            per_agent(keys.terminated), time_dim=value.ndim - 3)
+        batch.set(keys.value, value)
+        batch.set(keys.advantage, advantage)
+        batch.set(keys.value_target, target)
 
     # -------------------------------------------------------------------- checkpoints
     def _modules(self) -> dict[str, nn.Module]:

@@ -46,6 +46,7 @@ class UGVEnvSchema:
 @dataclass
 class UAVEnvSchema(UGVEnvSchema):
     n_uavs: int = MISSING
+    target_reach: Optional[float] = MISSING  # null: the battery's round trip; .inf: anywhere in the zone
 
 
 @dataclass

@@ -22,6 +22,10 @@ class UAVEnv(MultiGroupEnv):
     :func:`~meancrft_rl.envs.demos.record_ugv_demos`), or drive a scripted path when none are
     given. Reward per UAV r4 + r5 + r6 + r7 (+ progress shaping). Terminated when every
     target is reached and no UAV is airborne; truncated at ``max_steps``.
+
+    ``target_reach`` (metres, edge to edge; default the battery's round trip,
+    ``World.launch_reach``) bounds how far from its take-off point each UAV's first target
+    lies; ``math.inf`` draws targets anywhere in the zone, some beyond the battery's reach.
     """
 
     def __init__(
@@ -36,6 +40,7 @@ class UAVEnv(MultiGroupEnv):
         max_steps: int = 100,
         seed: int = 0,
         ugv_demos: Union[None, np.ndarray, str, PathLike] = None,
+        target_reach: Optional[float] = None,
         physics: Optional[PhysicsConfig] = None,
         reward: Optional[RewardConfig] = None,
         device: str = "cpu",
@@ -43,7 +48,8 @@ class UAVEnv(MultiGroupEnv):
         scenario = self.scenario(n_ugvs, n_uavs, n_targets, n_obstacles, n_terrain, zone_radius, physics)
         if isinstance(ugv_demos, (str, PathLike)):
             ugv_demos = load_demos(ugv_demos)
-        task = UAVTask(scenario, reward or RewardConfig(), num_envs=num_envs, max_steps=max_steps, seed=seed, ugv_demos=ugv_demos)
+        task = UAVTask(scenario, reward or RewardConfig(), num_envs=num_envs, max_steps=max_steps, seed=seed, ugv_demos=ugv_demos,
+                       target_reach=target_reach)
         super().__init__(task, device)
 
     @staticmethod

@@ -37,6 +37,10 @@ class ModelController:
     """
 
     def __init__(self, model):
+        if getattr(model.config, "recurrent", False):
+            # The mission feeds policies arrays, which cannot carry a GRU's hidden state.
+            raise ValueError(f"the {model.group} model is recurrent (GRU MAPPO); the mission controllers run "
+                             "feed-forward models only")
         self.model = model
         self.n_agents = model.spec.n_agents
         self.observation_dim = model.spec.observation_dim

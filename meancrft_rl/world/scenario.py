@@ -38,9 +38,16 @@ class Placer:
         self.batch = batch
         self._placed: list[tuple[np.ndarray, np.ndarray, float, str]] = []  # pos [B,2], valid [B], radius, kind
 
-    def place(self, count: int, radius: float, disk: float, kind: str, gap_to, centre=None) -> tuple[np.ndarray, np.ndarray]:
+    def add(self, pos: np.ndarray, radius: float, kind: str) -> None:
+        """Register discs placed elsewhere (``pos [B, count, 2]``, all valid) as obstacles to later placements."""
+        for slot in range(pos.shape[1]):
+            self._placed.append((pos[:, slot], np.ones(self.batch, dtype=bool), radius, kind))
+
+    def place(self, count: int, radius: float, disk: float, kind: str, gap_to, centre=None,
+              within: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Place ``count`` slots of discs of ``radius`` uniformly in a disc of radius ``disk``
-        around ``centre`` (``[B, count, 2]``; default the origin).
+        around ``centre`` (``[B, count, 2]``; default the origin), and within ``within`` of the
+        origin when given.
 
         ``gap_to(kind)`` is the clearance required between this disc's edge and an already
         placed disc of ``kind`` (``None``: no constraint). Returns positions ``[B, count, 2]``
@@ -56,7 +63,7 @@ class Placer:
                 candidate = uniform_in_disk(self.rng, (self.batch,), disk)
                 if centre is not None:
                     candidate = candidate + centre[:, slot]
-                fits = np.ones(self.batch, dtype=bool)
+                fits = np.ones(self.batch, dtype=bool) if within is None else np.linalg.norm(candidate, axis=-1) <= within
                 for other_pos, other_valid, other_radius, other_kind in self._placed:
                     gap = gap_to(other_kind)
                     if gap is None:
@@ -75,12 +82,16 @@ class Placer:
             self._placed[first_slot + slot] = (p, ok & valid[:, slot], r, k)
 
 
-def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start_radius: float | None = None) -> WorldState:
+def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start_radius: float | None = None,
+             ugv_start: np.ndarray | None = None, aerial_reach: float | None = None) -> WorldState:
     """Draw ``batch`` fresh training-arena episodes.
 
     The arena is the zone: a disc of ``config.zone_radius`` around the origin. UGVs start
-    within ``start_radius`` of the centre (default: anywhere in the zone) with their UAVs
-    carried, shared out round-robin within capacity.
+    within ``start_radius`` of the centre (default: anywhere in the zone), or at ``ugv_start``
+    (``[batch, n_ugvs, 2]``, e.g. the first positions of recorded demos), with their UAVs
+    carried, shared out round-robin within capacity. With ``aerial_reach``, aerial target ``j``
+    lies within that gap (edge to edge) of the start of UAV ``j mod n_uavs``: every UAV starts
+    with a target the mission would launch it to (see ``World.launch_reach``).
     """
     phys = config.physics
     B, G, A = batch, config.n_ugvs, config.n_uavs
@@ -95,7 +106,13 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
 
     # With UAVs aboard, a UGV's footprint includes the take-off pads around it.
     footprint = phys.ugv_radius if A == 0 else phys.launch_pad_radius + phys.uav_radius
-    ugv_pos, _ = placer.place(G, footprint, start_disk, "ugv", gap_vehicle)
+    if ugv_start is None:
+        ugv_pos, _ = placer.place(G, footprint, start_disk, "ugv", gap_vehicle)
+    else:
+        ugv_pos = np.array(ugv_start, dtype=np.float64)
+        if ugv_pos.shape != (B, G, 2):
+            raise ValueError(f"ugv_start must have shape {(B, G, 2)}, got {ugv_pos.shape}")
+        placer.add(ugv_pos, footprint, "ugv")
     slots += G
 
     def gap_target(kind):
@@ -104,7 +121,14 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     def place_targets(kind, spec, max_count):
         nonlocal slots
         counts = sample_counts(rng, B, spec, f"n_{kind}_targets", 0, max_count)
-        pos, _ = placer.place(max_count, phys.target_radius, R - phys.target_radius, kind, gap_target)
+        inside = R - phys.target_radius
+        if kind == "aerial" and aerial_reach is not None and A and max_count:
+            launch_points = ugv_pos[:, np.arange(max_count) % A % G]  # UAV j rides UGV j mod G
+            reach = min(aerial_reach + phys.uav_radius + phys.target_radius, 2 * R)
+            pos, _ = placer.place(max_count, phys.target_radius, reach, kind, gap_target, centre=launch_points, within=inside)
+            pos *= np.minimum(1.0, inside / np.maximum(np.linalg.norm(pos, axis=-1, keepdims=True), 1e-9))  # a failed slot's last try
+        else:
+            pos, _ = placer.place(max_count, phys.target_radius, inside, kind, gap_target)
         valid = np.arange(max_count) < counts[:, None]
         placer.mark_invalid(valid, slots)
         slots += max_count

@@ -281,21 +281,31 @@ class UAVTask(Task):
     UGVs follow ``ugv_demos`` (``[episodes, T, n_ugvs, 2]`` positions recorded in a ``UGVTask``
     arena of the same zone radius), one demo episode drawn per env episode, or a scripted
     straight-line path when no demos are given.
+
+    Each UAV starts with a target within ``target_reach`` (a gap in metres; default
+    ``World.launch_reach``, the round trip the battery allows) of its take-off point: the
+    mission launches a UAV only to such a target, so this is the flight the policy will fly
+    there. ``target_reach=math.inf`` puts targets anywhere in the zone, where some round trips
+    exceed the battery and no policy can succeed.
     """
 
     groups = ("uav",)
 
     def __init__(self, scenario: ScenarioConfig, reward: RewardConfig, num_envs: int = 1, max_steps: int = 100, seed: int = 0,
-                 ugv_demos: Optional[np.ndarray] = None, start_radius: Optional[float] = None):
+                 ugv_demos: Optional[np.ndarray] = None, start_radius: Optional[float] = None,
+                 target_reach: Optional[float] = None):
         _min_count("n_aerial_targets", scenario.n_aerial_targets, 1, "UAVTask")
         if scenario.n_uavs < 1:
             raise ValueError(f"UAVTask needs n_uavs >= 1, got {scenario.n_uavs}")
+        if target_reach is not None and not target_reach > 0:
+            raise ValueError(f"target_reach must be > 0 metres (math.inf: anywhere in the zone), got {target_reach!r}")
         self.start_radius = 0.3 * scenario.zone_radius if start_radius is None else start_radius
         self.demos = None if ugv_demos is None else check_demos(ugv_demos, scenario)
         if self.demos is None:
             log.info("UAVTask: no UGV demos given; UGVs drive a scripted straight-line path")
         self.scenario = scenario.validate()
         super().__init__(_training_world(scenario, num_envs, seed), reward, max_steps)
+        self.target_reach = self.world.launch_reach if target_reach is None else float(target_reach)
         self.routes = np.zeros((num_envs, self.max_steps + 1, scenario.n_ugvs, 2))
         self.cursor = np.zeros((num_envs, scenario.n_ugvs), dtype=np.int64)
         self.layouts["uav"] = self.observation_layout(scenario)
@@ -312,25 +322,31 @@ class UAVTask(Task):
             rows = np.ones(self.num_envs, dtype=bool)
         n = int(rows.sum())
         if n:
-            fresh = generate(self.scenario, self.world.rng, n, start_radius=self.start_radius)
-            routes = self._draw_routes(fresh, n)
-            fresh.ugv_pos = routes[:, 0].copy()
-            fresh.uav_pos = np.take_along_axis(fresh.ugv_pos, fresh.uav_carrier[..., None], axis=1)
+            reach = None if np.isinf(self.target_reach) else self.target_reach
+            rng = self.world.rng
+            if self.demos is not None:
+                routes = self._demo_routes(n)
+                fresh = generate(self.scenario, rng, n, ugv_start=routes[:, 0], aerial_reach=reach)
+            else:
+                fresh = generate(self.scenario, rng, n, start_radius=self.start_radius, aerial_reach=reach)
+                routes = self._scripted_routes(fresh.ugv_pos)
             self.world.reset(rows, fresh)
             self.routes[rows] = routes
             self.cursor[rows] = 0
         return self.observe()
 
-    def _draw_routes(self, fresh: WorldState, n: int) -> np.ndarray:
+    def _demo_routes(self, n: int) -> np.ndarray:
+        """``[n, max_steps + 1, G, 2]`` recorded demo episodes, the last position held at the end."""
         T = self.max_steps + 1
-        if self.demos is not None:
-            episodes = self.demos[self.world.rng.integers(len(self.demos), size=n)]
-            if episodes.shape[1] >= T:
-                return episodes[:, :T].copy()
-            pad = np.repeat(episodes[:, -1:], T - episodes.shape[1], axis=1)
-            return np.concatenate([episodes, pad], axis=1)
-        # Scripted: straight at max speed toward a random waypoint in the inner half of the zone, then wait.
-        start = fresh.ugv_pos
+        episodes = self.demos[self.world.rng.integers(len(self.demos), size=n)]
+        if episodes.shape[1] >= T:
+            return episodes[:, :T].copy()
+        pad = np.repeat(episodes[:, -1:], T - episodes.shape[1], axis=1)
+        return np.concatenate([episodes, pad], axis=1)
+
+    def _scripted_routes(self, start: np.ndarray) -> np.ndarray:
+        """Straight at full speed toward a random waypoint in the inner half of the zone, then wait."""
+        T = self.max_steps + 1
         goal = uniform_in_disk(self.world.rng, start.shape[:2], 0.5 * self.scenario.zone_radius)
         offset = goal - start
         length = norm(offset)
