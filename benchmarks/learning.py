@@ -4,6 +4,7 @@ One run trains one algorithm on one task for a wall-clock budget, keeps the best
 periodic evaluations, and evaluates it on 500 fresh episodes (seeds never seen in training)::
 
     python benchmarks/learning.py run --algo mappo --task ugv --seed 0 --minutes 15 [--set critic=per_agent]
+        [--reward collision_penalty=20]
     python benchmarks/learning.py scripted            # the scripted controller on both tasks
     python benchmarks/learning.py table               # results/*.json -> docs/benchmarks.md + curves PNG
 
@@ -32,6 +33,7 @@ from meancrft_rl.evaluation import collect_episodes, summarise  # noqa: E402
 from meancrft_rl.io import atomic_write_text  # noqa: E402
 from meancrft_rl.plots import training_curves  # noqa: E402
 from meancrft_rl.policies import ScriptedPolicy  # noqa: E402
+from meancrft_rl.world import RewardConfig  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 EVAL_EPISODES = 500
@@ -55,21 +57,23 @@ def preset_hyperparameters(algo: str) -> dict:
 
 
 
-def make_env(task: str, num_envs: int, seed: int):
+def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None):
+    reward = RewardConfig(**(reward or {}))
     if task == "ugv":
-        return UGVEnv(num_envs=num_envs, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=seed)
+        return UGVEnv(num_envs=num_envs, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=seed, reward=reward)
     demo_env = UGVEnv(num_envs=256, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=seed + 777)
     demos = record_ugv_demos(demo_env, ScriptedPolicy(demo_env, "ugv"), episodes=256)
     return UAVEnv(num_envs=num_envs, n_ugvs=2, n_uavs=4, n_targets=4, n_obstacles=2, n_terrain=0, ugv_demos=demos,
-                  seed=seed)
+                  seed=seed, reward=reward)
 
 
-def run(algo: str, task: str, seed: int, minutes: float, overrides: dict) -> dict:
+def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward: dict) -> dict:
     torch.set_num_threads(1)
-    env = make_env(task, 256, seed)
-    eval_env = make_env(task, 300, seed + 1000)
+    env = make_env(task, 256, seed, reward)
+    eval_env = make_env(task, 300, seed + 1000, reward)
     model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **{**preset_hyperparameters(algo), **overrides})
-    label = algo + "".join(f"+{k}={v}" for k, v in overrides.items())
+    label = (algo + "".join(f"+{k}={v}" for k, v in overrides.items())
+             + "".join(f"+reward.{k}={v}" for k, v in reward.items()))
     out = RESULTS / f"{label}_{task}_seed{seed}"
     metrics = MetricsLogger(out / "metrics.csv")
     evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out, verbose=1)
@@ -81,7 +85,7 @@ def run(algo: str, task: str, seed: int, minutes: float, overrides: dict) -> dic
     best = out / "best_model.pt"
     if best.exists():
         model = ALGORITHMS[algo].load(best, env=env)
-    final = evaluate_policy(model, make_env(task, EVAL_EPISODES, seed + 2000), EVAL_EPISODES)
+    final = evaluate_policy(model, make_env(task, EVAL_EPISODES, seed + 2000, reward), EVAL_EPISODES)
     result = {"algo": label, "task": task, "seed": seed, "frames": frames, "wall_s": round(wall, 1),
               "frames_per_s": round(frames / wall), "success_rate": final["success_rate"],
               "collisions_per_1k": final["collisions_per_1k"], "best_model_frames": model.num_timesteps,
@@ -135,15 +139,16 @@ def main() -> None:
     r.add_argument("--minutes", type=float, default=15.0)
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a preset hyperparameter (repeatable), e.g. --set critic=per_agent")
+    r.add_argument("--reward", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a RewardConfig coefficient (repeatable), e.g. --reward collision_penalty=20")
     sub.add_parser("scripted")
     sub.add_parser("table")
     args = parser.parse_args()
     if args.command == "run":
-        overrides = {}
-        for item in args.set:
-            key, _, value = item.partition("=")
-            overrides[key] = yaml.safe_load(value)  # numbers, booleans and strings as YAML reads them
-        run(args.algo, args.task, args.seed, args.minutes, overrides)
+        def parse(items):  # numbers, booleans and strings as YAML reads them
+            return {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in items)}
+
+        run(args.algo, args.task, args.seed, args.minutes, parse(args.set), parse(args.reward))
     elif args.command == "scripted":
         scripted()
     else:
