@@ -41,8 +41,10 @@ EVAL_EPISODES = 500
 ALGORITHMS = {"mappo": MAPPO, "maddpg": MADDPG}
 
 
-def preset_hyperparameters(algo: str) -> dict:
-    """The hyperparameters of ``train.py``'s ``algo=<algo>`` preset (conf/algo/<algo>.yaml)."""
+def presets(algo: str, task: str) -> tuple[dict, dict]:
+    """What ``train.py`` uses for the ``task`` stage with ``algo=<algo>`` on ``env=fast``: the
+    hyperparameters that differ from the class defaults (conf/algo/<algo>.yaml, with the
+    group's ``group_hyperparameters``) and the reward coefficients (conf/env/fast.yaml)."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
@@ -50,10 +52,11 @@ def preset_hyperparameters(algo: str) -> dict:
 
     schema.register()
     with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"algo={algo}"])
+        cfg = compose(config_name="config", overrides=[f"algo={algo}", "env=fast"])
     defaults = dataclasses.asdict(ALGORITHMS[algo].Config())
-    chosen = {k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(cfg.algo.hyperparameters).items()}
-    return {k: v for k, v in chosen.items() if v != defaults[k]}
+    chosen = {k: tuple(v) if isinstance(v, list) else v for k, v in schema.group_hyperparameters(cfg.algo, task).items()}
+    return ({k: v for k, v in chosen.items() if v != defaults[k]},
+            OmegaConf.to_container(cfg.env[task].reward, resolve=True))
 
 
 
@@ -69,11 +72,13 @@ def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None):
 
 def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward: dict) -> dict:
     torch.set_num_threads(1)
+    preset_hyper, preset_reward = presets(algo, task)
+    reward_overrides, reward = reward, {**preset_reward, **reward}
     env = make_env(task, 256, seed, reward)
     eval_env = make_env(task, 300, seed + 1000, reward)
-    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **{**preset_hyperparameters(algo), **overrides})
+    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **{**preset_hyper, **overrides})
     label = (algo + "".join(f"+{k}={v}" for k, v in overrides.items())
-             + "".join(f"+reward.{k}={v}" for k, v in reward.items()))
+             + "".join(f"+reward.{k}={v}" for k, v in reward_overrides.items()))
     out = RESULTS / f"{label}_{task}_seed{seed}"
     metrics = MetricsLogger(out / "metrics.csv")
     evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out, verbose=1)
@@ -121,9 +126,10 @@ def table() -> None:
             "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M [--set KEY=VALUE ...]` per row (the method column names the overrides), "
             "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
             f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
-            f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters: the `train.py` presets "
-            f"(changes from the paper's values: MADDPG `{preset_hyperparameters('maddpg')}`, MAPPO "
-            f"`{preset_hyperparameters('mappo')}`).\n\n"
+            f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters and rewards: the "
+            "`train.py` presets (`env=fast`); changes from the paper's values and the reward defaults: "
+            + "; ".join(f"{algo.upper()} {task.upper()} `{presets(algo, task)[0]}`, reward `{presets(algo, task)[1]}`"
+                        for algo in ("maddpg", "mappo") for task in ("ugv", "uav")) + ".\n\n"
             + "\n".join(rows) + "\n\nCurves: `docs/figures/training_curves_ugv.png`, `docs/figures/training_curves_uav.png`.\n")
     update_section("learning", body)
     print("\n".join(rows))

@@ -14,17 +14,17 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.learning import preset_hyperparameters  # noqa: E402
+from benchmarks.learning import presets  # noqa: E402
 from benchmarks.report import machine, update_section  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, BaseCallback  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 CASES = {
-    "MAPPO (algo=mappo preset: 4 epochs)": (MAPPO, preset_hyperparameters("mappo"), 300_000),
+    "MAPPO (algo=mappo preset: 4 epochs)": (MAPPO, presets("mappo", "ugv")[0], 300_000),
     "MAPPO (paper: 10 epochs)": (MAPPO, {}, 200_000),
     "MADDPG (1 update of batch 1024 per 100 frames)": (
-        MADDPG, dict(preset_hyperparameters("maddpg"), frames_per_batch=2560, gradient_steps=25, warmup_frames=0), 100_000),
-    "MADDPG (algo=maddpg preset: 8 updates per 1024 frames)": (MADDPG, dict(preset_hyperparameters("maddpg"), warmup_frames=0), 100_000),
+        MADDPG, dict(presets("maddpg", "ugv")[0], frames_per_batch=2560, gradient_steps=25, warmup_frames=0), 100_000),
+    "MADDPG (algo=maddpg preset: 8 updates per 1024 frames)": (MADDPG, dict(presets("maddpg", "ugv")[0], warmup_frames=0), 100_000),
 }
 
 

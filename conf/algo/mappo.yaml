@@ -1,6 +1,7 @@
 # MAPPO (paper Algorithm 4) with the settings that learn the training tasks on 2 cores
 # (docs/benchmarks.md); algo=mappo_paper keeps the paper's values. Every hyperparameter is a field of
-# meancrft_rl.algos.MAPPOConfig (docs/algorithms.md); override any, e.g. algo.hyperparameters.epochs=10.
+# meancrft_rl.algos.MAPPOConfig (docs/algorithms.md); override any, e.g. algo.hyperparameters.epochs=10,
+# or for one stage only, e.g. +algo.group_hyperparameters.ugv.critic=per_agent.
 defaults:
   - mappo_schema
   - _self_
@@ -9,3 +10,6 @@ total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= 
 hyperparameters:
   lr: 0.001                # the paper's 7e-4 learned slower in the prototype
   epochs: 4                # the paper's 10 costs 2.5x the time per frame for no gain here
+group_hyperparameters:     # changes for one stage, on top of `hyperparameters`
+  uav:
+    critic: per_agent      # a value per UAV: its own collisions and landing (0.846 -> 0.952 success, docs/benchmarks.md)

@@ -21,6 +21,8 @@ uav:
   zone_radius: 25.0
   max_steps: 100
   target_reach: null  # each UAV's first target within the battery's round trip (.inf: anywhere)
+  reward:             # RewardConfig fields; the rest keep their defaults (docs/environments.md)
+    collision_penalty: 20.0  # learned UAVs, collisions per 1K episodes: 252 with 5, 6 with 20 (docs/benchmarks.md)
 eval_num_envs: 500
 
 # The mission world (MissionEnv): clusters of targets in a 300 m square, vehicles at the centre.

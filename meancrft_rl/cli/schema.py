@@ -7,12 +7,13 @@ from __future__ import annotations
 import dataclasses
 import typing
 from dataclasses import dataclass, field
-from typing import Any, List, Optional
+from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from ..algos import MADDPG, MAPPO
+from ..world import RewardConfig
 
 
 def _hydra_schema(config_cls: type) -> type:
@@ -29,6 +30,7 @@ def _hydra_schema(config_cls: type) -> type:
 
 MADDPGHyperparameters = _hydra_schema(MADDPG.Config)
 MAPPOHyperparameters = _hydra_schema(MAPPO.Config)
+RewardSchema = _hydra_schema(RewardConfig)
 
 
 # Types only: the values live in conf/env/*.yaml, the defaults in the environments' constructors.
@@ -41,6 +43,7 @@ class UGVEnvSchema:
     n_terrain: Any = MISSING
     zone_radius: float = MISSING
     max_steps: int = MISSING
+    reward: RewardSchema = field(default_factory=RewardSchema)  # RewardConfig's defaults unless set
 
 
 @dataclass
@@ -95,6 +98,7 @@ class MADDPGSchema:
     name: str = "maddpg"
     total_timesteps: int = 1_000_000
     hyperparameters: Any = field(default_factory=MADDPGHyperparameters)
+    group_hyperparameters: Dict[str, Dict[str, Any]] = field(default_factory=dict)  # per-group changes, checked by group_hyperparameters()
 
 
 @dataclass
@@ -102,6 +106,7 @@ class MAPPOSchema:
     name: str = "mappo"
     total_timesteps: int = 1_000_000
     hyperparameters: Any = field(default_factory=MAPPOHyperparameters)
+    group_hyperparameters: Dict[str, Dict[str, Any]] = field(default_factory=dict)  # per-group changes, checked by group_hyperparameters()
 
 
 @dataclass
@@ -147,6 +152,23 @@ class EvaluateSchema:
     seed: int = 0
     threads: int = 1
     progress_bar: bool = True
+
+
+def group_hyperparameters(algo_cfg, group: str) -> dict[str, Any]:
+    """The hyperparameters of ``group``'s stage: ``hyperparameters`` updated with
+    ``group_hyperparameters[group]``; a key that is not a field of the algorithm's config fails
+    with a message naming it."""
+    from omegaconf import OmegaConf
+
+    config_cls = {"maddpg": MADDPG.Config, "mappo": MAPPO.Config}[algo_cfg.name]
+    fields = {f.name for f in dataclasses.fields(config_cls)}
+    changes = OmegaConf.to_container(algo_cfg.group_hyperparameters, resolve=True)
+    for name, values in changes.items():
+        unknown = sorted(set(values) - fields)
+        if unknown:
+            raise ValueError(f"algo.group_hyperparameters.{name}: unknown hyperparameter(s) {unknown} for "
+                             f"{config_cls.__name__}")
+    return {**OmegaConf.to_container(algo_cfg.hyperparameters, resolve=True), **changes.get(group, {})}
 
 
 def kwargs_of(node) -> dict[str, Any]:

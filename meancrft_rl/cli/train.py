@@ -24,8 +24,9 @@ from ..algos import (MADDPG, MAPPO, CheckpointCallback, EvalCallback, LambdaCall
 from ..envs import UAVEnv, UGVEnv, record_ugv_demos
 from ..io import atomic_write_text
 from ..plots import training_curves
+from ..world import RewardConfig
 from .evaluate import evaluate_mission
-from .schema import kwargs_of
+from .schema import group_hyperparameters, kwargs_of
 from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.train")
@@ -82,6 +83,7 @@ class Stage:
 
     def make_env(self, seed: int, num_envs: Optional[int] = None, **extra):
         kwargs = kwargs_of(self.cfg.env[self.group])
+        kwargs["reward"] = RewardConfig(**kwargs["reward"])
         if num_envs is not None:
             kwargs["num_envs"] = num_envs
         return ENVS[self.group](seed=seed, **kwargs, **extra)
@@ -90,7 +92,7 @@ class Stage:
         cfg = self.cfg
         env = self.make_env(cfg.seed, **env_extra)
         eval_env = self.make_env(cfg.seed + 10_000, num_envs=min(cfg.env.eval_num_envs, cfg.eval_episodes), **env_extra)
-        hyper = OmegaConf.to_container(cfg.algo.hyperparameters, resolve=True)
+        hyper = group_hyperparameters(cfg.algo, self.group)
         if resume:
             model = self.algo.load(resume, env=env)
             log.info("resuming %s from %s at %d frames", self.group, resume, model.num_timesteps)
@@ -129,7 +131,8 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
 def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     torch.set_num_threads(int(cfg.threads))
-    algorithm_class(cfg.algo.name)  # fail on an unknown algorithm before any work
+    algorithm_class(cfg.algo.name)  # fail on an unknown algorithm or hyperparameter before any work
+    group_hyperparameters(cfg.algo, "ugv")
     if cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
         raise ValueError(f"env.ugv.n_ugvs={cfg.env.ugv.n_ugvs} and env.uav.n_ugvs={cfg.env.uav.n_ugvs} must match: "
                          "the UAV stage replays the UGV model's trajectories")
