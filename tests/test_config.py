@@ -56,3 +56,28 @@ def test_wrong_type_fails_naming_the_key():
 def test_unknown_group_option_fails():
     with pytest.raises(ConfigCompositionException, match="algo"):
         _compose("algo=sac")
+
+
+def test_group_hyperparameters_change_one_stage_and_are_checked():
+    cfg = _compose("algo=mappo", "+algo.group_hyperparameters.ugv.recurrent=true")
+    uav, ugv = schema.group_hyperparameters(cfg.algo, "uav"), schema.group_hyperparameters(cfg.algo, "ugv")
+    assert uav["critic"] == "per_agent" and not uav["recurrent"] and uav["lr"] == 0.001
+    assert ugv["critic"] == "shared" and ugv["recurrent"] and ugv["lr"] == 0.001
+    maddpg = _compose("algo=maddpg").algo
+    assert schema.group_hyperparameters(maddpg, "uav") == schema.group_hyperparameters(maddpg, "ugv")
+    bad = _compose("algo=mappo", "+algo.group_hyperparameters.uav.critc=shared")
+    with pytest.raises(ValueError, match=r"group_hyperparameters.uav: unknown hyperparameter\(s\) \['critc'\]"):
+        schema.group_hyperparameters(bad.algo, "ugv")
+
+
+def test_reward_coefficients_are_config_values_per_group():
+    from meancrft_rl.world import RewardConfig
+
+    cfg = _compose("env.ugv.reward.lost_penalty=3")
+    assert cfg.env.uav.reward.collision_penalty == 20.0 and cfg.env.ugv.reward.collision_penalty == 5.0
+    assert RewardConfig(**cfg.env.ugv.reward).lost_penalty == 3.0
+    assert cfg.env.uav.target_reach is None
+    with pytest.raises(ConfigCompositionException, match="colision_penalty"):
+        _compose("env.uav.reward.colision_penalty=1")
+    with pytest.raises(ConfigCompositionException, match="collision_penalty"):
+        _compose("env.uav.reward.collision_penalty=lots")

@@ -47,6 +47,9 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
     assert "| meancrft/mappo |" in report and "training_curve_uav.png" in report and "mission.gif" in report
     assert json.loads((tmp_path / "results.json").read_text()) == results
     assert np.load(tmp_path / "ugv_demos.npz")["ugv_positions"].shape == (16, 31, 2, 2)
+    # The preset's per-group change: a per-agent critic for the UAV stage only.
+    ugv, uav = MAPPO.load(tmp_path / "ugv_model.pt"), MAPPO.load(tmp_path / "uav_model.pt")
+    assert (ugv.config.critic, uav.config.critic) == ("shared", "per_agent")
 
 
 def test_same_seed_same_numbers(tmp_path):
@@ -120,3 +123,9 @@ def test_wandb_offline_run_gets_the_resolved_config(tmp_path):
     train.run(_cfg("group=ugv", "logger=wandb", "logger.mode=offline"), tmp_path)
     data = offline_wandb_record(tmp_path)  # the offline record holds the config and the logged rows
     assert b"total_timesteps" in data and b"mappo" in data and b"ugv/fps" in data
+
+
+def test_stage_envs_get_their_groups_reward(tmp_path):
+    cfg = _cfg("env.ugv.reward.collision_penalty=7")
+    assert train.Stage(cfg, tmp_path, "ugv", []).make_env(0).task.reward_config.collision_penalty == 7.0
+    assert train.Stage(cfg, tmp_path, "uav", []).make_env(0).task.reward_config.collision_penalty == 20.0
