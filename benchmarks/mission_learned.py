@@ -1,0 +1,82 @@
+"""The mission with learned navigation: the models of ``python train.py seed=S`` (fast training
+preset) on 1,000 paper-preset missions per training seed, written into ``docs/results.md``.
+
+    python train.py seed=S hydra.run.dir=runs/results/seedS           # for S in 0 1 2
+    python benchmarks/mission_learned.py [--seeds 0,1,2] [--episodes 1000] [--launch-reach 12]
+
+Each seed runs ``evaluate.py run=runs/results/seedS env=paper seed=S mission.episodes=N
+mission.methods=[meancrft,iadrl,meancrft_k1] mission.controllers=[learned]`` (into
+``runs/results/seedS/paper[_reachR]``) and the table (per seed, then mean and std over seeds)
+replaces the ``learned`` (or ``learned_reach``) section of ``docs/results.md``. An evaluation
+whose ``metrics.json`` is already there with as many episodes is reused (delete it to rerun).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.report import update_section  # noqa: E402
+
+METHODS = ("meancrft", "iadrl", "meancrft_k1")
+RESULTS_MD = ROOT / "docs" / "results.md"
+
+
+def evaluate(seed: int, episodes: int, launch_reach: float | None) -> tuple[dict, dict]:
+    run = ROOT / "runs" / "results" / f"seed{seed}"
+    out = run / ("paper" if launch_reach is None else f"paper_reach{launch_reach:g}")
+    overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
+                 f"mission.methods=[{','.join(METHODS)}]", "mission.controllers=[learned]", "mission.media=false",
+                 "progress_bar=false", f"hydra.run.dir={out}"]
+    if launch_reach is not None:
+        overrides.append(f"mission.launch_reach={launch_reach}")
+    done = out / "metrics.json"
+    if not done.exists() or any(m["episodes"] != episodes for m in json.loads(done.read_text()).values()):
+        subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
+    return json.loads(done.read_text()), json.loads((run / "results.json").read_text())
+
+
+def table(rows: dict[int, tuple[dict, dict]]) -> str:
+    lines = ["| training seed | UGV / UAV training success | method | completion | accuracy | steps/episode | "
+             "collisions/1k (agent-agent + agent-obstacle) | UAVs lost/episode | episodes |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for seed, (metrics, training) in rows.items():
+        success = f"{training['ugv']['success_rate']:.3f} / {training['uav']['success_rate']:.3f}"
+        for name, m in metrics.items():
+            c = m["collisions_per_1k"]
+            steps = "–" if m["steps_per_episode"] is None else f"{m['steps_per_episode']:.0f}"
+            lines.append(f"| {seed} | {success} | {name} | {m['completion_rate']:.3f} | {m['accuracy']:.3f} | {steps} | "
+                         f"{c['total']:.0f} ({c['agent_agent']:.0f} + {c['agent_obstacle']:.0f}) | {m['uavs_lost']:.3f} | "
+                         f"{m['episodes']} |")
+    for name in next(iter(rows.values()))[0]:
+        per_seed = [metrics[name] for metrics, _ in rows.values()]
+        completion = np.array([m["completion_rate"] for m in per_seed])
+        accuracy = np.array([m["accuracy"] for m in per_seed])
+        steps = [m["steps_per_episode"] for m in per_seed if m["steps_per_episode"] is not None]
+        lines.append(f"| mean ± std ({len(rows)} seeds) | | {name} | {completion.mean():.3f} ± {completion.std():.3f} | "
+                     f"{accuracy.mean():.3f} ± {accuracy.std():.3f} | {np.mean(steps):.0f} | | | |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", default="0,1,2")
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--launch-reach", type=float, default=None, help="mission.launch_reach (metres)")
+    args = parser.parse_args()
+    rows = {int(s): evaluate(int(s), args.episodes, args.launch_reach) for s in args.seeds.split(",")}
+    text = table(rows)
+    print(text)
+    update_section("learned" if args.launch_reach is None else "learned_reach", text, path=RESULTS_MD)
+
+
+if __name__ == "__main__":
+    main()
