@@ -60,6 +60,12 @@ def presets(algo: str, task: str) -> tuple[dict, dict]:
 
 
 
+def reward_changes(task: str) -> dict:
+    """The preset's reward coefficients that differ from ``RewardConfig``'s defaults."""
+    defaults = dataclasses.asdict(RewardConfig())
+    return {k: v for k, v in presets("mappo", task)[1].items() if v != defaults[k]}
+
+
 def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None):
     reward = RewardConfig(**(reward or {}))
     if task == "ugv":
@@ -111,6 +117,7 @@ def scripted() -> None:
 
 
 def table() -> None:
+    torch.set_num_threads(1)  # as in the runs, so that the machine line says so
     results = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
     rows = ["| task | method | seed | frames | wall (s) | frames/s | success (500 fresh episodes) | collisions / 1K episodes |",
             "|---|---|---:|---:|---:|---:|---:|---:|"]
@@ -123,12 +130,13 @@ def table() -> None:
         training_curves(Path(__file__).resolve().parents[1] / "docs" / "figures" / f"training_curves_{task}.png",
                         {k: v for k, v in curves.items() if f" {task} " in k}, title=f"{task.upper()} training (mean episode return)")
     body = ("## Learning (MADDPG, MAPPO, scripted controller)\n\n"
-            "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M [--set KEY=VALUE ...]` per row (the method column names the overrides), "
+            "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M [--set KEY=VALUE ...] "
+            "[--reward KEY=VALUE ...]` per row (the method column names the overrides), "
             "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
             f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
             f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters and rewards: the "
             "`train.py` presets (`env=fast`); changes from the paper's values and the reward defaults: "
-            + "; ".join(f"{algo.upper()} {task.upper()} `{presets(algo, task)[0]}`, reward `{presets(algo, task)[1]}`"
+            + "; ".join(f"{algo.upper()} {task.upper()} `{presets(algo, task)[0]}`, reward `{reward_changes(task)}`"
                         for algo in ("maddpg", "mappo") for task in ("ugv", "uav")) + ".\n\n"
             + "\n".join(rows) + "\n\nCurves: `docs/figures/training_curves_ugv.png`, `docs/figures/training_curves_uav.png`.\n")
     update_section("learning", body)
