@@ -345,7 +345,7 @@ def test_recurrent_unroll_reproduces_what_collection_computed():
 
 def test_recurrent_learns_ugv_navigation():
     """GRU policy and critic, twice the MLP smoke test's budget (40k frames, ~6 s): success 0.00 ->
-    0.81-0.95 and return -55 -> -4..0 with seeds 0-2 (model, env and eval env seeds varied together)."""
+    0.95-0.98 and return -55 -> +1..+2 with seeds 0-2 (model, env and eval env seeds varied together)."""
     env = UGVEnv(num_envs=64, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=0)
     eval_env = UGVEnv(num_envs=128, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=4321)
     model = MAPPO(env, seed=0, verbose=0, frames_per_batch=2048, minibatch_size=512, epochs=4, lr=1e-3,

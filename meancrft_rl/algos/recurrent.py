@@ -20,6 +20,7 @@ from torch import nn
 from torchrl.data import Unbounded
 from torchrl.envs import Compose, InitTracker, TensorDictPrimer
 from torchrl.modules import recurrent_mode
+from torchrl.modules.distributions import NormalParamExtractor
 
 IS_INIT = "is_init"
 
@@ -69,11 +70,12 @@ class RecurrentActor(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], activation: type):
         super().__init__()
         self.net = GRUNet(obs_dim, hidden, 2 * act_dim, activation)
+        self.params = NormalParamExtractor()  # the same loc/scale split as the MLP policy
 
     def forward(self, observation, is_init, h):
         out, h_next = self.net(observation, is_init.unsqueeze(-2), h)
-        loc, scale = out.chunk(2, dim=-1)
-        return loc, nn.functional.softplus(scale) + 1e-4, h_next
+        loc, scale = self.params(out)
+        return loc, scale, h_next
 
 
 class RecurrentCritic(nn.Module):
