@@ -66,14 +66,14 @@ def reward_changes(task: str) -> dict:
     return {k: v for k, v in presets("mappo", task)[1].items() if v != defaults[k]}
 
 
-def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None):
+def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None, target_reach: float | None = None):
     reward = RewardConfig(**(reward or {}))
     if task == "ugv":
         return UGVEnv(num_envs=num_envs, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=seed, reward=reward)
     demo_env = UGVEnv(num_envs=256, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=seed + 777)
     demos = record_ugv_demos(demo_env, ScriptedPolicy(demo_env, "ugv"), episodes=256)
     return UAVEnv(num_envs=num_envs, n_ugvs=2, n_uavs=4, n_targets=4, n_obstacles=2, n_terrain=0, ugv_demos=demos,
-                  seed=seed, reward=reward)
+                  seed=seed, reward=reward, target_reach=target_reach)
 
 
 def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward: dict) -> dict:

@@ -1,0 +1,65 @@
+"""Where learned UAVs are lost in the mission: distance to the nearest UGV and to the nearest
+flying UAV at the step each UAV's battery empties (fast preset, MEANCRFT, seed-0 models).
+
+    python benchmarks/mission_losses.py [--run runs/results/seed0] [--episodes 200]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from hydra import compose, initialize_config_dir  # noqa: E402
+
+from meancrft_rl.algos import load_model  # noqa: E402
+from meancrft_rl.cli import evaluate as cli, schema  # noqa: E402
+from meancrft_rl.mission import MissionTask  # noqa: E402
+from meancrft_rl.mission.evaluate import make_controllers  # noqa: E402
+from meancrft_rl.world.geometry import pairwise  # noqa: E402
+from meancrft_rl.world.state import FLYING, LOST  # noqa: E402
+
+UGV_BINS = [0, 2, 3, 5, 10, 20, 50, np.inf]
+UAV_BINS = [0, 2, 3, 5, 10, np.inf]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--run", default=str(ROOT / "runs" / "results" / "seed0"))
+    parser.add_argument("--episodes", type=int, default=200)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    schema.register()
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose(config_name="config")
+    config = cli.mission_config(cfg)
+    task = MissionTask(config, "meancrft", num_envs=args.episodes, seed=0, layouts=cli.training_layouts(cfg.env))
+    models = {g: load_model(Path(args.run) / f"{g}_model.pt") for g in ("ugv", "uav")}
+    controllers = make_controllers(models, task)
+    observation, ended = task.observe(), np.zeros(args.episodes, bool)
+    to_ugv, to_uav = [], []
+    for _ in range(config.max_steps):
+        before = task.state.uav_status.copy()
+        step = task.step({g: controllers[g](observation[g]) for g in task.groups}, with_reward=False)
+        observation, s = step.observation, task.state
+        lost = (s.uav_status == LOST) & (before != LOST) & ~ended[:, None]
+        if lost.any():
+            to_ugv += list(pairwise(s.uav_pos, s.ugv_pos)[1].min(axis=2)[lost])
+            flying = (s.uav_status == FLYING)[:, None, :] & ~np.eye(s.n_uavs, dtype=bool)
+            to_uav += list(np.where(flying, pairwise(s.uav_pos, s.uav_pos)[1], np.inf).min(axis=2)[lost])
+        ended |= step.terminated | step.truncated
+        if ended.all():
+            break
+    print(f"{len(to_ugv)} UAVs lost in {args.episodes} missions")
+    print("metres to the nearest UGV:", dict(zip(UGV_BINS[:-1], np.histogram(to_ugv, bins=UGV_BINS)[0].tolist())))
+    print("metres to the nearest flying UAV:", dict(zip(UAV_BINS[:-1], np.histogram(to_uav, bins=UAV_BINS)[0].tolist())))
+
+
+if __name__ == "__main__":
+    main()

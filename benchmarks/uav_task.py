@@ -1,0 +1,40 @@
+"""Can the UAV task be solved? The learning benchmark's UAV task with each UAV's first target
+within the battery's round trip (the default) and anywhere in the zone (``target_reach=inf``).
+
+    python benchmarks/uav_task.py [--episodes 500]
+
+Prints, per setting, the share of episodes whose first targets all lie within
+``World.launch_reach`` of their UAV at take-off, and the scripted controller's success rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.learning import make_env  # noqa: E402
+from meancrft_rl.evaluation import collect_episodes, summarise  # noqa: E402
+from meancrft_rl.policies import ScriptedPolicy  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--episodes", type=int, default=500)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    for label, reach in (("within the round trip (default)", None), ("anywhere in the zone (inf)", math.inf)):
+        env = make_env("uav", args.episodes, 2000, target_reach=reach)
+        in_reach, _ = env.task.world.targets_in_reach()
+        feasible = float(in_reach.all(axis=1).mean())
+        success = summarise(collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes))["success_rate"]
+        print(f"{label}: episodes with every first target in reach {feasible:.3f}, scripted success {success:.3f}")
+
+
+if __name__ == "__main__":
+    main()
