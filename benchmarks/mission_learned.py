@@ -1,13 +1,14 @@
-"""The mission with learned navigation: the models of ``python train.py seed=S`` (fast training
-preset) on 1,000 paper-preset missions per training seed, written into ``docs/results.md``.
+"""The mission with learned navigation: the models of ``python train.py algo=A seed=S`` (fast
+training preset) on 1,000 paper-preset missions per training seed, written into ``docs/results.md``.
 
-    python train.py seed=S hydra.run.dir=runs/results/seedS           # for S in 0 1 2
-    python benchmarks/mission_learned.py [--seeds 0,1,2] [--episodes 1000] [--launch-reach 12]
+    python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg
+    python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 12]
+        [--battery-margin 10] [--methods meancrft,iadrl,meancrft_k1]
 
-Each seed runs ``evaluate.py run=runs/results/seedS env=paper seed=S mission.episodes=N
-mission.methods=[meancrft,iadrl,meancrft_k1] mission.controllers=[learned]`` (into
-``runs/results/seedS/paper[_reachR]``) and the table (per seed, then mean and std over seeds)
-replaces the ``learned`` (or ``learned_reach``) section of ``docs/results.md``. An evaluation
+Each seed runs ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
+mission.methods=[<methods>] mission.controllers=[learned]`` (into
+``runs/results/A_seedS/paper[_reachR][_marginM]``) and the table (per seed, then mean and std
+over seeds) replaces the ``learned_A[_reachR][_marginM]`` section of ``docs/results.md``. An evaluation
 whose ``metrics.json`` is already there with as many episodes is reused (delete it to rerun).
 """
 
@@ -30,16 +31,26 @@ METHODS = ("meancrft", "iadrl", "meancrft_k1")
 RESULTS_MD = ROOT / "docs" / "results.md"
 
 
-def evaluate(seed: int, episodes: int, launch_reach: float | None) -> tuple[dict, dict]:
-    run = ROOT / "runs" / "results" / f"seed{seed}"
-    out = run / ("paper" if launch_reach is None else f"paper_reach{launch_reach:g}")
+def variant(launch_reach: float | None, battery_margin: float | None) -> str:
+    """Suffix naming the mission settings that differ from the defaults (also of the docs section)."""
+    return (("" if launch_reach is None else f"_reach{launch_reach:g}")
+            + ("" if battery_margin is None else f"_margin{battery_margin:g}"))
+
+
+def evaluate(algo: str, seed: int, episodes: int, launch_reach: float | None, battery_margin: float | None,
+             methods=METHODS) -> tuple[dict, dict]:
+    run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
+    out = run / ("paper" + variant(launch_reach, battery_margin))
     overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
-                 f"mission.methods=[{','.join(METHODS)}]", "mission.controllers=[learned]", "mission.media=false",
+                 f"mission.methods=[{','.join(methods)}]", "mission.controllers=[learned]", "mission.media=false",
                  "progress_bar=false", f"hydra.run.dir={out}"]
     if launch_reach is not None:
         overrides.append(f"mission.launch_reach={launch_reach}")
+    if battery_margin is not None:
+        overrides.append(f"mission.battery_margin={battery_margin}")
     done = out / "metrics.json"
-    if not done.exists() or any(m["episodes"] != episodes for m in json.loads(done.read_text()).values()):
+    if not done.exists() or list(json.loads(done.read_text())) != list(methods) or any(
+            m["episodes"] != episodes for m in json.loads(done.read_text()).values()):
         subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
     return json.loads(done.read_text()), json.loads((run / "results.json").read_text())
 
@@ -68,14 +79,18 @@ def table(rows: dict[int, tuple[dict, dict]]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--algo", choices=("mappo", "maddpg"), default="mappo")
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated mission methods")
     parser.add_argument("--launch-reach", type=float, default=None, help="mission.launch_reach (metres)")
+    parser.add_argument("--battery-margin", type=float, default=None, help="mission.battery_margin (metres)")
     args = parser.parse_args()
-    rows = {int(s): evaluate(int(s), args.episodes, args.launch_reach) for s in args.seeds.split(",")}
+    rows = {int(s): evaluate(args.algo, int(s), args.episodes, args.launch_reach, args.battery_margin,
+                             tuple(args.methods.split(","))) for s in args.seeds.split(",")}
     text = table(rows)
     print(text)
-    update_section("learned" if args.launch_reach is None else "learned_reach", text, path=RESULTS_MD)
+    update_section(f"learned_{args.algo}" + variant(args.launch_reach, args.battery_margin), text, path=RESULTS_MD)
 
 
 if __name__ == "__main__":

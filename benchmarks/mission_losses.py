@@ -1,7 +1,7 @@
 """Where learned UAVs are lost in the mission: distance to the nearest UGV and to the nearest
 flying UAV at the step each UAV's battery empties (fast preset, MEANCRFT, seed-0 models).
 
-    python benchmarks/mission_losses.py [--run runs/results/seed0] [--episodes 200]
+    python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200]
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ UAV_BINS = [0, 2, 3, 5, 10, np.inf]
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--run", default=str(ROOT / "runs" / "results" / "seed0"))
+    parser.add_argument("--run", default=str(ROOT / "runs" / "results" / "mappo_seed0"))
     parser.add_argument("--episodes", type=int, default=200)
     args = parser.parse_args()
     torch.set_num_threads(1)

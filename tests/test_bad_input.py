@@ -23,6 +23,7 @@ from meancrft_rl.world import PhysicsConfig, RewardConfig
     (dict(physics=PhysicsConfig(ugv_radius=-1.0)), "PhysicsConfig.ugv_radius must be a positive finite number"),
     (dict(physics=PhysicsConfig(dt=0.0)), "PhysicsConfig.dt must be a positive finite number"),
     (dict(physics=PhysicsConfig(ugv_capacity=0)), "ugv_capacity must be an integer >= 1"),
+    (dict(physics=PhysicsConfig(battery_margin=48.0)), "battery_margin=48.0 leaves no flight"),
     (dict(reward=RewardConfig(distance_coef=-1.0)), "RewardConfig.distance_coef must be a finite number >= 0"),
     (dict(reward=RewardConfig(vehicle_danger_width=0.0)), "vehicle_danger_width must be positive"),
 ])

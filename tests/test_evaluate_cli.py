@@ -128,6 +128,20 @@ def test_mission_metrics_go_to_wandb_offline(tmp_path):
     assert b"mission/iadrl/scripted/completion_rate" in data and b"collisions_per_1k_total" in data
 
 
+def test_battery_margin_sets_the_return_trigger_and_the_launch_reach():
+    from meancrft_rl.mission import MissionTask
+    from meancrft_rl.mission.config import METHODS
+
+    assert evaluate.mission_config(_cfg("evaluate")).scenario.physics.battery_margin == 5.0
+    config = evaluate.mission_config(_cfg("evaluate", "mission.battery_margin=10"))
+    assert config.scenario.physics.battery_margin == 10.0
+    task = MissionTask(config, METHODS["meancrft"], num_envs=1, seed=0)
+    assert task.world.launch_reach == 0.5 * (50.0 - 10.0 - 2.0) - 2.0
+    with pytest.raises(ValueError, match="battery_margin=49.0 leaves no flight"):
+        MissionTask(evaluate.mission_config(_cfg("evaluate", "mission.battery_margin=49")), METHODS["meancrft"],
+                    num_envs=1, seed=0)
+
+
 def test_launch_reach_override_reaches_the_meancrft_methods_only():
     cfg = _cfg("evaluate", "mission.launch_reach=12", "mission.zoning=meanshift",
                "mission.methods=[meancrft,meancrft_k1,iadrl]")

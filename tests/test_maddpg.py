@@ -13,7 +13,7 @@ from torchrl.envs import EnvBase
 
 from meancrft_rl.algos.callbacks import LambdaCallback
 from meancrft_rl.algos.evaluation import evaluate_policy
-from meancrft_rl.algos.maddpg import MADDPG, CentralisedCritic, MADDPGConfig
+from meancrft_rl.algos.maddpg import MADDPG, AgentCentricCritic, CentralisedCritic, MADDPGConfig
 from meancrft_rl.envs import UGVEnv
 from meancrft_rl.envs.pettingzoo import ugv_parallel_env
 
@@ -200,6 +200,8 @@ def test_predict_shapes_and_errors():
     (dict(hidden=()), "hidden"),
     (dict(storage="disk"), "storage"),
     (dict(policy_gradient="mine"), "policy_gradient"),
+    (dict(actor_param_penalty=-1e-3), "actor_param_penalty"),
+    (dict(critic="per_agent"), "critic"),
     (dict(actor_lr=float("nan")), "actor_lr"),
     (dict(batch_size=32.0), "batch_size"),
     (dict(lerning_rate=0.1), "unknown hyperparameter"),
@@ -232,6 +234,34 @@ def test_critic_own_action_gradient_matches_paper():
         torch.testing.assert_close(grad[:, j], g[:, j])
 
 
+def test_agent_centric_critic_reads_each_agent_first():
+    torch.manual_seed(0)
+    critic = AgentCentricCritic(3, 4, 2, (16,), torch.nn.ReLU, own_action_grad=True)
+    obs, act = torch.randn(5, 3, 4), torch.randn(5, 3, 2)
+    q = critic(obs, act)
+    assert q.shape == (5, 3, 1)
+    for i in range(3):  # Q_i is the shared network on (o_i, o_i+1, o_i+2, a_i, a_i+1, a_i+2)
+        order = [(i + k) % 3 for k in range(3)]
+        x = torch.cat([obs[:, order].flatten(-2), act[:, order].flatten(-2)], -1)
+        torch.testing.assert_close(q[:, i], critic.net(x))
+    shift = [1, 2, 0]  # relabelling the agents relabels their values
+    torch.testing.assert_close(critic(obs[:, shift], act[:, shift]), q[:, shift])
+    act.requires_grad_()
+    (grad,) = torch.autograd.grad(critic(obs, act).sum(), act)  # own gradient: dQ_j / d a_j only
+    plain = AgentCentricCritic(3, 4, 2, (16,), torch.nn.ReLU, own_action_grad=False)
+    plain.net = critic.net
+    for j in range(3):
+        a = act.detach().clone().requires_grad_()
+        (g,) = torch.autograd.grad(plain(obs, a)[:, j].sum(), a)
+        torch.testing.assert_close(grad[:, j], g[:, j])
+
+
+def test_agent_centric_critic_trains():
+    m = model(critic="agent_centric")
+    m.learn(256)
+    assert m.num_updates > 0 and math.isfinite(m.last_losses["loss_value"])
+
+
 def test_shared_actor_with_agent_id():
     m = model(share_actor_params=True)
     count = lambda x: sum(p.numel() for p in x.actor.parameters())
@@ -243,6 +273,26 @@ def test_shared_actor_with_agent_id():
     assert not np.allclose(action[0], action[1])  # the one-hot agent index tells them apart
     m.learn(128)
     assert m.num_updates > 0
+
+
+def test_actor_param_penalty_is_the_mean_squared_pre_tanh_output():
+    m = model(actor_param_penalty=0.5)
+    m.learn(64)  # warm-up batch only: fills the buffer
+    sample = m.replay_buffer.sample()
+    param = m.actor[0](sample.select(("ugv", "observation")))["ugv", "param"]
+    torch.testing.assert_close(m._losses(sample)["loss_actor_param_penalty"], 0.5 * param.pow(2).mean())
+    assert "loss_actor_param_penalty" not in model()._losses(sample)
+
+
+def test_actor_param_penalty_keeps_the_actor_off_the_tanh_bounds():
+    observation = small_env(seed=3).reset()
+
+    def mean_abs_param(penalty):
+        m = model(actor_param_penalty=penalty, actor_lr=1e-2)
+        m.learn(640)
+        return m.actor[0](observation.clone())["ugv", "param"].abs().mean().item()
+
+    assert mean_abs_param(10.0) < 0.5 * mean_abs_param(0.0)
 
 
 def test_soft_target_update():

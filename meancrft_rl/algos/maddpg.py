@@ -8,15 +8,22 @@ Wiring (TorchRL 0.14)
   share_params=share_actor_params)`` writing ``(group, "param")``, then ``TanhModule`` scaling
   to the action bounds and writing ``(group, "action")``. With ``share_actor_params`` one network
   serves every agent and (``actor_agent_id``) a one-hot agent index is appended to its input.
-- Critic: :class:`CentralisedCritic`: every agent's observation and action, flattened over the
-  agents, through one MLP trunk with ``n_agents`` outputs: ``Q_i(x, a_1..a_N)`` written to
-  ``(group, "state_action_value")`` ``[..., n_agents, 1]``. TorchRL's centralised
-  ``MultiAgentMLP`` would give every agent the same value although rewards are individual.
+- Critic (``critic="multi_head"``): :class:`CentralisedCritic`: every agent's observation and
+  action, flattened over the agents, through one MLP trunk with ``n_agents`` outputs:
+  ``Q_i(x, a_1..a_N)`` written to ``(group, "state_action_value")`` ``[..., n_agents, 1]``.
+  TorchRL's centralised ``MultiAgentMLP`` would give every agent the same value although
+  rewards are individual. ``critic="agent_centric"``: :class:`AgentCentricCritic`, one network
+  shared by the agents that reads agent i's own observation and action first and the others'
+  after them, so that every agent's experience teaches the same "my action here" weights.
 - ``DDPGLoss(actor, critic, delay_actor=True, delay_value=True)`` with the group's
   ``state_action_value``, ``reward``, ``done``, ``terminated`` keys, a ``TD0`` value estimator
   (``y = r_i + gamma * (1 - terminated) * Q'_i(x', mu'(o'))``, bootstrapping through truncation),
   ``SoftUpdate(tau)`` after every gradient step. ``loss_actor + loss_value`` is back-propagated
   once, then both optimizers step (the actor loss uses detached critic parameters).
+- ``actor_param_penalty`` adds ``coef * mean(param ** 2)`` of the actor's pre-tanh output to the
+  loss, as the MADDPG reference code (Lowe et al.) does with 1e-3: without it the actor can drift
+  into the flat corners of the tanh, where the critic's gradient no longer reaches it (on the UAV
+  task every UAV ended pressed against a wall at full diagonal speed).
 - ``policy_gradient="own"`` (paper eq. 3): agent i's actor follows ``grad_{a_i} Q_i`` only (the
   critic sees the other agents' actions detached, one critic pass per agent in the actor loss);
   ``"all"`` follows ``grad_{a_i} sum_j Q_j`` (one pass; what the plain DDPGLoss gives).
@@ -62,7 +69,7 @@ from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 from ..io import PathType, atomic_path
 from .base import MultiAgentAlgorithm
 
-__all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic"]
+__all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic"]
 
 _ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 _OU_IS_INIT = "is_init"
@@ -75,12 +82,14 @@ class MADDPGConfig:
 
     Learning: ``actor_lr`` 0.01, ``critic_lr`` 0.01, ``gamma`` 0.99, ``tau`` 0.01 (soft target
     update per gradient step), ``batch_size`` 1024, ``buffer_size`` 10^6, ``hidden`` (64, 64)
-    for actor and critic, ``activation``, ``max_grad_norm`` (``None``: no clipping).
+    for actor and critic, ``activation``, ``max_grad_norm`` (``None``: no clipping),
+    ``actor_param_penalty`` (weight of the mean squared pre-tanh actor output in the loss).
     Cadence: ``frames_per_batch`` env frames per collected batch, then ``gradient_steps``
     updates; none before ``warmup_frames`` frames (and before the buffer holds ``batch_size``).
     Exploration: ``noise`` ("gaussian" | "ou"), ``sigma_init`` -> ``sigma_end`` over
     ``annealing_frames``, ``ou_theta``; ``warmup_actions`` ("random" | "policy").
-    Networks: ``share_actor_params``, ``actor_agent_id``, ``policy_gradient`` ("own" | "all").
+    Networks: ``share_actor_params``, ``actor_agent_id``, ``critic`` ("multi_head" |
+    "agent_centric"), ``policy_gradient`` ("own" | "all").
     Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``.
     """
 
@@ -93,6 +102,7 @@ class MADDPGConfig:
     hidden: tuple[int, ...] = (64, 64)
     activation: str = "relu"
     max_grad_norm: Optional[float] = None
+    actor_param_penalty: float = 0.0
     frames_per_batch: int = 1024
     gradient_steps: int = 8
     warmup_frames: int = 10_000
@@ -104,6 +114,7 @@ class MADDPGConfig:
     ou_theta: float = 0.15
     share_actor_params: bool = False
     actor_agent_id: bool = True
+    critic: str = "multi_head"
     policy_gradient: str = "own"
     storage: str = "memory"
     memmap_dir: Optional[str] = None
@@ -145,6 +156,8 @@ class MADDPGConfig:
             fail("activation", f"must be one of {sorted(_ACTIVATIONS)}")
         if self.max_grad_norm is not None and number("max_grad_norm") <= 0:
             fail("max_grad_norm", "must be positive or None")
+        if number("actor_param_penalty") < 0:
+            fail("actor_param_penalty", "must be >= 0")
         if self.warmup_actions not in ("random", "policy"):
             fail("warmup_actions", "must be 'random' or 'policy'")
         if self.noise not in ("gaussian", "ou"):
@@ -158,6 +171,8 @@ class MADDPGConfig:
         for name in ("share_actor_params", "actor_agent_id"):
             if not isinstance(getattr(self, name), bool):
                 fail(name, "must be True or False")
+        if self.critic not in _CRITICS:
+            fail("critic", f"must be one of {sorted(_CRITICS)}")
         if self.policy_gradient not in ("own", "all"):
             fail("policy_gradient", "must be 'own' (paper: grad of Q_i w.r.t. a_i) or 'all'")
         if self.storage not in ("memory", "memmap"):
@@ -195,6 +210,35 @@ class CentralisedCritic(nn.Module):
         else:
             q = self.net(torch.cat([obs, action.flatten(-2)], -1))
         return q.unsqueeze(-1)
+
+
+class AgentCentricCritic(nn.Module):
+    """``Q_i`` for every agent i from one network shared by the agents: its input is agent i's
+    observation and action first, then the other agents' in cyclic order (i+1, ..., i-1); one
+    output. Returns ``[..., n_agents, 1]``.
+
+    With ``own_action_grad`` and actions that require a gradient, ``Q_i`` sees only ``a_i`` with
+    its gradient (paper eq. 3). Cyclically relabelling the agents relabels the values the same way.
+    """
+
+    def __init__(self, n_agents: int, observation_dim: int, action_dim: int, hidden, activation: type[nn.Module],
+                 own_action_grad: bool = True):
+        super().__init__()
+        self.own_action_grad = own_action_grad
+        self.register_buffer("order", (torch.arange(n_agents)[:, None] + torch.arange(n_agents)) % n_agents,
+                             persistent=False)  # row i: i, i+1, ..., i-1
+        self.net = MLP(in_features=n_agents * (observation_dim + action_dim), out_features=1,
+                       num_cells=list(hidden), activation_class=activation)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        obs = observation[..., self.order, :]  # [..., agent i, i's view of the agents, D]
+        joint = action[..., self.order, :]
+        if self.own_action_grad and action.requires_grad:
+            joint = torch.cat([joint[..., :1, :], joint[..., 1:, :].detach()], -2)
+        return self.net(torch.cat([obs.flatten(-2), joint.flatten(-2)], -1))
+
+
+_CRITICS = {"multi_head": CentralisedCritic, "agent_centric": AgentCentricCritic}
 
 
 class _Actor(nn.Module):
@@ -262,7 +306,7 @@ class MADDPG(MultiAgentAlgorithm):
             TanhModule(in_keys=[self.key("param")], out_keys=[act_key], low=s.action_low, high=s.action_high),
         ).to(self.device)
         self.critic = TensorDictModule(
-            CentralisedCritic(n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own"),
+            _CRITICS[c.critic](n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own"),
             in_keys=[obs_key, act_key], out_keys=[self.key("state_action_value")]).to(self.device)
 
         action_spec = Composite(
@@ -367,9 +411,19 @@ class MADDPG(MultiAgentAlgorithm):
         for _ in range(c.gradient_steps):
             yield self._update(self.replay_buffer.sample())
 
-    def _update(self, sample: TensorDictBase) -> dict[str, float]:
+    def _losses(self, sample: TensorDictBase) -> dict[str, torch.Tensor]:
+        """``DDPGLoss``'s actor and value losses (and the pre-tanh penalty) on one sample."""
         out = self.loss(sample)
-        loss = out["loss_actor"] + out["loss_value"]
+        losses = {"loss_actor": out["loss_actor"], "loss_value": out["loss_value"],
+                  "pred_value": out["pred_value"].mean(), "target_value": out["target_value"].mean()}
+        if self.config.actor_param_penalty:
+            param = self.actor[0](sample.select(self.key("observation")))[self.key("param")]
+            losses["loss_actor_param_penalty"] = self.config.actor_param_penalty * param.pow(2).mean()
+        return losses
+
+    def _update(self, sample: TensorDictBase) -> dict[str, float]:
+        losses = self._losses(sample)
+        loss = sum(v for k, v in losses.items() if k.startswith("loss_"))
         self.actor_optimizer.zero_grad(set_to_none=True)
         self.critic_optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -379,8 +433,7 @@ class MADDPG(MultiAgentAlgorithm):
         self.critic_optimizer.step()
         self.actor_optimizer.step()
         self.target_updater.step()
-        return {"loss_actor": out["loss_actor"].item(), "loss_value": out["loss_value"].item(),
-                "pred_value": out["pred_value"].mean().item(), "target_value": out["target_value"].mean().item()}
+        return {k: v.item() for k, v in losses.items()}
 
     # ------------------------------------------------------------------ save / load
     def _modules(self) -> dict[str, nn.Module]:

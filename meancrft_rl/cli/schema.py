@@ -118,6 +118,7 @@ class MissionEvalSchema:
     controllers: List[str] = field(default_factory=lambda: ["learned", "scripted"])
     zoning: Optional[str] = None  # overrides the zoning of the meancrft method: cover | meanshift | exact
     launch_reach: Optional[float] = None  # overrides the take-off distance of the MEANCRFT methods (metres)
+    battery_margin: Optional[float] = None  # metres a UAV keeps when it turns back (None: PhysicsConfig's 5 m)
     media: bool = True  # zones picture and mission GIF
 
 

@@ -76,6 +76,9 @@ class PhysicsConfig:
         _check_positive(self)
         if not isinstance(self.ugv_capacity, int) or self.ugv_capacity < 1:
             raise ValueError(f"PhysicsConfig.ugv_capacity must be an integer >= 1, got {self.ugv_capacity!r}")
+        if self.battery_margin + self.landing_distance >= self.uav_battery:
+            raise ValueError(f"PhysicsConfig.battery_margin={self.battery_margin!r} leaves no flight: it plus "
+                             f"landing_distance={self.landing_distance!r} must stay below uav_battery={self.uav_battery!r}")
         return self
 
 
