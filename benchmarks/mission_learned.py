@@ -49,7 +49,7 @@ def evaluate(algo: str, seed: int, episodes: int, launch_reach: float | None, ba
     if battery_margin is not None:
         overrides.append(f"mission.battery_margin={battery_margin}")
     done = out / "metrics.json"
-    if not done.exists() or list(json.loads(done.read_text())) != list(methods) or any(
+    if not done.exists() or [k.split("/")[0] for k in json.loads(done.read_text())] != list(methods) or any(
             m["episodes"] != episodes for m in json.loads(done.read_text()).values()):
         subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
     return json.loads(done.read_text()), json.loads((run / "results.json").read_text())

@@ -1,5 +1,7 @@
 """Where learned UAVs are lost in the mission: distance to the nearest UGV and to the nearest
-flying UAV at the step each UAV's battery empties (fast preset, MEANCRFT, seed-0 models).
+flying UAV at the step each UAV's battery empties, and how fast it was closing on its landing
+UGV over its last 10 steps (fast preset, MEANCRFT, seed-0 models); then the targets left
+unreached at the end.
 
     python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200]
 """
@@ -27,6 +29,7 @@ from meancrft_rl.world.state import FLYING, LOST  # noqa: E402
 
 UGV_BINS = [0, 2, 3, 5, 10, 20, 50, np.inf]
 UAV_BINS = [0, 2, 3, 5, 10, np.inf]
+CLOSING_STEPS = 10
 
 
 def main() -> None:
@@ -43,8 +46,10 @@ def main() -> None:
     models = {g: load_model(Path(args.run) / f"{g}_model.pt") for g in ("ugv", "uav")}
     controllers = make_controllers(models, task)
     observation, ended = task.observe(), np.zeros(args.episodes, bool)
-    to_ugv, to_uav = [], []
+    to_ugv, to_uav, closing = [], [], []
+    landing_gaps = []  # the last CLOSING_STEPS + 1 distances of each UAV to its landing UGV
     for _ in range(config.max_steps):
+        landing_gaps = (landing_gaps + [task.world.landing_ugv()[1]])[-(CLOSING_STEPS + 1):]
         before = task.state.uav_status.copy()
         step = task.step({g: controllers[g](observation[g]) for g in task.groups}, with_reward=False)
         observation, s = step.observation, task.state
@@ -53,12 +58,19 @@ def main() -> None:
             to_ugv += list(pairwise(s.uav_pos, s.ugv_pos)[1].min(axis=2)[lost])
             flying = (s.uav_status == FLYING)[:, None, :] & ~np.eye(s.n_uavs, dtype=bool)
             to_uav += list(np.where(flying, pairwise(s.uav_pos, s.uav_pos)[1], np.inf).min(axis=2)[lost])
+            speed = (landing_gaps[0] - landing_gaps[-1]) / (len(landing_gaps) - 1)
+            closing += list(speed[lost & np.isfinite(speed)])
         ended |= step.terminated | step.truncated
         if ended.all():
             break
     print(f"{len(to_ugv)} UAVs lost in {args.episodes} missions")
     print("metres to the nearest UGV:", dict(zip(UGV_BINS[:-1], np.histogram(to_ugv, bins=UGV_BINS)[0].tolist())))
     print("metres to the nearest flying UAV:", dict(zip(UAV_BINS[:-1], np.histogram(to_uav, bins=UAV_BINS)[0].tolist())))
+    print(f"closing speed on the landing UGV over the last {CLOSING_STEPS} steps (m/step): "
+          f"median {np.median(closing):.2f}, 10-90% {np.percentile(closing, 10):.2f}-{np.percentile(closing, 90):.2f}")
+    s = task.state
+    print(f"unreached targets: ground {(s.ground_valid & ~s.ground_reached).sum()} of {s.ground_valid.sum()}, "
+          f"aerial {(s.aerial_valid & ~s.aerial_reached).sum()} of {s.aerial_valid.sum()}")
 
 
 if __name__ == "__main__":
