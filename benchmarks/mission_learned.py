@@ -49,8 +49,8 @@ def evaluate(algo: str, seed: int, episodes: int, launch_reach: float | None, ba
     if battery_margin is not None:
         overrides.append(f"mission.battery_margin={battery_margin}")
     done = out / "metrics.json"
-    if not done.exists() or [k.split("/")[0] for k in json.loads(done.read_text())] != list(methods) or any(
-            m["episodes"] != episodes for m in json.loads(done.read_text()).values()):
+    saved = json.loads(done.read_text()) if done.exists() else {}  # keys "<method>/<controller>"
+    if [k.split("/")[0] for k in saved] != list(methods) or any(m["episodes"] != episodes for m in saved.values()):
         subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
     return json.loads(done.read_text()), json.loads((run / "results.json").read_text())
 

@@ -12,6 +12,6 @@ hyperparameters:
   critic_lr: 0.001
 group_hyperparameters:     # changes for one stage, on top of `hyperparameters` (docs/benchmarks.md, "MADDPG on the UAV task")
   uav:
-    critic: agent_centric  # one Q network shared by the UAVs, own observation and action first (0.000 with multi_head)
+    critic: agent_centric  # one Q network shared by the UAVs, own observation and action first (multi_head 64-64: 0.000)
     hidden: [128, 128]
-    actor_param_penalty: 0.001  # keeps the actor off the flat tanh corners (UAVs pinned to the walls without it)
+    actor_param_penalty: 0.001  # keeps the actor off the flat part of the tanh (MADDPG reference code; not ablated)

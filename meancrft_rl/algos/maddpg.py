@@ -21,9 +21,8 @@ Wiring (TorchRL 0.14)
   ``SoftUpdate(tau)`` after every gradient step. ``loss_actor + loss_value`` is back-propagated
   once, then both optimizers step (the actor loss uses detached critic parameters).
 - ``actor_param_penalty`` adds ``coef * mean(param ** 2)`` of the actor's pre-tanh output to the
-  loss, as the MADDPG reference code (Lowe et al.) does with 1e-3: without it the actor can drift
-  into the flat corners of the tanh, where the critic's gradient no longer reaches it (on the UAV
-  task every UAV ended pressed against a wall at full diagonal speed).
+  loss, as the MADDPG reference code (Lowe et al.) does with 1e-3, so that the actor does not
+  drift deep into the flat part of the tanh, where the critic's gradient barely reaches it.
 - ``policy_gradient="own"`` (paper eq. 3): agent i's actor follows ``grad_{a_i} Q_i`` only (the
   critic sees the other agents' actions detached, one critic pass per agent in the actor loss);
   ``"all"`` follows ``grad_{a_i} sum_j Q_j`` (one pass; what the plain DDPGLoss gives).
