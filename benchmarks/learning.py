@@ -1,7 +1,7 @@
 """Learning quality: MADDPG and MAPPO against the scripted controller on the two training tasks.
 
 One run trains one algorithm on one task for a wall-clock budget, keeps the best model of
-periodic evaluations, and evaluates it on 500 fresh episodes (seeds never seen in training)::
+periodic evaluations (every 500K frames and at the end of the budget), and evaluates it on 500 fresh episodes (seeds never seen in training)::
 
     python benchmarks/learning.py run --algo mappo --task ugv --seed 0 --minutes 15 [--set critic=per_agent]
         [--reward collision_penalty=20]
@@ -87,7 +87,8 @@ def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward
              + "".join(f"+reward.{k}={v}" for k, v in reward_overrides.items()))
     out = RESULTS / f"{label}_{task}_seed{seed}"
     metrics = MetricsLogger(out / "metrics.csv")
-    evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out, verbose=1)
+    evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out,
+                              eval_at_end=True, verbose=1)
     start = time.perf_counter()
     budget = LambdaCallback(on_batch=lambda m, batch: time.perf_counter() - start < minutes * 60)
     model.learn(10**9, callback=[metrics, evaluation, budget])
@@ -134,7 +135,9 @@ def table() -> None:
             "[--reward KEY=VALUE ...]` per row (the method column names the overrides), "
             "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
             f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
-            f"{EVAL_EPISODES} fresh episodes, best model of periodic evaluations. Hyperparameters and rewards: the "
+            f"{EVAL_EPISODES} fresh episodes, best model of the evaluations on 300 other episodes every 500K frames "
+            "and at the end of the budget (rows measured before that end-of-budget evaluation existed keep the best "
+            "of the periodic ones). Hyperparameters and rewards: the "
             "`train.py` presets (`env=fast`); changes from the paper's values and the reward defaults: "
             + "; ".join(f"{algo.upper()} {task.upper()} `{presets(algo, task)[0]}`, reward `{reward_changes(task)}`"
                         for algo in ("maddpg", "mappo") for task in ("ugv", "uav")) + ".\n\n"

@@ -65,6 +65,23 @@ def test_eval_callback_saves_best_and_stops_on_success(tmp_path):
     assert best.num_timesteps == 1024
 
 
+def test_eval_callback_evaluates_the_final_model_once_when_asked(tmp_path):
+    def evaluation(eval_freq, **kwargs):
+        return EvalCallback(UGVEnv(num_envs=8, n_ugvs=1, n_targets=1, n_obstacles=0, max_steps=40, seed=99),
+                            n_eval_episodes=8, eval_freq=eval_freq, verbose=0, **kwargs)
+
+    at_end = evaluation(10**6, eval_at_end=True, best_model_save_path=tmp_path)
+    _model().learn(1024, callback=at_end)
+    assert [frames for frames, _ in at_end.evaluations] == [1024]
+    assert MAPPO.load(tmp_path / "best_model.pt").num_timesteps == 1024
+    just_evaluated = evaluation(1024, eval_at_end=True)  # the periodic evaluation already saw the final model
+    _model().learn(1024, callback=just_evaluated)
+    assert [frames for frames, _ in just_evaluated.evaluations] == [1024]
+    default = evaluation(10**6)
+    _model().learn(1024, callback=default)
+    assert default.evaluations == []
+
+
 def test_checkpoint_callback_and_metrics_csv(tmp_path):
     model = _model()
     metrics = MetricsLogger(tmp_path / "metrics.csv")

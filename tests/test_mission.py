@@ -667,7 +667,7 @@ def test_world_and_mission_orchestration_do_not_import_torch():
 
 
 def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_computation():
-    from meancrft_rl.world.tasks import uav_status_blocks, vehicle_observation
+    from meancrft_rl.world.tasks import vehicle_observation
 
     task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), num_envs=12, seed=2)
     controllers = make_controllers("scripted", task)
@@ -678,7 +678,7 @@ def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_comput
         s, o = task.state, task.orchestrator
         active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
         visible = task._zone_targets(o.aerial_zone, s.aerial_valid, task.orchestrator.uav_zone)
-        full = vehicle_observation(task.world, "uav", task.layouts["uav"], visible, extra=uav_status_blocks(task.world))
+        full = vehicle_observation(task.world, "uav", task.layouts["uav"], visible)
         np.testing.assert_array_equal(observation["uav"][active], full[active])
         assert (observation["uav"][~active] == 0).all()
         checked += int(active.any() and not active.all())

@@ -115,20 +115,21 @@ class EvalCallback(BaseCallback):
     ``best_model_save_path/best_model.pt``.
 
     ``callback_after_eval`` (e.g. :class:`StopTrainingOnSuccessRate`) runs after each evaluation
-    and may stop training. Results: ``last_result``, ``best_success_rate``, ``best_mean_reward``,
+    and may stop training. ``eval_at_end=True`` also evaluates the final model when training
+    ends (unless it was just evaluated), so frames after the last periodic evaluation count. Results: ``last_result``, ``best_success_rate``, ``best_mean_reward``,
     ``evaluations`` (a list of ``(timesteps, result)``).
     """
 
     def __init__(self, eval_env, n_eval_episodes: int = 100, eval_freq: int = 10_000,
                  best_model_save_path: Optional[PathType] = None, callback_after_eval: Optional[BaseCallback] = None,
-                 deterministic: bool = True, verbose: int = 1):
+                 deterministic: bool = True, eval_at_end: bool = False, verbose: int = 1):
         super().__init__(verbose)
         if eval_freq < 1 or n_eval_episodes < 1:
             raise ValueError(f"eval_freq and n_eval_episodes must be positive, got {eval_freq} and {n_eval_episodes}")
         self.eval_env, self.n_eval_episodes, self.eval_freq = eval_env, n_eval_episodes, eval_freq
         self.best_model_save_path = None if best_model_save_path is None else Path(best_model_save_path)
         self.callback_after_eval = callback_after_eval
-        self.deterministic = deterministic
+        self.deterministic, self.eval_at_end = deterministic, eval_at_end
         self.best_success_rate, self.best_mean_reward = -math.inf, -math.inf
         self.last_result: dict[str, Any] = {}
         self.evaluations: list[tuple[int, dict[str, Any]]] = []
@@ -143,6 +144,18 @@ class EvalCallback(BaseCallback):
         if self.num_timesteps < self._next_eval:
             return True
         self._next_eval += self.eval_freq * max(1, (self.num_timesteps - self._next_eval) // self.eval_freq + 1)
+        self._evaluate()
+        if self.callback_after_eval is not None:
+            self.callback_after_eval.parent = self
+            return self.callback_after_eval.on_batch(batch)
+        return True
+
+    def _on_training_end(self) -> None:
+        evaluated = self.evaluations and self.evaluations[-1][0] == self.num_timesteps
+        if self.eval_at_end and not evaluated:
+            self._evaluate()
+
+    def _evaluate(self) -> None:
         from .evaluation import evaluate_policy
 
         result = evaluate_policy(self.model, self.eval_env, self.n_eval_episodes, self.deterministic)
@@ -157,10 +170,6 @@ class EvalCallback(BaseCallback):
         if self.verbose:
             print(f"eval at {self.num_timesteps} frames: success {result['success_rate']:.3f}, "
                   f"return {reward:.2f}, collisions/1k {result['collisions_per_1k']:.0f}")
-        if self.callback_after_eval is not None:
-            self.callback_after_eval.parent = self
-            return self.callback_after_eval.on_batch(batch)
-        return True
 
 
 class StopTrainingOnSuccessRate(BaseCallback):

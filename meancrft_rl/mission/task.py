@@ -17,7 +17,7 @@ from ..world import CARRIED, FLYING, RewardConfig, StepOutcome, Task, World
 from ..world.mission_scenario import generate_mission
 from ..world.observation import ObservationLayout, vehicle_layout
 from ..world.simulator import check_action
-from ..world.tasks import uav_reward, uav_status_blocks, ugv_reward, vehicle_observation
+from ..world.tasks import uav_reward, ugv_reward, vehicle_observation
 from .config import MethodConfig, MissionConfig, method as resolve_method
 from .orchestrator import GOAL_NONE, GOAL_WAYPOINT, Orchestrator
 
@@ -114,12 +114,11 @@ class MissionTask(Task):
         visible = self._zone_targets(o.aerial_zone, s.aerial_valid, o.uav_zone)
         active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
         if active.all():
-            return self._observe_vehicle("uav", visible, extra=uav_status_blocks(self.world))
+            return self._observe_vehicle("uav", visible)
         out = np.zeros((s.batch_size, s.n_uavs, self.layouts["uav"].dim), dtype=np.float32)
         if active.any():
             world = self.world.view(active)
-            out[active] = vehicle_observation(world, "uav", self.layouts["uav"], visible[active],
-                                              extra=uav_status_blocks(world))
+            out[active] = vehicle_observation(world, "uav", self.layouts["uav"], visible[active])
         return out
 
     # ---------------------------------------------------------------- rewards and endings

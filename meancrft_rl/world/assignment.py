@@ -4,8 +4,8 @@ within teams.
 An agent takes only targets of its own team (the mission's coalition groups each work their
 own zone; the training tasks put everything in team 0). The assignment is solved again only
 in the environments where something changed (a reset, a target reached, an agent leaving or
-joining the pool, a team change), so the per-env loop runs over a handful of rows per step
-rather than over the whole batch.
+joining the pool, a team change). The cost matrices of all those envs are built in one
+vectorised pass; the loop over envs only calls the solver.
 """
 
 from __future__ import annotations
@@ -34,25 +34,32 @@ def assign_targets(
     Agents marked in ``keep [B, N]`` hold on to their current target; every other agent gets a
     distinct remaining target of its team while they last, the rest ``NO_ASSIGNMENT``.
     """
-    for b in np.flatnonzero(rows):
-        kept = np.zeros(agent_team.shape[1], bool) if keep is None else keep[b]
-        held = assignment[b, kept]
-        assignment[b] = NO_ASSIGNMENT
-        assignment[b, kept] = held
-        agents = np.flatnonzero((agent_team[b] != NO_TEAM) & ~kept)
-        open_targets = target_team[b] != NO_TEAM
-        open_targets[held] = False
-        targets = np.flatnonzero(open_targets)
-        if agents.size == 0 or targets.size == 0:
-            continue
-        offset = target_pos[b, targets][None, :, :] - agent_pos[b, agents][:, None, :]
-        cost = np.sqrt((offset**2).sum(-1))
-        other_team = agent_team[b, agents][:, None] != target_team[b, targets][None, :]
-        if other_team.all():
-            continue
-        # A cost no in-team solution reaches: the solver keeps cross-team pairs only where a
-        # team has more agents than targets, and those pairs are dropped below.
-        cost[other_team] = cost.max() * (1 + agents.size) + 1.0
+    rows = np.flatnonzero(rows)
+    if rows.size == 0:
+        return
+    kept = np.zeros((rows.size, agent_team.shape[1]), bool) if keep is None else keep[rows] & (assignment[rows] >= 0)
+    held = np.where(kept, assignment[rows], NO_ASSIGNMENT)
+    assignment[rows] = held
+    agent_team, target_team = np.where(kept, NO_TEAM, agent_team[rows]), target_team[rows].copy()
+    held_row, held_agent = np.nonzero(kept)
+    target_team[held_row, held[held_row, held_agent]] = NO_TEAM  # a held target is taken
+    agent_open, target_open = agent_team != NO_TEAM, target_team != NO_TEAM
+    same_team = agent_team[:, :, None] == target_team[:, None, :]
+    solvable = np.flatnonzero((same_team & agent_open[:, :, None] & target_open[:, None, :]).any(axis=(1, 2)))
+    if solvable.size == 0:
+        return
+    offset = target_pos[rows[solvable], None, :, :] - agent_pos[rows[solvable], :, None, :]
+    distance = np.sqrt((offset**2).sum(-1))
+    for k, i in enumerate(solvable):
+        # The solver sees only the open agents and targets of this env (its tie-breaking, hence
+        # which of two equally near UAVs aboard one UGV takes a target, depends on the matrix).
+        agents, targets = np.flatnonzero(agent_open[i]), np.flatnonzero(target_open[i])
+        pick = np.ix_(agents, targets)
+        cost, other_team = distance[k][pick], ~same_team[i][pick]
+        if other_team.any():
+            # A cost no in-team solution reaches: the solver keeps cross-team pairs only where a
+            # team has more agents than targets, and those pairs are dropped below.
+            cost[other_team] = cost.max() * (1 + agents.size) + 1.0
         agent_rows, target_cols = linear_sum_assignment(cost)
         keep_pair = ~other_team[agent_rows, target_cols]
-        assignment[b, agents[agent_rows[keep_pair]]] = targets[target_cols[keep_pair]]
+        assignment[rows[i], agents[agent_rows[keep_pair]]] = targets[target_cols[keep_pair]]

@@ -104,104 +104,94 @@ def encode(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sen
     return offset * scale[..., None], gap
 
 
-def _features(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float,
-              *flags: np.ndarray) -> np.ndarray:
-    """``[B, n, M, 3 + len(flags)]`` float32: direction, gap, then the flags (unsorted)."""
-    out = np.empty(dist.shape + (3 + len(flags),), dtype=np.float32)
-    direction, out[..., 2] = encode(offset, dist, present, touch, sensing_range)
-    out[..., :2] = direction
-    for i, flag in enumerate(flags):
-        out[..., 3 + i] = flag
-    return out
+class ObservationWriter:
+    """One group's ``[B, n, layout.dim]`` float32 observations, filled block by block in place.
 
-
-def _sorted(key: np.ndarray, features: np.ndarray) -> np.ndarray:
-    """Reorder ``features [B, n, M, F]`` along M by increasing ``key [B, n, M]``.
-
-    One row-gather on the flattened array: far cheaper than ``take_along_axis`` per field.
+    Each ``write_*`` method writes one block of :attr:`layout` straight into its columns (no
+    per-block arrays to concatenate afterwards); every block must be written once.
     """
-    B, n, M, F = features.shape
-    if M < 2:
-        return features
-    order = np.argsort(key, axis=-1, kind="stable").reshape(B * n, M)
-    order += (np.arange(B * n) * M)[:, None]
-    return features.reshape(B * n * M, F)[order.ravel()].reshape(B, n, M, F)
 
+    def __init__(self, layout: ObservationLayout, batch: int, n_agents: int):
+        self.layout = layout
+        self.out = np.empty((batch, n_agents, layout.dim), dtype=np.float32)
 
-def entity_block(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sensing_range: float) -> np.ndarray:
-    """``[B, n, M, 4]`` (direction, gap, present) nearest first, from observer-to-entity ``offset [B, n, M, 2]``
-    and ``dist [B, n, M]``; ``present`` broadcasts to ``[B, n, M]``."""
-    present = np.broadcast_to(present, dist.shape)
-    features = _features(offset, dist, present, touch, sensing_range, present)
-    return _sorted(np.where(present, dist, ABSENT_KEY), features)
+    def view(self, name: str) -> np.ndarray:
+        """The columns of block ``name`` as a writable ``[B, n, slots, fields]`` view of :attr:`out`."""
+        b = self.layout[name]
+        return self.out[..., b.slice].reshape(self.out.shape[:2] + (b.slots, len(b.fields)), copy=False)
 
+    def write_vector(self, name: str, vector: np.ndarray, scale: float) -> None:
+        """``vector [B, n, 2] / scale`` clipped to the unit disk (own position and velocity)."""
+        rel = vector * (1.0 / scale)
+        self.view(name)[:, :, 0] = rel / np.maximum(np.sqrt((rel**2).sum(-1, keepdims=True)), 1.0)
 
-def target_block(offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reached: np.ndarray, touch,
-                 sensing_range: float) -> np.ndarray:
-    """``[B, n, M, 5]`` (direction, gap, reached, present): unreached first, then nearest first.
+    def write_goal(self, name: str, offset: np.ndarray, dist: np.ndarray, has: np.ndarray, touch, sensing_range: float) -> None:
+        """(direction, gap, has_target) toward a goal at ``offset [B, n, 2]``, ``dist [B, n]``."""
+        out = self.view(name)[:, :, 0]
+        out[..., :2], out[..., 2] = encode(offset, dist, has, touch, sensing_range)
+        out[..., 3] = has
 
-    ``valid`` is ``[B, M]`` (every agent sees the same targets) or ``[B, n, M]``."""
-    valid = np.broadcast_to(valid if valid.ndim == 3 else valid[:, None, :], dist.shape)
-    reached = np.broadcast_to(reached[:, None, :], dist.shape) & valid
-    features = _features(offset, dist, valid, touch, sensing_range, reached, valid)
-    return _sorted(dist + REACHED_KEY * reached + ABSENT_KEY * ~valid, features)
+    def write_assigned(self, name: str, offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touch,
+                       sensing_range: float) -> None:
+        """The goal block of each agent's assigned target ``index [B, n]`` (``-1``: none) among
+        ``offset [B, n, M, 2]``, ``dist [B, n, M]``."""
+        has = index >= 0
+        if dist.shape[-1] == 0:
+            return self.write_goal(name, np.zeros(index.shape + (2,)), np.zeros(index.shape), has, touch, sensing_range)
+        held = np.maximum(index, 0)[..., None]
+        self.write_goal(name, np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
+                        np.take_along_axis(dist, held, axis=2)[..., 0], has, touch, sensing_range)
 
+    def write_targets(self, name: str, offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reached: np.ndarray,
+                      touch, sensing_range: float) -> None:
+        """(direction, gap, reached, present) of targets ``[B, n, M]``, unreached first, then nearest
+        first. ``valid`` is ``[B, M]`` (every agent sees the same targets) or ``[B, n, M]``."""
+        valid = np.broadcast_to(valid if valid.ndim == 3 else valid[:, None, :], dist.shape)
+        reached = np.broadcast_to(reached[:, None, :], dist.shape) & valid
+        self._write_sorted(name, dist + REACHED_KEY * reached + ABSENT_KEY * ~valid,
+                           offset, dist, valid, touch, sensing_range, reached, valid)
 
-def assigned_block(offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touch, sensing_range: float) -> np.ndarray:
-    """``[B, n, 1, 4]`` (direction, gap, has_target) of each agent's assigned target ``index [B, n]``."""
-    has = index >= 0
-    if dist.shape[-1] == 0:
-        return goal_block(np.zeros(index.shape + (2,)), np.zeros(index.shape), has, touch, sensing_range)
-    held = np.maximum(index, 0)[..., None]
-    return goal_block(np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
-                      np.take_along_axis(dist, held, axis=2)[..., 0], has, touch, sensing_range)
+    def write_entities(self, name: str, offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch,
+                       sensing_range: float) -> None:
+        """(direction, gap, present) of entities ``[B, n, M]`` nearest first; ``present`` broadcasts
+        to ``[B, n, M]``."""
+        present = np.broadcast_to(present, dist.shape)
+        self._write_sorted(name, np.where(present, dist, ABSENT_KEY), offset, dist, present, touch, sensing_range, present)
 
+    def write_others(self, name: str, offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch: float,
+                     sensing_range: float) -> None:
+        """The other vehicles of the group nearest first, from the group's square ``offset``/``dist``;
+        inactive ones (carried or lost UAVs) are absent."""
+        n = dist.shape[1]
+        # Each agent is absent from its own row, so after sorting it sits last and is cut off.
+        self.write_entities(name, offset, dist, active[:, None, :] & ~np.eye(n, dtype=bool), touch, sensing_range)
 
-def goal_block(offset: np.ndarray, dist: np.ndarray, has: np.ndarray, touch, sensing_range: float) -> np.ndarray:
-    """``[B, n, 1, 4]`` (direction, gap, has_target) toward a goal at ``offset [B, n, 2]``, ``dist [B, n]``."""
-    direction, gap = encode(offset, dist, has, touch, sensing_range)
-    return np.concatenate([direction, gap[..., None], has[..., None]], axis=-1)[:, :, None, :]
+    def write_rows(self, name: str, values: np.ndarray) -> None:
+        """A block given whole as ``[B, n, slots, fields]``."""
+        self.view(name)[:] = values
 
-
-def fit(block: np.ndarray, slots: int, absent: np.ndarray) -> np.ndarray:
-    """Keep the first ``slots`` entries of a sorted ``[B, n, M, F]`` block, padding with ``absent``
-    (``[F]``) rows: a policy trained with ``slots`` entries sees the nearest ones of a larger world."""
-    B, n, M, F = block.shape
-    if M == slots:
-        return block
-    if M > slots:
-        return block[:, :, :slots]
-    pad = np.broadcast_to(absent.astype(block.dtype), (B, n, slots - M, F))
-    return np.concatenate([block, pad], axis=2)
-
-
-ABSENT_ENTITY = np.array([0.0, 0.0, 1.0, 0.0], dtype=np.float32)
-ABSENT_TARGET = np.array([0.0, 0.0, 1.0, 0.0, 0.0], dtype=np.float32)
-
-
-def others_block(offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch: float, sensing_range: float) -> np.ndarray:
-    """``[B, n, n-1, 4]``: the other vehicles of the group nearest first, from the group's square
-    ``offset``/``dist``; inactive ones (carried or lost UAVs) are absent."""
-    n = dist.shape[1]
-    # Each agent is absent from its own row, so after sorting it sits last and is cut off.
-    present = active[:, None, :] & ~np.eye(n, dtype=bool)
-    return entity_block(offset, dist, present, touch, sensing_range)[:, :, : n - 1]
-
-
-def scaled_vector_block(vector: np.ndarray, scale: float) -> np.ndarray:
-    """``[B, n, 1, 2]``: ``vector / scale`` clipped to the unit disk (own position and velocity)."""
-    rel = vector * (1.0 / scale)
-    length = np.sqrt((rel**2).sum(-1, keepdims=True))
-    return (rel / np.maximum(length, 1.0))[:, :, None, :]
-
-
-def concat(blocks: list[np.ndarray]) -> np.ndarray:
-    """Flatten ``[B, n, slots, fields]`` blocks into ``[B, n, dim]`` float32."""
-    B, n = blocks[0].shape[:2]
-    out = np.empty((B, n, sum(b.shape[2] * b.shape[3] for b in blocks)), dtype=np.float32)
-    start = 0
-    for b in blocks:
-        width = b.shape[2] * b.shape[3]
-        out[..., start:start + width] = b.reshape(B, n, width)
-        start += width
-    return out
+    def _write_sorted(self, name: str, key: np.ndarray, offset: np.ndarray, dist: np.ndarray, present: np.ndarray,
+                      touch, sensing_range: float, *flags: np.ndarray) -> None:
+        """Features of ``M`` entities written in increasing ``key [B, n, M]`` order: the first
+        ``slots`` of them, the rest of the slots absent (a policy trained with ``slots`` entries
+        sees the nearest ones of a larger world)."""
+        block = self.view(name)
+        B, n, slots, F = block.shape
+        M = dist.shape[-1]
+        kept = min(M, slots)
+        block[:, :, kept:] = 0.0
+        block[:, :, kept:, 2] = 1.0  # absent: gap 1
+        if kept == 0:
+            return
+        features = np.empty(dist.shape + (F,), dtype=np.float32)
+        features[..., :2], features[..., 2] = encode(offset, dist, present, touch, sensing_range)
+        for i, flag in enumerate(flags):
+            features[..., 3 + i] = flag
+        if M == 1:
+            block[:, :, :1] = features
+            return
+        # One row gather of the packed features: far cheaper than ``take_along_axis`` per field
+        # (and, on this strided block, than ``np.take(..., out=)``).
+        order = np.argsort(key, axis=-1, kind="stable").reshape(B * n, M)[:, :kept]
+        order += (np.arange(B * n) * M)[:, None]
+        block.reshape(B * n, slots, F, copy=False)[:, :kept] = np.take(features.reshape(B * n * M, F), order, axis=0)

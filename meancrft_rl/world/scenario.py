@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import ScenarioConfig, count_range
+from .geometry import norm
 from .state import WorldState
 
 PLACEMENT_TRIES = 40
@@ -31,17 +32,31 @@ def uniform_in_disk(rng: np.random.Generator, shape: tuple, radius: float | np.n
 
 
 class Placer:
-    """Places discs one slot at a time, each clear of everything already placed."""
+    """Places discs one slot at a time, each clear of everything already placed.
+
+    Every try draws a candidate for the whole batch (so the random stream does not depend on
+    which envs still need one) and tests only the envs still without a place, against all
+    placed discs at once.
+    """
 
     def __init__(self, rng: np.random.Generator, batch: int):
         self.rng = rng
         self.batch = batch
-        self._placed: list[tuple[np.ndarray, np.ndarray, float, str]] = []  # pos [B,2], valid [B], radius, kind
+        self._pos = np.zeros((batch, 0, 2))  # placed discs [B, S, 2]
+        self._valid = np.zeros((batch, 0), dtype=bool)
+        self._radius = np.zeros(0)
+        self._kinds: list[str] = []
+
+    def _append(self, pos: np.ndarray, valid: np.ndarray, radius: float, kind: str) -> None:
+        self._pos = np.concatenate([self._pos, pos[:, None]], axis=1)
+        self._valid = np.concatenate([self._valid, valid[:, None]], axis=1)
+        self._radius = np.append(self._radius, radius)
+        self._kinds.append(kind)
 
     def add(self, pos: np.ndarray, radius: float, kind: str) -> None:
         """Register discs placed elsewhere (``pos [B, count, 2]``, all valid) as obstacles to later placements."""
         for slot in range(pos.shape[1]):
-            self._placed.append((pos[:, slot], np.ones(self.batch, dtype=bool), radius, kind))
+            self._append(pos[:, slot], np.ones(self.batch, dtype=bool), radius, kind)
 
     def place(self, count: int, radius: float, disk: float, kind: str, gap_to, centre=None,
               within: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -56,30 +71,29 @@ class Placer:
         pos = np.zeros((self.batch, count, 2))
         ok = np.zeros((self.batch, count), dtype=bool)
         for slot in range(count):
+            gaps = [gap_to(k) for k in self._kinds]
+            constrained = np.array([g is not None for g in gaps], dtype=bool)
+            need = (radius + self._radius + np.array([g or 0.0 for g in gaps]))[constrained]
+            others, others_valid = self._pos[:, constrained], self._valid[:, constrained]
             for _ in range(PLACEMENT_TRIES):
-                todo = ~ok[:, slot]
-                if not todo.any():
+                todo = np.flatnonzero(~ok[:, slot])
+                if todo.size == 0:
                     break
-                candidate = uniform_in_disk(self.rng, (self.batch,), disk)
+                candidate = uniform_in_disk(self.rng, (self.batch,), disk)[todo]
                 if centre is not None:
-                    candidate = candidate + centre[:, slot]
-                fits = np.ones(self.batch, dtype=bool) if within is None else np.linalg.norm(candidate, axis=-1) <= within
-                for other_pos, other_valid, other_radius, other_kind in self._placed:
-                    gap = gap_to(other_kind)
-                    if gap is None:
-                        continue
-                    d = np.linalg.norm(candidate - other_pos, axis=-1)
-                    fits &= ~other_valid | (d >= radius + other_radius + gap)
-                pos[todo, slot] = candidate[todo]
-                ok[:, slot] |= todo & fits
-            self._placed.append((pos[:, slot], ok[:, slot], radius, kind))
+                    candidate = candidate + centre[todo, slot]
+                fits = np.ones(todo.size, dtype=bool) if within is None else norm(candidate) <= within
+                if need.size:
+                    clear = norm(others[todo] - candidate[:, None]) >= need
+                    fits &= (clear | ~others_valid[todo]).all(axis=1)
+                pos[todo, slot] = candidate
+                ok[todo, slot] = fits
+            self._append(pos[:, slot], ok[:, slot], radius, kind)
         return pos, ok
 
     def mark_invalid(self, valid: np.ndarray, first_slot: int) -> None:
         """Tell the placer which of the last placed slots are not really there (masked out)."""
-        for slot in range(valid.shape[1]):
-            p, ok, r, k = self._placed[first_slot + slot]
-            self._placed[first_slot + slot] = (p, ok & valid[:, slot], r, k)
+        self._valid[:, first_slot:first_slot + valid.shape[1]] &= valid
 
 
 def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start_radius: float | None = None,

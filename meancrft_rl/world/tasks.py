@@ -130,13 +130,12 @@ class Task:
         return np.zeros((1, 2)), float(self.scenario.zone_radius)
 
     # -- observation pieces shared by both kinds ----------------------------------------------
-    def _observe_vehicle(self, kind: str, target_visible: np.ndarray, goal: Optional[np.ndarray] = None,
-                         extra: tuple = ()) -> np.ndarray:
+    def _observe_vehicle(self, kind: str, target_visible: np.ndarray, goal: Optional[np.ndarray] = None) -> np.ndarray:
         """One group's observation in the layout of :attr:`layouts` (lists cut to its slot counts,
         nearest first). ``target_visible`` (``[B, M]`` or ``[B, n, M]``) selects the targets an
         agent sees; ``goal`` (``(offset [B, n, 2], dist [B, n], has [B, n])``) replaces the
         assigned target (the mission's travel waypoints)."""
-        return vehicle_observation(self.world, kind, self.layouts[kind], target_visible, goal, extra)
+        return vehicle_observation(self.world, kind, self.layouts[kind], target_visible, goal)
 
     def _static_distances(self, kind: str) -> np.ndarray:
         """``[B, n, O + K]`` distances to obstacles then terrain, ``inf`` for absent discs."""
@@ -147,7 +146,7 @@ GROUP_TARGETS = {"ugv": "ground", "uav": "aerial"}
 
 
 def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, target_visible: np.ndarray,
-                        goal: Optional[tuple] = None, extra: tuple = ()) -> np.ndarray:
+                        goal: Optional[tuple] = None) -> np.ndarray:
     """``[B, n, layout.dim]`` observations of the vehicles of ``kind`` ("ugv" or "uav")."""
     s, p, rel = world.state, world.physics, world.relations
     target_kind = GROUP_TARGETS[kind]
@@ -155,38 +154,37 @@ def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, 
     sensing, clearance = p.sensing_range, p.clearance_range
     touch_target = radius + p.target_radius
     to_targets = rel(kind, target_kind)
-    if goal is None:
-        assigned = obs.assigned_block(*to_targets, getattr(s, f"{kind}_target"), touch_target, sensing)
-    else:
-        assigned = obs.goal_block(*goal, touch_target, sensing)
     active = np.ones(s.ugv_target.shape, bool) if kind == "ugv" else s.uav_status == FLYING
-    slots = {b.name: b.slots for b in layout.blocks}
-    blocks = [
-        obs.scaled_vector_block(getattr(s, f"{kind}_pos") - getattr(s, f"{kind}_anchor"), sensing),
-        obs.scaled_vector_block(getattr(s, f"{kind}_vel"), getattr(p, f"{kind}_max_speed")),
-        assigned,
-        obs.fit(obs.target_block(*to_targets, target_visible, getattr(s, f"{target_kind}_reached"), touch_target, sensing),
-                slots["targets"], obs.ABSENT_TARGET),
-        obs.fit(obs.entity_block(*rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius, clearance),
-                slots["obstacles"], obs.ABSENT_ENTITY),
-        obs.fit(obs.entity_block(*rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius, clearance),
-                slots["terrain"], obs.ABSENT_ENTITY),
-        obs.fit(obs.others_block(*rel(kind, kind), active, 2 * radius, clearance), slots["others"], obs.ABSENT_ENTITY),
-        *extra,
-    ]
-    return obs.concat(blocks)
+    writer = obs.ObservationWriter(layout, *active.shape)
+    writer.write_vector("self_position", getattr(s, f"{kind}_pos") - getattr(s, f"{kind}_anchor"), sensing)
+    writer.write_vector("self_velocity", getattr(s, f"{kind}_vel"), getattr(p, f"{kind}_max_speed"))
+    if goal is None:
+        writer.write_assigned("assigned_target", *to_targets, getattr(s, f"{kind}_target"), touch_target, sensing)
+    else:
+        writer.write_goal("assigned_target", *goal, touch_target, sensing)
+    writer.write_targets("targets", *to_targets, target_visible, getattr(s, f"{target_kind}_reached"), touch_target, sensing)
+    writer.write_entities("obstacles", *rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius,
+                          clearance)
+    writer.write_entities("terrain", *rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius,
+                          clearance)
+    writer.write_others("others", *rel(kind, kind), active, 2 * radius, clearance)
+    if kind == "uav":
+        write_uav_status(world, writer)
+    return writer.out
 
 
-def uav_status_blocks(world: World) -> tuple[np.ndarray, np.ndarray]:
+def write_uav_status(world: World, writer: obs.ObservationWriter) -> None:
     """The UAV-only blocks: nearest UGV with room to land on, and (returning, battery, flying)."""
     s, p = world.state, world.physics
     land_index, land_dist = world.landing_ugv()
     has_ugv = np.isfinite(land_dist)
     offset = np.take_along_axis(world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
-    direction, gap = obs.encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
-    nearest_ugv = np.concatenate([direction, gap[..., None], has_ugv[..., None]], -1)
-    status = np.stack([s.uav_returning, s.uav_battery / p.uav_battery, s.uav_status == FLYING], axis=-1)
-    return nearest_ugv[:, :, None, :], status[:, :, None, :]
+    nearest_ugv = writer.view("nearest_ugv")[:, :, 0]
+    nearest_ugv[..., :2], nearest_ugv[..., 2] = obs.encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance,
+                                                           p.sensing_range)
+    nearest_ugv[..., 3] = has_ugv
+    status = writer.view("status")[:, :, 0]
+    status[..., 0], status[..., 1], status[..., 2] = s.uav_returning, s.uav_battery / p.uav_battery, s.uav_status == FLYING
 
 
 def static_distances(world: World, kind: str) -> np.ndarray:
@@ -363,7 +361,7 @@ class UAVTask(Task):
         return self.world.step(ugv_action, actions.get("uav"))
 
     def _observe_uav(self) -> np.ndarray:
-        return self._observe_vehicle("uav", self.state.aerial_valid, extra=uav_status_blocks(self.world))
+        return self._observe_vehicle("uav", self.state.aerial_valid)
 
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
         return {"uav": uav_reward(self.world, outcome, self.reward_config)}
