@@ -58,7 +58,8 @@ def main() -> None:
             to_ugv += list(pairwise(s.uav_pos, s.ugv_pos)[1].min(axis=2)[lost])
             flying = (s.uav_status == FLYING)[:, None, :] & ~np.eye(s.n_uavs, dtype=bool)
             to_uav += list(np.where(flying, pairwise(s.uav_pos, s.uav_pos)[1], np.inf).min(axis=2)[lost])
-            speed = (landing_gaps[0] - landing_gaps[-1]) / (len(landing_gaps) - 1)
+            with np.errstate(invalid="ignore"):  # inf - inf for UAVs without a landing UGV, dropped below
+                speed = (landing_gaps[0] - landing_gaps[-1]) / (len(landing_gaps) - 1)
             closing += list(speed[lost & np.isfinite(speed)])
         ended |= step.terminated | step.truncated
         if ended.all():

@@ -43,6 +43,7 @@ def main() -> None:
         "episode info": per_call_ms(task.info),
         "whole numpy task step": per_call_ms(lambda: task.step({"ugv": actions})),
         "TorchRL `env.step` (numpy step + conversion + TensorDicts)": per_call_ms(lambda: env.step(td.clone(False))),
+        "full reset of the 1024 envs (`env.reset()`: scenarios + assignment; once per `env.rollout`)": per_call_ms(env.reset),
     }
     env.rollout(5, break_when_any_done=False)
     start = time.perf_counter()
@@ -56,9 +57,13 @@ def main() -> None:
         "What was removed after profiling: `take_along_axis` per feature (replaced by one row gather of packed "
         "features per sorted block), pairwise distances computed several times per step (now once, in "
         "`Relations`, in float32), square roots and corrections for envs without any contact (contacts are "
-        "decided on squared distances and corrected only in the envs that have one). What remains is mostly "
-        "memory traffic of arrays of `1024 x 8 x M`, and, in `env.rollout`, TorchRL stacking the rollout into "
-        "freshly allocated memory (first-touch page faults on this VM make that cost as much as the step itself).\n")
+        "decided on squared distances and corrected only in the envs that have one), the per-block arrays of an "
+        "observation and their concatenation (`ObservationWriter` writes each block into its columns), and at "
+        "reset a distance test per placed disc and try (`Placer` tests all placed discs at once, only in the "
+        "envs still without a place) and the per-env assignment bookkeeping (cost matrices built for all reset "
+        "envs at once). "
+        "What remains is mostly memory traffic of arrays of `1024 x 8 x M`, and, in `env.rollout`, TorchRL "
+        "stacking the rollout into freshly allocated memory.\n")
     update_section("step_profile", body)
 
 

@@ -15,4 +15,4 @@ group_hyperparameters:     # changes for one stage, on top of `hyperparameters` 
     critic: agent_centric  # one Q network shared by the UAVs, own observation and action first (multi_head 64-64: 0.000)
     hidden: [128, 128]
     actor_param_penalty: 0.001  # keeps the actor off the flat part of the tanh (MADDPG reference code; not ablated)
-    batch_size: 512        # halves the cost of an update: 2,500 frames/s instead of 1,800, more frames in 14 minutes
+    batch_size: 512        # cheaper updates: 2,900 frames/s instead of 1,800, so 14 minutes hold 2.4M frames

@@ -166,10 +166,6 @@ class ObservationWriter:
         # Each agent is absent from its own row, so after sorting it sits last and is cut off.
         self.write_entities(name, offset, dist, active[:, None, :] & ~np.eye(n, dtype=bool), touch, sensing_range)
 
-    def write_rows(self, name: str, values: np.ndarray) -> None:
-        """A block given whole as ``[B, n, slots, fields]``."""
-        self.view(name)[:] = values
-
     def _write_sorted(self, name: str, key: np.ndarray, offset: np.ndarray, dist: np.ndarray, present: np.ndarray,
                       touch, sensing_range: float, *flags: np.ndarray) -> None:
         """Features of ``M`` entities written in increasing ``key [B, n, M]`` order: the first
