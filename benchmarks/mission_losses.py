@@ -1,7 +1,9 @@
 """Where learned UAVs are lost in the mission: distance to the nearest UGV and to the nearest
 flying UAV at the step each UAV's battery empties, and how fast it was closing on its landing
 UGV over its last 10 steps (fast preset, MEANCRFT, seed-0 models); then the targets left
-unreached at the end.
+unreached at the end, and the UGVs of unfinished missions that stalled (moved less than 2 m over
+the last 200 steps while heading for a target or a waypoint), with how many of those sat beyond
+the sensing range of their zone centre (where their own-position input is clipped).
 
     python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200]
 """
@@ -24,12 +26,14 @@ from meancrft_rl.algos import load_model  # noqa: E402
 from meancrft_rl.cli import evaluate as cli, schema  # noqa: E402
 from meancrft_rl.mission import MissionTask  # noqa: E402
 from meancrft_rl.mission.evaluate import make_controllers  # noqa: E402
+from meancrft_rl.mission.orchestrator import GOAL_TARGET, GOAL_WAYPOINT  # noqa: E402
 from meancrft_rl.world.geometry import pairwise  # noqa: E402
 from meancrft_rl.world.state import FLYING, LOST  # noqa: E402
 
 UGV_BINS = [0, 2, 3, 5, 10, 20, 50, np.inf]
 UAV_BINS = [0, 2, 3, 5, 10, np.inf]
 CLOSING_STEPS = 10
+STALL_STEPS, STALL_METRES = 200, 2.0
 
 
 def main() -> None:
@@ -48,8 +52,10 @@ def main() -> None:
     observation, ended = task.observe(), np.zeros(args.episodes, bool)
     to_ugv, to_uav, closing = [], [], []
     landing_gaps = []  # the last CLOSING_STEPS + 1 distances of each UAV to its landing UGV
+    ugv_trail = []  # the last STALL_STEPS + 1 positions of the UGVs
     for _ in range(config.max_steps):
         landing_gaps = (landing_gaps + [task.world.landing_ugv()[1]])[-(CLOSING_STEPS + 1):]
+        ugv_trail = (ugv_trail + [task.state.ugv_pos.copy()])[-(STALL_STEPS + 1):]
         before = task.state.uav_status.copy()
         step = task.step({g: controllers[g](observation[g]) for g in task.groups}, with_reward=False)
         observation, s = step.observation, task.state
@@ -72,6 +78,14 @@ def main() -> None:
     s = task.state
     print(f"unreached targets: ground {(s.ground_valid & ~s.ground_reached).sum()} of {s.ground_valid.sum()}, "
           f"aerial {(s.aerial_valid & ~s.aerial_reached).sum()} of {s.aerial_valid.sum()}")
+    o, p = task.orchestrator, task.physics
+    unfinished = ~o.all_done
+    stalled = unfinished[:, None] & (np.linalg.norm(ugv_trail[-1] - ugv_trail[0], axis=-1) < STALL_METRES)
+    far_from_centre = np.linalg.norm(s.ugv_pos - s.ugv_anchor, axis=-1) > p.sensing_range
+    for kind, name in ((GOAL_TARGET, "a target"), (GOAL_WAYPOINT, "a waypoint")):
+        heading = stalled & (o.ugv_goal_kind == kind)
+        print(f"UGVs of the {unfinished.sum()} unfinished missions stalled while heading for {name}: {heading.sum()} "
+              f"({(heading & far_from_centre).sum()} beyond {p.sensing_range:g} m of their zone centre)")
 
 
 if __name__ == "__main__":
