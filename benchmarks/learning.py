@@ -1,7 +1,8 @@
 """Learning quality: MADDPG and MAPPO against the scripted controller on the two training tasks.
 
 One run trains one algorithm on one task for a wall-clock budget, keeps the best model of
-periodic evaluations (every 500K frames and at the end of the budget), and evaluates it on 500 fresh episodes (seeds never seen in training)::
+periodic evaluations (every 500K frames and at the end of the budget), and evaluates it on 500
+fresh episodes (seeds never seen in training)::
 
     python benchmarks/learning.py run --algo mappo --task ugv --seed 0 --minutes 15 [--set critic=per_agent]
         [--reward collision_penalty=20]

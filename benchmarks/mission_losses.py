@@ -27,7 +27,7 @@ from meancrft_rl.cli import evaluate as cli, schema  # noqa: E402
 from meancrft_rl.mission import MissionTask  # noqa: E402
 from meancrft_rl.mission.evaluate import make_controllers  # noqa: E402
 from meancrft_rl.mission.orchestrator import GOAL_TARGET, GOAL_WAYPOINT  # noqa: E402
-from meancrft_rl.world.geometry import pairwise  # noqa: E402
+from meancrft_rl.world.geometry import norm, pairwise  # noqa: E402
 from meancrft_rl.world.state import FLYING, LOST  # noqa: E402
 
 UGV_BINS = [0, 2, 3, 5, 10, 20, 50, np.inf]
@@ -80,8 +80,8 @@ def main() -> None:
           f"aerial {(s.aerial_valid & ~s.aerial_reached).sum()} of {s.aerial_valid.sum()}")
     o, p = task.orchestrator, task.physics
     unfinished = ~o.all_done
-    stalled = unfinished[:, None] & (np.linalg.norm(ugv_trail[-1] - ugv_trail[0], axis=-1) < STALL_METRES)
-    far_from_centre = np.linalg.norm(s.ugv_pos - s.ugv_anchor, axis=-1) > p.sensing_range
+    stalled = unfinished[:, None] & (norm(ugv_trail[-1] - ugv_trail[0]) < STALL_METRES)
+    far_from_centre = norm(s.ugv_pos - s.ugv_anchor) > p.sensing_range
     for kind, name in ((GOAL_TARGET, "a target"), (GOAL_WAYPOINT, "a waypoint")):
         heading = stalled & (o.ugv_goal_kind == kind)
         print(f"UGVs of the {unfinished.sum()} unfinished missions stalled while heading for {name}: {heading.sum()} "

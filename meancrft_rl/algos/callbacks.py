@@ -116,8 +116,9 @@ class EvalCallback(BaseCallback):
 
     ``callback_after_eval`` (e.g. :class:`StopTrainingOnSuccessRate`) runs after each evaluation
     and may stop training. ``eval_at_end=True`` also evaluates the final model when training
-    ends (unless it was just evaluated), so frames after the last periodic evaluation count. Results: ``last_result``, ``best_success_rate``, ``best_mean_reward``,
-    ``evaluations`` (a list of ``(timesteps, result)``).
+    ends (unless it was just evaluated), so frames after the last periodic evaluation count.
+    Results: ``last_result``, ``best_success_rate``, ``best_mean_reward``, ``evaluations`` (a
+    list of ``(timesteps, result)``).
     """
 
     def __init__(self, eval_env, n_eval_episodes: int = 100, eval_freq: int = 10_000,
@@ -151,8 +152,8 @@ class EvalCallback(BaseCallback):
         return True
 
     def _on_training_end(self) -> None:
-        evaluated = self.evaluations and self.evaluations[-1][0] == self.num_timesteps
-        if self.eval_at_end and not evaluated:
+        just_evaluated = bool(self.evaluations) and self.evaluations[-1][0] == self.num_timesteps
+        if self.eval_at_end and not just_evaluated:
             self._evaluate()
 
     def _evaluate(self) -> None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .geometry import EPS
+from .geometry import EPS, clip_to_unit_disk
 
 ABSENT_KEY = 1e9
 REACHED_KEY = 1e6
@@ -122,11 +122,11 @@ class ObservationWriter:
 
     def write_vector(self, name: str, vector: np.ndarray, scale: float) -> None:
         """``vector [B, n, 2] / scale`` clipped to the unit disk (own position and velocity)."""
-        rel = vector * (1.0 / scale)
-        self.view(name)[:, :, 0] = rel / np.maximum(np.sqrt((rel**2).sum(-1, keepdims=True)), 1.0)
+        self.view(name)[:, :, 0] = clip_to_unit_disk(vector * (1.0 / scale))
 
     def write_goal(self, name: str, offset: np.ndarray, dist: np.ndarray, has: np.ndarray, touch, sensing_range: float) -> None:
-        """(direction, gap, has_target) toward a goal at ``offset [B, n, 2]``, ``dist [B, n]``."""
+        """(direction, gap, has) toward one goal per agent at ``offset [B, n, 2]``, ``dist [B, n]``
+        (the assigned target, a travel waypoint, the UGV to land on)."""
         out = self.view(name)[:, :, 0]
         out[..., :2], out[..., 2] = encode(offset, dist, has, touch, sensing_range)
         out[..., 3] = has

@@ -179,10 +179,7 @@ def write_uav_status(world: World, writer: obs.ObservationWriter) -> None:
     land_index, land_dist = world.landing_ugv()
     has_ugv = np.isfinite(land_dist)
     offset = np.take_along_axis(world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
-    nearest_ugv = writer.view("nearest_ugv")[:, :, 0]
-    nearest_ugv[..., :2], nearest_ugv[..., 2] = obs.encode(offset[:, :, 0], land_dist, has_ugv, p.landing_distance,
-                                                           p.sensing_range)
-    nearest_ugv[..., 3] = has_ugv
+    writer.write_goal("nearest_ugv", offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
     status = writer.view("status")[:, :, 0]
     status[..., 0], status[..., 1], status[..., 2] = s.uav_returning, s.uav_battery / p.uav_battery, s.uav_status == FLYING
 
