@@ -22,7 +22,7 @@ mission:                # stage "mission" of group=all (see evaluate.yaml)
   methods: [meancrft, iadrl, no_zones]
   controllers: [learned, scripted]
   zoning: null          # null: the method's own (cover); or meanshift | exact
-  launch_reach: null    # metres; null: the battery's round trip (19.5 m)
+  launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
   media: true
 
 hydra:

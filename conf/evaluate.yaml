@@ -18,7 +18,7 @@ mission:
   methods: [meancrft, iadrl, no_zones]
   controllers: [learned, scripted]
   zoning: null
-  launch_reach: null    # metres; null: the battery's round trip (19.5 m)
+  launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
   media: true
 
 hydra:

@@ -76,8 +76,9 @@ def test_reward_coefficients_are_config_values_per_group():
     from meancrft_rl.world import RewardConfig
 
     cfg = _compose("env.ugv.reward.lost_penalty=3")
-    assert cfg.env.uav.reward.collision_penalty == 20.0 and cfg.env.ugv.reward.collision_penalty == 5.0
+    assert cfg.env.uav.reward.collision_penalty == 20.0 and cfg.env.ugv.reward.collision_penalty == 20.0
     assert RewardConfig(**cfg.env.ugv.reward).lost_penalty == 3.0
+    assert RewardConfig(**cfg.env.uav.reward).lost_penalty == RewardConfig().lost_penalty  # per group
     assert cfg.env.uav.target_reach is None
     with pytest.raises(ConfigCompositionException, match="colision_penalty"):
         _compose("env.uav.reward.colision_penalty=1")

@@ -698,3 +698,45 @@ def test_launch_reach_of_a_method_is_capped_by_the_battery(reach, expected):
     for gap, ok in ((expected - 0.1, True), (expected + 0.1, False)):
         s.uav_pos[0, 0] = s.aerial_pos[0, 0] - [gap + touch, 0.0]
         assert task.world.targets_in_reach(task.method.launch_reach)[0][0, 0] == ok, (gap, ok)
+
+
+def test_a_ugv_heading_for_a_waypoint_sees_it_as_its_first_unreached_target():
+    """In training the assigned target is always among the unreached targets listed; a travelling
+    UGV's waypoint must look the same, or the learned policy stalls (docs/results.md)."""
+    from meancrft_rl.mission.orchestrator import GOAL_WAYPOINT
+    from meancrft_rl.world.tasks import vehicle_observation
+
+    task = _several_zone_task(k=None)
+    s, o, p = task.state, task.orchestrator, task.physics
+    assert (o.ugv_goal_kind[0] == GOAL_WAYPOINT).all(), "every UGV travels to the first zone"
+    s.ugv_pos[0, 0] = o.ugv_waypoint[0, 0] - [10.0, 0.0]  # 10 m west of its waypoint
+    task.world.refresh()
+    layout = task.layouts["ugv"]
+    observation = task.observe()["ugv"]
+    goal = observation[0, 0, layout["assigned_target"].slice]
+    first = observation[0, 0, layout["targets"].slice][:5]
+    gap = (10.0 - p.ugv_radius - p.target_radius) / p.sensing_range
+    np.testing.assert_allclose(goal, [1.0, 0.0, gap, 1.0], atol=1e-6)
+    np.testing.assert_allclose(first, [1.0, 0.0, gap, 0.0, 1.0], atol=1e-6)  # (direction, gap, reached, present)
+    # The rest of the list: the zone's own targets as without the waypoint, shifted one slot.
+    visible = task._zone_targets(o.ground_zone, s.ground_valid, o.ugv_zone)
+    plain = vehicle_observation(task.world, "ugv", layout, visible)[0, 0, layout["targets"].slice]
+    np.testing.assert_array_equal(observation[0, 0, layout["targets"].slice][5:], plain[:-5])
+
+
+def test_a_ugv_heading_for_its_target_sees_the_targets_as_in_training():
+    from meancrft_rl.mission.orchestrator import GOAL_TARGET
+    from meancrft_rl.world.tasks import vehicle_observation
+
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), num_envs=8, seed=0)
+    controllers = make_controllers("scripted", task)
+    observation, checked = task.observe(), 0
+    for _ in range(300):
+        s, o = task.state, task.orchestrator
+        heading = o.ugv_goal_kind == GOAL_TARGET
+        visible = task._zone_targets(o.ground_zone, s.ground_valid, o.ugv_zone)
+        plain = vehicle_observation(task.world, "ugv", task.layouts["ugv"], visible)
+        np.testing.assert_allclose(observation["ugv"][heading], plain[heading], atol=1e-6)
+        checked += int(heading.sum())
+        observation = task.step({g: controllers[g](observation[g]) for g in task.groups}).observation
+    assert checked > 100, "UGVs headed for their targets on many steps"

@@ -11,6 +11,8 @@ ugv:
   n_terrain: 1
   zone_radius: 25.0
   max_steps: 100
+  reward:
+    collision_penalty: 20.0  # learned UGVs, MAPPO success 0.906-0.942 -> 0.970-0.984 over seeds 0-2 (docs/benchmarks.md)
 uav:
   num_envs: 256
   n_ugvs: 2

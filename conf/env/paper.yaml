@@ -12,6 +12,8 @@ ugv:
   n_terrain: [0, 2]
   zone_radius: 25.0
   max_steps: 150
+  reward:
+    collision_penalty: 20.0  # learned UGVs, MAPPO success 0.906-0.942 -> 0.970-0.984 over seeds 0-2 (docs/benchmarks.md)
 uav:
   num_envs: 256
   n_ugvs: 2

@@ -44,8 +44,8 @@ class MethodConfig:
     takes off only then; ``False`` launches UAVs at once wherever they are (CRFT w/o zones)."""
     launch_reach: Optional[float] = None
     """Largest gap (metres) to its target from which a carried UAV takes off; ``None``: the
-    battery's round trip (:attr:`World.launch_reach`, 19.5 m by default). Shorter is kinder to a
-    learned UAV policy (12 m: lost UAVs fall from 0.3-1.3 to 0.02-0.16 per episode, ``docs/results.md``)."""
+    battery's round trip (:attr:`World.launch_reach`, 19.5 m by default); the MEANCRFT methods use
+    :data:`MEANCRFT_LAUNCH_REACH`."""
     arrival_distance: float = 5.0
     """A travelling UGV this close to its zone's staging point has arrived and deploys its UAVs
     (IADRL: the launch distance from an aerial target)."""
@@ -71,10 +71,15 @@ class MethodConfig:
         return self
 
 
+MEANCRFT_LAUNCH_REACH = 12.0
+"""Metres from its target at which a MEANCRFT UAV takes off: closer than the battery's 19.5 m round
+trip, so a learned UAV policy has battery to spare (``docs/results.md``)."""
+
 METHODS = {
-    "meancrft": MethodConfig("meancrft", zoning="cover"),
-    "meancrft_meanshift": MethodConfig("meancrft_meanshift", zoning="meanshift", zone_order="found"),
-    "meancrft_k1": MethodConfig("meancrft_k1", zoning="cover", coalitions_per_zone=1),
+    "meancrft": MethodConfig("meancrft", zoning="cover", launch_reach=MEANCRFT_LAUNCH_REACH),
+    "meancrft_meanshift": MethodConfig("meancrft_meanshift", zoning="meanshift", zone_order="found",
+                                       launch_reach=MEANCRFT_LAUNCH_REACH),
+    "meancrft_k1": MethodConfig("meancrft_k1", zoning="cover", coalitions_per_zone=1, launch_reach=MEANCRFT_LAUNCH_REACH),
     "iadrl": MethodConfig("iadrl", zoning="per_target", next_zone="nearest", n_ugvs=1, n_uavs=1, arrival_distance=15.0),
     "no_zones": MethodConfig("no_zones", zoning="none", carry_to_reach=False),
 }

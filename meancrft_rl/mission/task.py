@@ -105,7 +105,7 @@ class MissionTask(Task):
         goal = (np.where(waypoint[..., None], way_offset, target_offset), np.where(waypoint, way_dist, target_dist),
                 o.ugv_goal_kind != GOAL_NONE)
         visible = self._zone_targets(o.ground_zone, s.ground_valid, o.ugv_zone)
-        return self._observe_vehicle("ugv", visible, goal=goal)
+        return self._observe_vehicle("ugv", visible, goal=goal, goal_listed=waypoint)
 
     def _observe_uav(self) -> np.ndarray:
         """Observations of the UAVs, computed only in envs where one flies or is about to take

@@ -145,9 +145,9 @@ class ObservationWriter:
     def write_targets(self, name: str, offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reached: np.ndarray,
                       touch, sensing_range: float) -> None:
         """(direction, gap, reached, present) of targets ``[B, n, M]``, unreached first, then nearest
-        first. ``valid`` is ``[B, M]`` (every agent sees the same targets) or ``[B, n, M]``."""
+        first. ``valid`` and ``reached`` are ``[B, M]`` (every agent sees the same targets) or ``[B, n, M]``."""
         valid = np.broadcast_to(valid if valid.ndim == 3 else valid[:, None, :], dist.shape)
-        reached = np.broadcast_to(reached[:, None, :], dist.shape) & valid
+        reached = np.broadcast_to(reached if reached.ndim == 3 else reached[:, None, :], dist.shape) & valid
         self._write_sorted(name, dist + REACHED_KEY * reached + ABSENT_KEY * ~valid,
                            offset, dist, valid, touch, sensing_range, reached, valid)
 

@@ -130,12 +130,14 @@ class Task:
         return np.zeros((1, 2)), float(self.scenario.zone_radius)
 
     # -- observation pieces shared by both kinds ----------------------------------------------
-    def _observe_vehicle(self, kind: str, target_visible: np.ndarray, goal: Optional[np.ndarray] = None) -> np.ndarray:
+    def _observe_vehicle(self, kind: str, target_visible: np.ndarray, goal: Optional[tuple] = None,
+                         goal_listed: Optional[np.ndarray] = None) -> np.ndarray:
         """One group's observation in the layout of :attr:`layouts` (lists cut to its slot counts,
         nearest first). ``target_visible`` (``[B, M]`` or ``[B, n, M]``) selects the targets an
         agent sees; ``goal`` (``(offset [B, n, 2], dist [B, n], has [B, n])``) replaces the
-        assigned target (the mission's travel waypoints)."""
-        return vehicle_observation(self.world, kind, self.layouts[kind], target_visible, goal)
+        assigned target (the mission's travel waypoints), listed among the targets where
+        ``goal_listed [B, n]`` is set."""
+        return vehicle_observation(self.world, kind, self.layouts[kind], target_visible, goal, goal_listed)
 
     def _static_distances(self, kind: str) -> np.ndarray:
         """``[B, n, O + K]`` distances to obstacles then terrain, ``inf`` for absent discs."""
@@ -146,8 +148,13 @@ GROUP_TARGETS = {"ugv": "ground", "uav": "aerial"}
 
 
 def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, target_visible: np.ndarray,
-                        goal: Optional[tuple] = None) -> np.ndarray:
-    """``[B, n, layout.dim]`` observations of the vehicles of ``kind`` ("ugv" or "uav")."""
+                        goal: Optional[tuple] = None, goal_listed: Optional[np.ndarray] = None) -> np.ndarray:
+    """``[B, n, layout.dim]`` observations of the vehicles of ``kind`` ("ugv" or "uav").
+
+    ``goal`` (``(offset [B, n, 2], dist [B, n], has [B, n])``) replaces the assigned target;
+    where ``goal_listed [B, n]`` is set, the goal also joins the agent's target list as an
+    unreached target, so a waypoint looks like the assigned targets of training, which are
+    always among the unreached targets listed."""
     s, p, rel = world.state, world.physics, world.relations
     target_kind = GROUP_TARGETS[kind]
     radius = getattr(p, f"{kind}_radius")
@@ -162,7 +169,17 @@ def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, 
         writer.write_assigned("assigned_target", *to_targets, getattr(s, f"{kind}_target"), touch_target, sensing)
     else:
         writer.write_goal("assigned_target", *goal, touch_target, sensing)
-    writer.write_targets("targets", *to_targets, target_visible, getattr(s, f"{target_kind}_reached"), touch_target, sensing)
+    reached = getattr(s, f"{target_kind}_reached")
+    if goal_listed is not None:
+        n, M = goal_listed.shape[1], reached.shape[1]
+        visible = np.broadcast_to(target_visible if target_visible.ndim == 3 else target_visible[:, None, :],
+                                  goal_listed.shape + (M,))
+        to_targets = (np.concatenate([goal[0][:, :, None], to_targets[0]], axis=2),
+                      np.concatenate([goal[1][..., None], to_targets[1]], axis=2))
+        target_visible = np.concatenate([goal_listed[..., None], visible], axis=2)
+        reached = np.concatenate([np.zeros(goal_listed.shape + (1,), bool),
+                                  np.broadcast_to(reached[:, None, :], (reached.shape[0], n, M))], axis=2)
+    writer.write_targets("targets", *to_targets, target_visible, reached, touch_target, sensing)
     writer.write_entities("obstacles", *rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius,
                           clearance)
     writer.write_entities("terrain", *rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius,
