@@ -52,6 +52,32 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
     assert (ugv.config.critic, uav.config.critic) == ("shared", "per_agent")
 
 
+def test_the_saved_model_is_the_one_evaluated_and_reported(tmp_path, monkeypatch):
+    evaluated = []
+    evaluate = train.evaluate_policy
+    monkeypatch.setattr(train, "evaluate_policy", lambda model, *a, **k: evaluated.append(model) or evaluate(model, *a, **k))
+
+    class FirstIsBest(train.EvalCallback):  # the first periodic evaluation stays the best one
+        def _evaluate(self):
+            first = not self.evaluations
+            super()._evaluate()
+            if first:
+                self.best_success_rate = float("inf")
+
+    monkeypatch.setattr(train, "EvalCallback", FirstIsBest)
+    train.run(_cfg("group=ugv", "eval_freq=256"), tmp_path)  # several periodic evaluations
+    assert (tmp_path / "ugv" / "best_model.pt").exists() and len(evaluated) == 1
+
+    def leaves(tree, prefix=""):
+        for key, value in tree.items():
+            yield from leaves(value, f"{prefix}{key}/") if isinstance(value, dict) else [(prefix + key, value)]
+
+    saved = dict(leaves(MAPPO.load(tmp_path / "ugv_model.pt").get_parameters()))
+    reported = dict(leaves(evaluated[0].get_parameters()))
+    assert saved.keys() == reported.keys() and saved
+    assert all(torch.equal(saved[k], reported[k]) for k in saved if isinstance(saved[k], torch.Tensor))
+
+
 def test_same_seed_same_numbers(tmp_path):
     a = train.run(_cfg("group=ugv", "seed=3"), tmp_path / "a")
     b = train.run(_cfg("group=ugv", "seed=3"), tmp_path / "b")

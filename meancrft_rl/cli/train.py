@@ -114,10 +114,8 @@ class Stage:
         if interrupted:
             log.warning("interrupted: saved %s; continue with resume=%s", path, path)
             raise KeyboardInterrupt
-        # The best evaluated model, if periodic evaluation found one better than the last.
-        best = self.out / self.group / "best_model.pt"
-        if best.exists() and evaluation.best_success_rate > evaluation.last_result.get("success_rate", -1):
-            model = self.algo.load(best, env=env)
+        # The saved final model is the one evaluated, reported, replayed for the UAV stage's demos
+        # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
         result = evaluate_policy(model, eval_env, cfg.eval_episodes)
         log.info("%s %s: %s", cfg.algo.name, self.group, json.dumps(result))
         return model, result, path
