@@ -2,8 +2,8 @@
 training preset) on 1,000 paper-preset missions per training seed, written into ``docs/results.md``.
 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg
-    python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 12]
-        [--battery-margin 10] [--methods meancrft,iadrl,meancrft_k1]
+    python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
+        [--battery-margin 10] [--methods meancrft,iadrl,meancrft_k1]   # default: meancrft,iadrl
 
 Each seed runs ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
 mission.methods=[<methods>] mission.controllers=[learned]`` (into
@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.report import update_section  # noqa: E402
 
-METHODS = ("meancrft", "iadrl", "meancrft_k1")
+METHODS = ("meancrft", "iadrl")
 RESULTS_MD = ROOT / "docs" / "results.md"
 
 

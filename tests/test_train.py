@@ -53,9 +53,7 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
 
 
 def test_the_saved_model_is_the_one_evaluated_and_reported(tmp_path, monkeypatch):
-    evaluated = []
-    evaluate = train.evaluate_policy
-    monkeypatch.setattr(train, "evaluate_policy", lambda model, *a, **k: evaluated.append(model) or evaluate(model, *a, **k))
+    from meancrft_rl.algos import evaluate_policy
 
     class FirstIsBest(train.EvalCallback):  # the first periodic evaluation stays the best one
         def _evaluate(self):
@@ -65,17 +63,15 @@ def test_the_saved_model_is_the_one_evaluated_and_reported(tmp_path, monkeypatch
                 self.best_success_rate = float("inf")
 
     monkeypatch.setattr(train, "EvalCallback", FirstIsBest)
-    train.run(_cfg("group=ugv", "eval_freq=256"), tmp_path)  # several periodic evaluations
-    assert (tmp_path / "ugv" / "best_model.pt").exists() and len(evaluated) == 1
-
-    def leaves(tree, prefix=""):
-        for key, value in tree.items():
-            yield from leaves(value, f"{prefix}{key}/") if isinstance(value, dict) else [(prefix + key, value)]
-
-    saved = dict(leaves(MAPPO.load(tmp_path / "ugv_model.pt").get_parameters()))
-    reported = dict(leaves(evaluated[0].get_parameters()))
-    assert saved.keys() == reported.keys() and saved
-    assert all(torch.equal(saved[k], reported[k]) for k in saved if isinstance(saved[k], torch.Tensor))
+    cfg = _cfg("group=ugv", "eval_freq=256")
+    results = train.run(cfg, tmp_path)
+    assert (tmp_path / "ugv" / "best_model.pt").exists()
+    # The report is the saved final model on the final evaluation's own episodes, so it can be
+    # redone (``load`` without ``env``: with one, the model would reseed it with its own seed).
+    stage = train.Stage(cfg, tmp_path, "ugv", [])
+    final, best = MAPPO.load(tmp_path / "ugv_model.pt"), MAPPO.load(tmp_path / "ugv" / "best_model.pt")
+    assert evaluate_policy(final, stage.final_evaluation_env(), cfg.eval_episodes) == results["ugv"]
+    assert evaluate_policy(best, stage.final_evaluation_env(), cfg.eval_episodes) != results["ugv"]
 
 
 def test_same_seed_same_numbers(tmp_path):

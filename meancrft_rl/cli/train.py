@@ -88,6 +88,11 @@ class Stage:
             kwargs["num_envs"] = num_envs
         return ENVS[self.group](seed=seed, **kwargs, **extra)
 
+    def final_evaluation_env(self, **extra):
+        """The env of the stage's reported evaluation (``eval_episodes`` episodes)."""
+        return self.make_env(self.cfg.seed + 40_000, num_envs=min(self.cfg.env.eval_num_envs, self.cfg.eval_episodes),
+                             **extra)
+
     def run(self, resume: Optional[str] = None, **env_extra):
         cfg = self.cfg
         env = self.make_env(cfg.seed, **env_extra)
@@ -116,7 +121,9 @@ class Stage:
             raise KeyboardInterrupt
         # The saved final model is the one evaluated, reported, replayed for the UAV stage's demos
         # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
-        result = evaluate_policy(model, eval_env, cfg.eval_episodes)
+        # Its episodes have a seed of their own: the number depends on the model alone, not on how
+        # many periodic evaluations drew from the other env.
+        result = evaluate_policy(model, self.final_evaluation_env(**env_extra), cfg.eval_episodes)
         log.info("%s %s: %s", cfg.algo.name, self.group, json.dumps(result))
         return model, result, path
 
