@@ -2,8 +2,9 @@
 
 Both groups act (``"ugv"``, ``"uav"``) through the observation layouts they were trained with,
 so trained policies plug in unchanged: lists are cut to the trained slot counts (nearest
-first), positions are relative to the coalition's zone centre, and a travelling UGV sees its
-zone's staging point as its assigned target. The orchestration lives in
+first), positions are relative to the coalition's zone centre, and a UGV heading for a waypoint
+(its zone's staging point, or toward the target of a UAV it carries) sees it as its assigned
+target and as the first unreached target of its list, as its training targets always were. The orchestration lives in
 :class:`~meancrft_rl.mission.orchestrator.Orchestrator`.
 """
 
