@@ -84,3 +84,14 @@ def test_reward_coefficients_are_config_values_per_group():
         _compose("env.uav.reward.colision_penalty=1")
     with pytest.raises(ConfigCompositionException, match="collision_penalty"):
         _compose("env.uav.reward.collision_penalty=lots")
+
+
+def test_stage_budgets_per_group_and_the_top_level_override():
+    cfg = _compose("algo=mappo")
+    assert (schema.stage_timesteps(cfg, "ugv"), schema.stage_timesteps(cfg, "uav")) == (3_000_000, 6_000_000)
+    cfg = _compose("algo=maddpg")
+    assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 1_500_000
+    cfg = _compose("algo=mappo", "total_timesteps=2048")
+    assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 2048
+    with pytest.raises(ValueError, match=r"unknown stage\(s\) \['uvg'\]"):
+        schema.stage_timesteps(_compose("algo=mappo", "+algo.group_total_timesteps.uvg=5"), "ugv")

@@ -7,6 +7,8 @@ defaults:
   - _self_
 
 total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it)
+group_total_timesteps:     # per-stage budgets, on top of total_timesteps
+  uav: 6000000             # seed 1's UAVs hovered at the landing with 3M (mission 0.675 -> 0.933, docs/results.md)
 hyperparameters:
   lr: 0.001                # the paper's 7e-4 learned slower in the prototype
   epochs: 4                # the paper's 10 costs 2.5x the time per frame for no gain here

@@ -97,6 +97,7 @@ class LoggerSchema:
 class MADDPGSchema:
     name: str = "maddpg"
     total_timesteps: int = 1_000_000
+    group_total_timesteps: Dict[str, int] = field(default_factory=dict)  # per-stage budgets, checked by stage_timesteps()
     hyperparameters: Any = field(default_factory=MADDPGHyperparameters)
     group_hyperparameters: Dict[str, Dict[str, Any]] = field(default_factory=dict)  # per-group changes, checked by group_hyperparameters()
 
@@ -105,6 +106,7 @@ class MADDPGSchema:
 class MAPPOSchema:
     name: str = "mappo"
     total_timesteps: int = 1_000_000
+    group_total_timesteps: Dict[str, int] = field(default_factory=dict)  # per-stage budgets, checked by stage_timesteps()
     hyperparameters: Any = field(default_factory=MAPPOHyperparameters)
     group_hyperparameters: Dict[str, Dict[str, Any]] = field(default_factory=dict)  # per-group changes, checked by group_hyperparameters()
 
@@ -153,6 +155,17 @@ class EvaluateSchema:
     seed: int = 0
     threads: int = 1
     progress_bar: bool = True
+
+
+def stage_timesteps(cfg, group: str) -> int:
+    """Env frames of ``group``'s training stage: a top-level ``total_timesteps=`` if given, else
+    ``algo.group_total_timesteps[group]``, else ``algo.total_timesteps``."""
+    unknown = sorted(set(cfg.algo.group_total_timesteps) - {"ugv", "uav"})
+    if unknown:
+        raise ValueError(f"algo.group_total_timesteps: unknown stage(s) {unknown}; the stages are ugv and uav")
+    if cfg.total_timesteps is not None:
+        return int(cfg.total_timesteps)
+    return int(cfg.algo.group_total_timesteps.get(group, cfg.algo.total_timesteps))
 
 
 def group_hyperparameters(algo_cfg, group: str) -> dict[str, Any]:

@@ -26,7 +26,7 @@ from ..io import atomic_write_text
 from ..plots import training_curves
 from ..world import RewardConfig
 from .evaluate import evaluate_mission
-from .schema import group_hyperparameters, kwargs_of
+from .schema import group_hyperparameters, kwargs_of, stage_timesteps
 from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.train")
@@ -103,7 +103,7 @@ class Stage:
             log.info("resuming %s from %s at %d frames", self.group, resume, model.num_timesteps)
         else:
             model = self.algo(env, self.group, seed=cfg.seed, **hyper)
-        budget = cfg.total_timesteps if cfg.total_timesteps is not None else cfg.algo.total_timesteps
+        budget = stage_timesteps(cfg, self.group)
         remaining = max(int(budget) - model.num_timesteps, 0)
         metrics = MetricsLogger(self.out / f"metrics_{self.group}.csv", sinks=self.sinks, prefix=f"{self.group}/")
         evaluation = EvalCallback(eval_env, n_eval_episodes=min(cfg.eval_episodes, 100), eval_freq=cfg.eval_freq,
@@ -138,6 +138,7 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     torch.set_num_threads(int(cfg.threads))
     algorithm_class(cfg.algo.name)  # fail on an unknown algorithm or hyperparameter before any work
     group_hyperparameters(cfg.algo, "ugv")
+    stage_timesteps(cfg, "ugv")
     if cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
         raise ValueError(f"env.ugv.n_ugvs={cfg.env.ugv.n_ugvs} and env.uav.n_ugvs={cfg.env.uav.n_ugvs} must match: "
                          "the UAV stage replays the UGV model's trajectories")
