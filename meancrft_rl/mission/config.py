@@ -4,7 +4,7 @@ orchestrates them (MEANCRFT or a baseline). Plain frozen dataclasses, built by H
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional
 
 from ..world.mission_scenario import MissionScenarioConfig
@@ -75,11 +75,12 @@ MEANCRFT_LAUNCH_REACH = 12.0
 """Metres from its target at which a MEANCRFT UAV takes off: closer than the battery's 19.5 m round
 trip, so a learned UAV policy has battery to spare (``docs/results.md``)."""
 
+_MEANCRFT = MethodConfig("meancrft", zoning="cover", launch_reach=MEANCRFT_LAUNCH_REACH)
+
 METHODS = {
-    "meancrft": MethodConfig("meancrft", zoning="cover", launch_reach=MEANCRFT_LAUNCH_REACH),
-    "meancrft_meanshift": MethodConfig("meancrft_meanshift", zoning="meanshift", zone_order="found",
-                                       launch_reach=MEANCRFT_LAUNCH_REACH),
-    "meancrft_k1": MethodConfig("meancrft_k1", zoning="cover", coalitions_per_zone=1, launch_reach=MEANCRFT_LAUNCH_REACH),
+    "meancrft": _MEANCRFT,
+    "meancrft_meanshift": replace(_MEANCRFT, name="meancrft_meanshift", zoning="meanshift", zone_order="found"),
+    "meancrft_k1": replace(_MEANCRFT, name="meancrft_k1", coalitions_per_zone=1),
     "iadrl": MethodConfig("iadrl", zoning="per_target", next_zone="nearest", n_ugvs=1, n_uavs=1, arrival_distance=15.0),
     "no_zones": MethodConfig("no_zones", zoning="none", carry_to_reach=False),
 }

@@ -169,17 +169,16 @@ def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, 
         writer.write_assigned("assigned_target", *to_targets, getattr(s, f"{kind}_target"), touch_target, sensing)
     else:
         writer.write_goal("assigned_target", *goal, touch_target, sensing)
-    reached = getattr(s, f"{target_kind}_reached")
-    if goal_listed is not None:
-        n, M = goal_listed.shape[1], reached.shape[1]
-        visible = np.broadcast_to(target_visible if target_visible.ndim == 3 else target_visible[:, None, :],
-                                  goal_listed.shape + (M,))
-        to_targets = (np.concatenate([goal[0][:, :, None], to_targets[0]], axis=2),
-                      np.concatenate([goal[1][..., None], to_targets[1]], axis=2))
-        target_visible = np.concatenate([goal_listed[..., None], visible], axis=2)
-        reached = np.concatenate([np.zeros(goal_listed.shape + (1,), bool),
-                                  np.broadcast_to(reached[:, None, :], (reached.shape[0], n, M))], axis=2)
-    writer.write_targets("targets", *to_targets, target_visible, reached, touch_target, sensing)
+    offset, dist = to_targets
+    visible, reached = target_visible, getattr(s, f"{target_kind}_reached")
+    if goal_listed is not None:  # the goal as one more, unreached target in front of the others
+        visible = np.broadcast_to(visible if visible.ndim == 3 else visible[:, None, :], dist.shape)
+        reached = np.broadcast_to(reached[:, None, :], dist.shape)
+        offset = np.concatenate([goal[0][:, :, None], offset], axis=2)
+        dist = np.concatenate([goal[1][..., None], dist], axis=2)
+        visible = np.concatenate([goal_listed[..., None], visible], axis=2)
+        reached = np.concatenate([np.zeros_like(goal_listed)[..., None], reached], axis=2)
+    writer.write_targets("targets", offset, dist, visible, reached, touch_target, sensing)
     writer.write_entities("obstacles", *rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius,
                           clearance)
     writer.write_entities("terrain", *rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius,
