@@ -3,11 +3,11 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
-        [--battery-margin 10] [--methods meancrft,iadrl,meancrft_k1]   # default: meancrft,iadrl
+        [--battery-margin 10] [--methods meancrft,meancrft_k1,iadrl]   # the default
 
-Each seed runs ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
-mission.methods=[<methods>] mission.controllers=[learned]`` (into
-``runs/results/A_seedS/paper[_reachR][_marginM]``) and the table (per seed, then mean and std
+Each seed runs, per method M, ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
+mission.methods=[M] mission.controllers=[learned]`` (into
+``runs/results/A_seedS/paper[_reachR][_marginM]/M``) and the table (per seed, then mean and std
 over seeds) replaces the ``learned_A[_reachR][_marginM]`` section of ``docs/results.md``. An evaluation
 whose ``metrics.json`` is already there with as many episodes is reused (delete it to rerun).
 """
@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks.report import update_section  # noqa: E402
 
-METHODS = ("meancrft", "iadrl")
+METHODS = ("meancrft", "meancrft_k1", "iadrl")
 RESULTS_MD = ROOT / "docs" / "results.md"
 
 
@@ -39,20 +39,26 @@ def variant(launch_reach: float | None, battery_margin: float | None) -> str:
 
 def evaluate(algo: str, seed: int, episodes: int, launch_reach: float | None, battery_margin: float | None,
              methods=METHODS) -> tuple[dict, dict]:
+    """Metrics per method (keys ``<method>/<algo>``) and the run's training results. Each method is
+    evaluated on its own into ``<out>/<method>`` (every method runs the same episodes whether
+    evaluated alone or together), so adding a method to the table reruns only that method."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
     out = run / ("paper" + variant(launch_reach, battery_margin))
-    overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
-                 f"mission.methods=[{','.join(methods)}]", "mission.controllers=[learned]", "mission.media=false",
-                 "progress_bar=false", f"hydra.run.dir={out}"]
-    if launch_reach is not None:
-        overrides.append(f"mission.launch_reach={launch_reach}")
-    if battery_margin is not None:
-        overrides.append(f"mission.battery_margin={battery_margin}")
-    done = out / "metrics.json"
-    saved = json.loads(done.read_text()) if done.exists() else {}  # keys "<method>/<controller>"
-    if [k.split("/")[0] for k in saved] != list(methods) or any(m["episodes"] != episodes for m in saved.values()):
-        subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
-    return json.loads(done.read_text()), json.loads((run / "results.json").read_text())
+    metrics = {}
+    for name in methods:
+        done = out / name / "metrics.json"
+        saved = json.loads(done.read_text()) if done.exists() else {}  # one key, "<method>/<controller>"
+        if len(saved) != 1 or next(iter(saved.values()))["episodes"] != episodes:
+            overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
+                         f"mission.methods=[{name}]", "mission.controllers=[learned]", "mission.media=false",
+                         "progress_bar=false", f"hydra.run.dir={out / name}"]
+            if launch_reach is not None:
+                overrides.append(f"mission.launch_reach={launch_reach}")
+            if battery_margin is not None:
+                overrides.append(f"mission.battery_margin={battery_margin}")
+            subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
+        metrics.update(json.loads(done.read_text()))
+    return metrics, json.loads((run / "results.json").read_text())
 
 
 def table(rows: dict[int, tuple[dict, dict]]) -> str:

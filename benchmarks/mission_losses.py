@@ -5,7 +5,7 @@ unreached at the end, and the UGVs of unfinished missions that stalled (moved le
 the last 200 steps while heading for a target or a waypoint), with how many of those sat beyond
 the sensing range of their zone centre (where their own-position input is clipped).
 
-    python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200]
+    python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200] [--method meancrft] [env=paper ...]
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from hydra import compose, initialize_config_dir  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
 
 from meancrft_rl.algos import load_model  # noqa: E402
 from meancrft_rl.cli import evaluate as cli, schema  # noqa: E402
@@ -40,13 +41,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--run", default=str(ROOT / "runs" / "results" / "mappo_seed0"))
     parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--method", default="meancrft", help="a mission method (meancrft_rl.mission.METHODS)")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of the world, e.g. env=paper")
     args = parser.parse_args()
     torch.set_num_threads(1)
     schema.register()
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose(config_name="config")
+        cfg = compose(config_name="config", overrides=args.overrides)
     config = cli.mission_config(cfg)
-    task = MissionTask(config, "meancrft", num_envs=args.episodes, seed=0, layouts=cli.training_layouts(cfg.env))
+    task = MissionTask(config, args.method, num_envs=args.episodes, seed=0, layouts=cli.training_layouts(OmegaConf.load(Path(args.run) / "config.yaml").env))
     models = {g: load_model(Path(args.run) / f"{g}_model.pt") for g in ("ugv", "uav")}
     controllers = make_controllers(models, task)
     observation, ended = task.observe(), np.zeros(args.episodes, bool)

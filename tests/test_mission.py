@@ -240,6 +240,35 @@ def test_tour_is_cut_where_the_longest_job_is_shortest(groups, owners, ranks):
     assert o.zone_rank[0, :4].tolist() == ranks
 
 
+@pytest.mark.parametrize("last_zone_x, helps", [(60.0, True), (-170.0, False)])
+def test_a_group_done_with_its_stretch_takes_another_groups_last_zone_only_when_it_gets_there_first(last_zone_x, helps):
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), num_envs=1, seed=0)
+    o, s = task.orchestrator, task.state
+    # Group 0 (UGV 0 at x = 100) has cleared its only zone 0. Group 1 (UGV 1 at x = -90) holds
+    # zone 1 at x = -100 and still has zones 2 (x = -150) then 3 (x = last_zone_x) to serve.
+    o.zone_centre[0, :4] = [[100.0, 0.0], [-100.0, 0.0], [-150.0, 0.0], [last_zone_x, 0.0]]
+    o.zone_count[0] = 4
+    o.zone_owner[0, :4] = [0, 1, 1, 1]
+    o.zone_rank[0, :4] = [0, 0, 1, 2]
+    o.zone_status[0, :4] = [CLEAR, TAKEN, OPEN, OPEN]
+    o.group_zone[0] = [NO_ZONE, 1]
+    s.ugv_pos[0] = [[100.0, 0.0], [-90.0, 0.0]]
+    eta, last = o._eta_to_last_zone(1, o.zone_status == OPEN)
+    # Group 1 reaches zone 3 after 10 m to zone 1, 50 m to zone 2 and the leg to zone 3, plus
+    # 2R = 24 for each of zones 1 and 2 worked on the way.
+    leg = abs(last_zone_x + 150.0)
+    np.testing.assert_allclose(eta, [10.0 + 50.0 + leg + 48.0])
+    assert last.tolist() == [3]
+    # Group 0 is 40 m from zone 3 at x = 60 (group 1: 318): it takes it. At x = -170 it is 270 m
+    # away (group 1: 128): it is done, and group 1 keeps its whole stretch.
+    o._take_next_zone(0, np.ones(1, dtype=bool))
+    assert o.group_zone[0].tolist() == ([3, 1] if helps else [NO_ZONE, 1])
+    assert o.zone_status[0, 3] == (TAKEN if helps else OPEN)
+    # Group 1, with zone 2 still its own, is never sent to help.
+    o._take_next_zone(1, np.ones(1, dtype=bool))
+    assert o.group_zone[0, 1] == 2
+
+
 # ------------------------------------------------------------------- 3. the landing pause
 def test_ugv_pauses_while_a_uav_returning_to_it_is_within_approach_distance():
     physics = PhysicsConfig(approach_distance=10.0)
@@ -740,3 +769,19 @@ def test_a_ugv_heading_for_its_target_sees_the_targets_as_in_training():
         checked += int(heading.sum())
         observation = task.step({g: controllers[g](observation[g]) for g in task.groups}).observation
     assert checked > 100, "UGVs headed for their targets on many steps"
+
+
+@pytest.mark.parametrize("k, gap_x, seen", [
+    (1, 100.0, False),  # another group's UGV in a far zone: not observed
+    (1, 12.0, True),    # ... within sensing range (20 m): observed
+    (None, 100.0, True),  # one group: its UGVs always observe each other, as in training
+])
+def test_a_vehicle_observes_its_own_group_and_anyone_within_sensing_range(k, gap_x, seen):
+    task = _several_zone_task(k)
+    s, p = task.state, task.physics
+    s.ugv_pos[0, 1] = s.ugv_pos[0, 0] + [gap_x, 0.0]
+    task.world.refresh()
+    others = task.observe()["ugv"][0, 0, task.layouts["ugv"]["others"].slice]
+    gap = min((gap_x - 2 * p.ugv_radius) / p.clearance_range, 1.0)
+    expected = [1.0, 0.0, gap, 1.0] if seen else [0.0, 0.0, 1.0, 0.0]  # (direction, gap, present)
+    np.testing.assert_allclose(others, expected, atol=1e-6)

@@ -6,7 +6,7 @@ defaults:
   - maddpg_schema
   - _self_
 
-total_timesteps: 1500000   # env frames per stage (a top-level total_timesteps= overrides it)
+total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it); 1.5M: docs/results.md
 hyperparameters:
   actor_lr: 0.001          # the paper's 0.01 saturates the tanh actor on these tasks
   critic_lr: 0.001

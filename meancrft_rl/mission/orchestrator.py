@@ -247,26 +247,70 @@ class Orchestrator:
         return out[0], out[1]
 
     def _take_next_zone(self, g: int, rows: np.ndarray) -> None:
-        """Group ``g`` takes, in ``rows``, its next own open zone in service order (``next_zone="order"``),
-        else the open zone nearest to it (always, with ``next_zone="nearest"``)."""
+        """Group ``g`` takes, in ``rows``, its next zone.
+
+        ``next_zone="nearest"``: the open zone nearest to it. ``next_zone="order"``: its next own
+        open zone in service order; with none left, it helps the group whose stretch it would
+        shorten most: it takes that group's *last* open zone if it can be there sooner than
+        the owner, which would first serve the zones before it (:meth:`_eta_to_last_zone`).
+        Otherwise it is done. Helping anywhere else would make the mission longer: the owner
+        would pass by a zone it then finds taken, while the helper drives across the world.
+        """
         s = self.world.state
         open_ = (self.zone_status == OPEN) & rows[:, None]
-        members = self.ugv_group == g
-        here = (s.ugv_pos * members[..., None]).sum(1) / np.maximum(members.sum(1), 1)[:, None]
-        nearest_key = np.where(open_, np.sqrt(((self.zone_centre - here[:, None, :]) ** 2).sum(-1)), np.inf)
+        here = self._group_position(g)
+        distance = np.sqrt(((self.zone_centre - here[:, None, :]) ** 2).sum(-1))
         if self.method.next_zone == "order":
             own = open_ & (self.zone_owner == g)
-            order_key = np.where(own, self.zone_rank, np.inf)
-            key = np.where(own.any(axis=1, keepdims=True), order_key, nearest_key)
+            key = np.where(own, self.zone_rank, np.inf)
+            best_saving = np.zeros(len(rows))
+            for h in range(self.n_groups):
+                if h == g:
+                    continue
+                eta, last = self._eta_to_last_zone(h, open_)
+                to_last = np.take_along_axis(distance, last[:, None], axis=1)[:, 0]
+                saving = np.where(np.isfinite(eta), eta - to_last, -np.inf)
+                helps = ~own.any(axis=1) & (saving > best_saving)
+                key[helps] = np.inf
+                key[helps, last[helps]] = 0.0
+                best_saving = np.where(helps, saving, best_saving)
         else:
-            key = nearest_key
-        has_open = open_.any(axis=1)
+            key = np.where(open_, distance, np.inf)
+        has_open = np.isfinite(key).any(axis=1)
         nxt = np.argmin(key, axis=1)
         self.group_zone[rows, g] = np.where(has_open[rows], nxt[rows], NO_ZONE)
         took = rows & has_open
         self.zone_status[took, nxt[took]] = TAKEN
         if self.method.zoning != "none":
-            self.ugv_arrived[rows[:, None] & members] = False
+            self.ugv_arrived[rows[:, None] & (self.ugv_group == g)] = False
+
+    def _group_position(self, g: int) -> np.ndarray:
+        """``[B, 2]`` mean position of group ``g``'s UGVs."""
+        members = self.ugv_group == g
+        return (self.world.state.ugv_pos * members[..., None]).sum(1) / np.maximum(members.sum(1), 1)[:, None]
+
+    def _eta_to_last_zone(self, h: int, open_: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """When group ``h`` would reach the last open zone of its stretch, and that zone.
+
+        ``[B]`` cost in the units of :meth:`_split_tour` (metres of travel plus ``2 R`` per
+        zone worked on the way: the one it holds and its open zones before the last), and
+        ``[B]`` the zone (``inf`` cost where ``h`` has no open zone left)."""
+        B, Z = open_.shape
+        env = np.arange(B)
+        mine = open_ & (self.zone_owner == h)
+        order = np.argsort(np.where(mine, self.zone_rank, np.iinfo(np.int64).max), axis=1, kind="stable")
+        count = mine.sum(axis=1)
+        stops = self.zone_centre[env[:, None], order]  # [B, Z, 2], its open zones first, in rank order
+        held = self.group_zone[:, h]
+        start = np.where((held != NO_ZONE)[:, None], self.zone_centre[env, np.maximum(held, 0)], self._group_position(h))
+        to_held = np.sqrt(((start - self._group_position(h)) ** 2).sum(-1))
+        legs = np.sqrt((np.diff(np.concatenate([start[:, None], stops], axis=1), axis=1) ** 2).sum(-1))  # [B, Z]
+        on_the_way = np.arange(Z)[None] < count[:, None]
+        travel = to_held + (legs * on_the_way).sum(axis=1)
+        worked = np.maximum(count - 1, 0) + (held != NO_ZONE)
+        eta = np.where(count > 0, travel + 2 * self.zone_radius * worked, np.inf)
+        last = order[env, np.maximum(count - 1, 0)]
+        return eta, last
 
     def _split_tour(self, b: int, depot: np.ndarray) -> None:
         """Share the zones of episode ``b`` among the groups: the service order (a tour from the

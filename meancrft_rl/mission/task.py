@@ -106,21 +106,32 @@ class MissionTask(Task):
         goal = (np.where(waypoint[..., None], way_offset, target_offset), np.where(waypoint, way_dist, target_dist),
                 o.ugv_goal_kind != GOAL_NONE)
         visible = self._zone_targets(o.ground_zone, s.ground_valid, o.ugv_zone)
-        return self._observe_vehicle("ugv", visible, goal=goal, goal_listed=waypoint)
+        return self._observe_vehicle("ugv", visible, goal=goal, goal_listed=waypoint,
+                                     others_observed=self._others_observed("ugv", o.ugv_group))
 
     def _observe_uav(self) -> np.ndarray:
         """Observations of the UAVs, computed only in envs where one flies or is about to take
         off (zeros elsewhere: a carried UAV's action is ignored); travel is most of a mission."""
         s, o = self.state, self.orchestrator
         visible = self._zone_targets(o.aerial_zone, s.aerial_valid, o.uav_zone)
+        observed = self._others_observed("uav", o.uav_group)
         active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
         if active.all():
-            return self._observe_vehicle("uav", visible)
+            return self._observe_vehicle("uav", visible, others_observed=observed)
         out = np.zeros((s.batch_size, s.n_uavs, self.layouts["uav"].dim), dtype=np.float32)
         if active.any():
             world = self.world.view(active)
-            out[active] = vehicle_observation(world, "uav", self.layouts["uav"], visible[active])
+            out[active] = vehicle_observation(world, "uav", self.layouts["uav"], visible[active],
+                                              others_observed=observed[active])
         return out
+
+    def _others_observed(self, kind: str, group: np.ndarray) -> np.ndarray:
+        """``[B, n, n]``: a vehicle observes the others of its coalition group, and anyone else
+        within sensing range. In training every vehicle shares one zone; a vehicle of another
+        group in a far zone, listed at a fixed bearing step after step, is a state the policies
+        never met, and learned UGVs froze when it lay in the direction of their goal."""
+        same_group = group[:, :, None] == group[:, None, :]
+        return same_group | (self.world.relations(kind, kind)[1] <= self.physics.sensing_range)
 
     # ---------------------------------------------------------------- rewards and endings
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:

@@ -13,6 +13,7 @@ the assigned target" without counting.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -159,12 +160,15 @@ class ObservationWriter:
         self._write_sorted(name, np.where(present, dist, ABSENT_KEY), offset, dist, present, touch, sensing_range, present)
 
     def write_others(self, name: str, offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch: float,
-                     sensing_range: float) -> None:
+                     sensing_range: float, observed: Optional[np.ndarray] = None) -> None:
         """The other vehicles of the group nearest first, from the group's square ``offset``/``dist``;
-        inactive ones (carried or lost UAVs) are absent."""
+        inactive ones (carried or lost UAVs), and those ``observed [B, n, n]`` leaves out, are absent."""
         n = dist.shape[1]
         # Each agent is absent from its own row, so after sorting it sits last and is cut off.
-        self.write_entities(name, offset, dist, active[:, None, :] & ~np.eye(n, dtype=bool), touch, sensing_range)
+        present = active[:, None, :] & ~np.eye(n, dtype=bool)
+        if observed is not None:
+            present = present & observed
+        self.write_entities(name, offset, dist, present, touch, sensing_range)
 
     def _write_sorted(self, name: str, key: np.ndarray, offset: np.ndarray, dist: np.ndarray, present: np.ndarray,
                       touch, sensing_range: float, *flags: np.ndarray) -> None:

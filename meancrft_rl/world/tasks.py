@@ -131,13 +131,16 @@ class Task:
 
     # -- observation pieces shared by both kinds ----------------------------------------------
     def _observe_vehicle(self, kind: str, target_visible: np.ndarray, goal: Optional[tuple] = None,
-                         goal_listed: Optional[np.ndarray] = None) -> np.ndarray:
+                         goal_listed: Optional[np.ndarray] = None, others_observed: Optional[np.ndarray] = None
+                         ) -> np.ndarray:
         """One group's observation in the layout of :attr:`layouts` (lists cut to its slot counts,
         nearest first). ``target_visible`` (``[B, M]`` or ``[B, n, M]``) selects the targets an
         agent sees; ``goal`` (``(offset [B, n, 2], dist [B, n], has [B, n])``) replaces the
         assigned target (the mission's travel waypoints), listed among the targets where
-        ``goal_listed [B, n]`` is set."""
-        return vehicle_observation(self.world, kind, self.layouts[kind], target_visible, goal, goal_listed)
+        ``goal_listed [B, n]`` is set; ``others_observed [B, n, n]`` the other vehicles each sees
+        (default: all)."""
+        return vehicle_observation(self.world, kind, self.layouts[kind], target_visible, goal, goal_listed,
+                                   others_observed)
 
     def _static_distances(self, kind: str) -> np.ndarray:
         """``[B, n, O + K]`` distances to obstacles then terrain, ``inf`` for absent discs."""
@@ -148,13 +151,15 @@ GROUP_TARGETS = {"ugv": "ground", "uav": "aerial"}
 
 
 def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, target_visible: np.ndarray,
-                        goal: Optional[tuple] = None, goal_listed: Optional[np.ndarray] = None) -> np.ndarray:
+                        goal: Optional[tuple] = None, goal_listed: Optional[np.ndarray] = None,
+                        others_observed: Optional[np.ndarray] = None) -> np.ndarray:
     """``[B, n, layout.dim]`` observations of the vehicles of ``kind`` ("ugv" or "uav").
 
     ``goal`` (``(offset [B, n, 2], dist [B, n], has [B, n])``) replaces the assigned target;
     where ``goal_listed [B, n]`` is set, the goal also joins the agent's target list as an
     unreached target, so a waypoint looks like the assigned targets of training, which are
-    always among the unreached targets listed."""
+    always among the unreached targets listed. ``others_observed [B, n, n]`` leaves other
+    vehicles out of an agent's ``others`` block (default: it sees them all)."""
     s, p, rel = world.state, world.physics, world.relations
     target_kind = GROUP_TARGETS[kind]
     radius = getattr(p, f"{kind}_radius")
@@ -183,7 +188,7 @@ def vehicle_observation(world: World, kind: str, layout: obs.ObservationLayout, 
                           clearance)
     writer.write_entities("terrain", *rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius,
                           clearance)
-    writer.write_others("others", *rel(kind, kind), active, 2 * radius, clearance)
+    writer.write_others("others", *rel(kind, kind), active, 2 * radius, clearance, others_observed)
     if kind == "uav":
         write_uav_status(world, writer)
     return writer.out
