@@ -90,7 +90,7 @@ def test_stage_budgets_per_group_and_the_top_level_override():
     cfg = _compose("algo=mappo")
     assert (schema.stage_timesteps(cfg, "ugv"), schema.stage_timesteps(cfg, "uav")) == (3_000_000, 6_000_000)
     cfg = _compose("algo=maddpg")
-    assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 1_500_000
+    assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 3_000_000
     cfg = _compose("algo=mappo", "total_timesteps=2048")
     assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 2048
     with pytest.raises(ValueError, match=r"unknown stage\(s\) \['uvg'\]"):

@@ -32,8 +32,8 @@ class MethodConfig:
     next_zone: str = "order"
     """``order``: the service order is cut into one stretch of zones per coalition group (the
     cuts that make the longest job shortest), each group serves its stretch from its nearer
-    end, then helps with the nearest open zone; ``nearest``: a free group always takes the nearest open zone (IADRL's
-    nearest target first)."""
+    end, then takes another group's last open zone where it gets there before its owner;
+    ``nearest``: a free group always takes the nearest open zone (IADRL's nearest target first)."""
     n_ugvs: Optional[int] = None
     """Use only this many of the fleet's UGVs (IADRL: 1); ``None``: all."""
     n_uavs: Optional[int] = None

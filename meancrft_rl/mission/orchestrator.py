@@ -4,8 +4,8 @@ Plain numpy over the batched :class:`~meancrft_rl.world.WorldState`; nothing her
 A *coalition* is a UGV and the UAVs it carries; coalitions are split into *groups* of ``K``
 that serve one zone together. Per group:
 
-1. ``TRAVEL``: the group takes its next zone (its own stretch of the service order, then the
-   nearest open zone); its UGVs drive to the zone's staging point (its centre, moved out of
+1. ``TRAVEL``: the group takes its next zone (its own stretch of the service order, then
+   another group's last open zone where it gets there first); its UGVs drive to the zone's staging point (its centre, moved out of
    any obstacle) with the UGV policy, UAVs carried.
 2. ``WORK`` (per coalition, from its UGV's arrival): its UAVs get the zone's aerial targets,
    one each at a time, re-assigned as targets are reached, and take off once the target is
