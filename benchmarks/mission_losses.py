@@ -3,7 +3,8 @@ flying UAV at the step each UAV's battery empties, and how fast it was closing o
 UGV over its last 10 steps (fast preset, MEANCRFT, seed-0 models); then the targets left
 unreached at the end, and the UGVs of unfinished missions that stalled (moved less than 2 m over
 the last 200 steps while heading for a target or a waypoint), with how many of those sat beyond
-the sensing range of their zone centre (where their own-position input is clipped).
+the sensing range of their zone centre (where their own-position input is clipped), and how
+they act: action norm and cosine to the goal, with and without the obstacle block.
 
     python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200] [--method meancrft] [env=paper ...]
 """
@@ -27,7 +28,7 @@ from meancrft_rl.algos import load_model  # noqa: E402
 from meancrft_rl.cli import evaluate as cli, schema  # noqa: E402
 from meancrft_rl.mission import MissionTask  # noqa: E402
 from meancrft_rl.mission.evaluate import make_controllers  # noqa: E402
-from meancrft_rl.mission.orchestrator import GOAL_TARGET, GOAL_WAYPOINT  # noqa: E402
+from meancrft_rl.mission.orchestrator import GOAL_NONE, GOAL_TARGET, GOAL_WAYPOINT  # noqa: E402
 from meancrft_rl.world.geometry import norm, pairwise  # noqa: E402
 from meancrft_rl.world.state import FLYING, LOST  # noqa: E402
 
@@ -76,8 +77,9 @@ def main() -> None:
     print(f"{len(to_ugv)} UAVs lost in {args.episodes} missions")
     print("metres to the nearest UGV:", dict(zip(UGV_BINS[:-1], np.histogram(to_ugv, bins=UGV_BINS)[0].tolist())))
     print("metres to the nearest flying UAV:", dict(zip(UAV_BINS[:-1], np.histogram(to_uav, bins=UAV_BINS)[0].tolist())))
-    print(f"closing speed on the landing UGV over the last {CLOSING_STEPS} steps (m/step): "
-          f"median {np.median(closing):.2f}, 10-90% {np.percentile(closing, 10):.2f}-{np.percentile(closing, 90):.2f}")
+    if closing:
+        print(f"closing speed on the landing UGV over the last {CLOSING_STEPS} steps (m/step): "
+              f"median {np.median(closing):.2f}, 10-90% {np.percentile(closing, 10):.2f}-{np.percentile(closing, 90):.2f}")
     s = task.state
     print(f"unreached targets: ground {(s.ground_valid & ~s.ground_reached).sum()} of {s.ground_valid.sum()}, "
           f"aerial {(s.aerial_valid & ~s.aerial_reached).sum()} of {s.aerial_valid.sum()}")
@@ -89,6 +91,26 @@ def main() -> None:
         heading = stalled & (o.ugv_goal_kind == kind)
         print(f"UGVs of the {unfinished.sum()} unfinished missions stalled while heading for {name}: {heading.sum()} "
               f"({(heading & far_from_centre).sum()} beyond {p.sensing_range:g} m of their zone centre)")
+    stuck = stalled & (o.ugv_goal_kind != GOAL_NONE)
+    if stuck.any():
+        describe_stalled_actions(controllers["ugv"], observation["ugv"], stuck, task.layouts["ugv"])
+
+
+def describe_stalled_actions(controller, observation: np.ndarray, stuck: np.ndarray, layout) -> None:
+    """How the stalled UGVs act: the norm of the policy's action and its cosine to the goal
+    direction, as observed and with the obstacle block blanked out (absent: zeros, gap 1)."""
+    goal = observation[..., layout["assigned_target"].slice][..., :2]
+    blanked = observation.copy()
+    block = layout["obstacles"]
+    absent = np.zeros((block.slots, len(block.fields)), np.float32)
+    absent[:, block.fields.index("gap")] = 1.0
+    blanked[..., block.slice] = absent.ravel()
+    for name, obs in (("as observed", observation), ("without the obstacle block", blanked)):
+        action = controller(obs)[stuck]
+        cosine = (action * goal[stuck]).sum(-1) / np.maximum(norm(action) * norm(goal[stuck]), 1e-9)
+        print(f"stalled UGVs' actions {name}: norm median {np.median(norm(action)):.2f}, "
+              f"cosine to the goal median {np.median(cosine):.2f} (10-90% {np.percentile(cosine, 10):.2f} to "
+              f"{np.percentile(cosine, 90):.2f})")
 
 
 if __name__ == "__main__":

@@ -24,7 +24,8 @@ def machine() -> str:
     import torch
 
     return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPU cores, Python {platform.python_version()}, "
-            f"numpy {numpy.__version__}, torch {torch.__version__} ({torch.get_num_threads()} thread)")
+            f"numpy {numpy.__version__}, torch {torch.__version__} ({torch.get_num_threads()} thread), "
+            f"1-min load average {os.getloadavg()[0]:.1f} at the end (above 1, other jobs shared the cores)")
 
 
 def update_section(name: str, body: str, path: Path = BENCHMARKS_MD) -> None:
