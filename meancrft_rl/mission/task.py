@@ -114,24 +114,27 @@ class MissionTask(Task):
         off (zeros elsewhere: a carried UAV's action is ignored); travel is most of a mission."""
         s, o = self.state, self.orchestrator
         visible = self._zone_targets(o.aerial_zone, s.aerial_valid, o.uav_zone)
-        observed = self._others_observed("uav", o.uav_group)
         active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
         if active.all():
-            return self._observe_vehicle("uav", visible, others_observed=observed)
+            return self._observe_vehicle("uav", visible, others_observed=self._others_observed("uav", o.uav_group))
         out = np.zeros((s.batch_size, s.n_uavs, self.layouts["uav"].dim), dtype=np.float32)
         if active.any():
             world = self.world.view(active)
             out[active] = vehicle_observation(world, "uav", self.layouts["uav"], visible[active],
-                                              others_observed=observed[active])
+                                              others_observed=self._others_observed("uav", o.uav_group[active], world))
         return out
 
-    def _others_observed(self, kind: str, group: np.ndarray) -> np.ndarray:
+    def _others_observed(self, kind: str, group: np.ndarray, world: Optional[World] = None) -> Optional[np.ndarray]:
         """``[B, n, n]``: a vehicle observes the others of its coalition group, and anyone else
-        within sensing range. In training every vehicle shares one zone; a vehicle of another
-        group in a far zone, listed at a fixed bearing step after step, is a state the policies
-        never met, and learned UGVs froze when it lay in the direction of their goal."""
+        within sensing range (``None`` with one group: everyone). In training every vehicle
+        shares one zone; a vehicle of another group in a far zone, listed at a fixed bearing
+        step after step, is a state the policies never met, and learned UGVs froze when it lay
+        in the direction of their goal."""
+        if self.orchestrator.n_groups == 1:
+            return None
+        world = self.world if world is None else world
         same_group = group[:, :, None] == group[:, None, :]
-        return same_group | (self.world.relations(kind, kind)[1] <= self.physics.sensing_range)
+        return same_group | (world.relations(kind, kind)[1] <= self.physics.sensing_range)
 
     # ---------------------------------------------------------------- rewards and endings
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
