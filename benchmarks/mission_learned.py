@@ -3,12 +3,12 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
-        [--battery-margin 10] [--methods meancrft,meancrft_k1,iadrl]   # the default
+        [--battery-margin 10] [--zone-radius 10] [--methods meancrft,meancrft_k1,iadrl]   # the default
 
 Each seed runs, per method M, ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
-mission.methods=[M] mission.controllers=[learned]`` (into
-``runs/results/A_seedS/paper[_reachR][_marginM]/M``) and the table (per seed, then mean and std
-over seeds) replaces the ``learned_A[_reachR][_marginM]`` section of ``docs/results.md``. An evaluation
+mission.methods=[M] mission.controllers=[learned]`` plus the overrides of the options given (into
+``runs/results/A_seedS/paper[_reachL][_marginM][_rR]/M``) and the table (per seed, then mean and std
+over seeds) replaces the ``learned_A[_reachL][_marginM][_rR]`` section of ``docs/results.md``. An evaluation
 whose ``metrics.json`` is already there with as many episodes is reused (delete it to rerun).
 """
 
@@ -31,19 +31,22 @@ METHODS = ("meancrft", "meancrft_k1", "iadrl")
 RESULTS_MD = ROOT / "docs" / "results.md"
 
 
-def variant(launch_reach: float | None, battery_margin: float | None) -> str:
+SETTINGS = {"launch_reach": ("mission.launch_reach", "reach"), "battery_margin": ("mission.battery_margin", "margin"),
+            "zone_radius": ("coalition.zone_radius", "r")}
+"""Mission settings the table can vary: option name -> (Hydra override key, suffix)."""
+
+
+def variant(settings: dict[str, float]) -> str:
     """Suffix naming the mission settings that differ from the defaults (also of the docs section)."""
-    return (("" if launch_reach is None else f"_reach{launch_reach:g}")
-            + ("" if battery_margin is None else f"_margin{battery_margin:g}"))
+    return "".join(f"_{SETTINGS[k][1]}{v:g}" for k, v in settings.items())
 
 
-def evaluate(algo: str, seed: int, episodes: int, launch_reach: float | None, battery_margin: float | None,
-             methods=METHODS) -> tuple[dict, dict]:
+def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS) -> tuple[dict, dict]:
     """Metrics per method (keys ``<method>/<algo>``) and the run's training results. Each method is
     evaluated on its own into ``<out>/<method>`` (every method runs the same episodes whether
     evaluated alone or together), so adding a method to the table reruns only that method."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
-    out = run / ("paper" + variant(launch_reach, battery_margin))
+    out = run / ("paper" + variant(settings))
     metrics = {}
     for name in methods:
         done = out / name / "metrics.json"
@@ -52,10 +55,7 @@ def evaluate(algo: str, seed: int, episodes: int, launch_reach: float | None, ba
             overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
                          f"mission.methods=[{name}]", "mission.controllers=[learned]", "mission.media=false",
                          "progress_bar=false", f"hydra.run.dir={out / name}"]
-            if launch_reach is not None:
-                overrides.append(f"mission.launch_reach={launch_reach}")
-            if battery_margin is not None:
-                overrides.append(f"mission.battery_margin={battery_margin}")
+            overrides += [f"{SETTINGS[k][0]}={v}" for k, v in settings.items()]
             subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
         metrics.update(json.loads(done.read_text()))
     return metrics, json.loads((run / "results.json").read_text())
@@ -89,14 +89,15 @@ def main() -> None:
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated mission methods")
-    parser.add_argument("--launch-reach", type=float, default=None, help="mission.launch_reach (metres)")
-    parser.add_argument("--battery-margin", type=float, default=None, help="mission.battery_margin (metres)")
+    for name, (key, _) in SETTINGS.items():
+        parser.add_argument("--" + name.replace("_", "-"), type=float, default=None, help=f"{key} (metres)")
     args = parser.parse_args()
-    rows = {int(s): evaluate(args.algo, int(s), args.episodes, args.launch_reach, args.battery_margin,
-                             tuple(args.methods.split(","))) for s in args.seeds.split(",")}
+    settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
+    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")))
+            for s in args.seeds.split(",")}
     text = table(rows)
     print(text)
-    update_section(f"learned_{args.algo}" + variant(args.launch_reach, args.battery_margin), text, path=RESULTS_MD)
+    update_section(f"learned_{args.algo}" + variant(settings), text, path=RESULTS_MD)
 
 
 if __name__ == "__main__":
