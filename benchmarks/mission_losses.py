@@ -50,7 +50,8 @@ def main() -> None:
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose(config_name="config", overrides=args.overrides)
     config = cli.mission_config(cfg)
-    task = MissionTask(config, args.method, num_envs=args.episodes, seed=0, layouts=cli.training_layouts(OmegaConf.load(Path(args.run) / "config.yaml").env))
+    trained_in = OmegaConf.load(Path(args.run) / "config.yaml").env  # the layouts the models were trained with
+    task = MissionTask(config, args.method, num_envs=args.episodes, seed=0, layouts=cli.training_layouts(trained_in))
     models = {g: load_model(Path(args.run) / f"{g}_model.pt") for g in ("ugv", "uav")}
     controllers = make_controllers(models, task)
     observation, ended = task.observe(), np.zeros(args.episodes, bool)

@@ -1,6 +1,6 @@
 """How good is the mission's split of the zone tour among coalition groups?
 
-    python benchmarks/tour_split.py [--episodes 200] [--docs]
+    python benchmarks/tour_split.py [--episodes 1000] [--docs]
 
 On paper-preset missions (2000 m world, 10 targets in 2-4 clusters, 2 UGVs, R = 25 m, K = 1:
 two groups), compares three planned costs, each in metres of travel plus ``2 R`` of work per
@@ -57,7 +57,7 @@ def planned_job(depot, centres, zones, work) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--docs", action="store_true", help="write the table into docs/results.md")
     args = parser.parse_args()
     radius = 25.0

@@ -28,6 +28,7 @@ from typing import Optional
 import numpy as np
 
 from ..world import CARRIED, FLYING, LOST, NO_TEAM, World
+from ..world.geometry import norm
 from ..zoning import assign_zones
 from .config import MethodConfig
 
@@ -134,7 +135,7 @@ class Orchestrator:
         deployability and anchors into the world state; the assignment is re-solved where they
         changed."""
         s = self.world.state
-        B, G = s.batch_size, s.n_ugvs
+        B = s.batch_size
         before = (s.ugv_team.copy(), s.uav_team.copy(), s.ground_team.copy(), s.aerial_team.copy())
         carried = s.uav_status == CARRIED
         self.uav_group = np.where(carried, np.take_along_axis(self.ugv_group, np.maximum(s.uav_carrier, 0), axis=1),
@@ -256,10 +257,8 @@ class Orchestrator:
         Otherwise it is done. Helping anywhere else would make the mission longer: the owner
         would pass by a zone it then finds taken, while the helper drives across the world.
         """
-        s = self.world.state
         open_ = (self.zone_status == OPEN) & rows[:, None]
-        here = self._group_position(g)
-        distance = np.sqrt(((self.zone_centre - here[:, None, :]) ** 2).sum(-1))
+        distance = norm(self.zone_centre - self._group_position(g)[:, None, :])
         if self.method.next_zone == "order":
             own = open_ & (self.zone_owner == g)
             key = np.where(own, self.zone_rank, np.inf)
@@ -302,9 +301,10 @@ class Orchestrator:
         count = mine.sum(axis=1)
         stops = self.zone_centre[env[:, None], order]  # [B, Z, 2], its open zones first, in rank order
         held = self.group_zone[:, h]
-        start = np.where((held != NO_ZONE)[:, None], self.zone_centre[env, np.maximum(held, 0)], self._group_position(h))
-        to_held = np.sqrt(((start - self._group_position(h)) ** 2).sum(-1))
-        legs = np.sqrt((np.diff(np.concatenate([start[:, None], stops], axis=1), axis=1) ** 2).sum(-1))  # [B, Z]
+        here = self._group_position(h)
+        start = np.where((held != NO_ZONE)[:, None], self.zone_centre[env, np.maximum(held, 0)], here)
+        to_held = norm(start - here)
+        legs = norm(np.diff(np.concatenate([start[:, None], stops], axis=1), axis=1))  # [B, Z]
         on_the_way = np.arange(Z)[None] < count[:, None]
         travel = to_held + (legs * on_the_way).sum(axis=1)
         worked = np.maximum(count - 1, 0) + (held != NO_ZONE)
