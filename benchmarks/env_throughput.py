@@ -34,7 +34,14 @@ from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 
 NUM_ENVS = (1, 64, 1024)
 AGENTS = (4, 8)
+REPEATS = 3
+"""Each rate is the best of this many measurements (a fresh env each), as ``timeit`` reports its
+best: on a shared 2-core machine a slower run measures the neighbours, not the code."""
 COMMAND = "python benchmarks/env_throughput.py"
+
+
+def best_of(measure, repeats: int = REPEATS) -> float:
+    return max(measure() for _ in range(repeats))
 
 
 def _steps(num_envs: int, quick: bool) -> int:
@@ -101,18 +108,20 @@ def main() -> None:
     rows = []
     results = {}
     for n in AGENTS:
-        mpe = baselines.mpe_simple_spread_agent_steps_per_second(n, 400 if args.quick else 2000)
+        repeats = 1 if args.quick else REPEATS
+        mpe = best_of(lambda: baselines.mpe_simple_spread_agent_steps_per_second(n, 400 if args.quick else 2000), repeats)
         for num_envs in NUM_ENVS:
             steps = _steps(num_envs, args.quick)
-            r = {
-                "UGVEnv.rollout": rollout_rate(_make("UGVEnv", num_envs, n), n, steps),
-                "UAVEnv.rollout": rollout_rate(_make("UAVEnv", num_envs, n), n, steps),
-                "UGVEnv step loop": step_loop_rate(_make("UGVEnv", num_envs, n), n, steps),
-                "UGV numpy step": raw_rate(_make("UGVEnv", num_envs, n), n, steps),
-                "VMAS native": baselines.vmas_simple_spread_agent_steps_per_second(n, num_envs, steps),
-                "VMAS TorchRL rollout": vmas_torchrl_rate(n, num_envs, steps),
-                "MPE (1 env)": mpe,
+            measures = {
+                "UGVEnv.rollout": lambda: rollout_rate(_make("UGVEnv", num_envs, n), n, steps),
+                "UAVEnv.rollout": lambda: rollout_rate(_make("UAVEnv", num_envs, n), n, steps),
+                "UGVEnv step loop": lambda: step_loop_rate(_make("UGVEnv", num_envs, n), n, steps),
+                "UGV numpy step": lambda: raw_rate(_make("UGVEnv", num_envs, n), n, steps),
+                "VMAS native": lambda: baselines.vmas_simple_spread_agent_steps_per_second(n, num_envs, steps),
+                "VMAS TorchRL rollout": lambda: vmas_torchrl_rate(n, num_envs, steps),
             }
+            r = {name: best_of(measure, repeats) for name, measure in measures.items()}
+            r["MPE (1 env)"] = mpe
             results[(n, num_envs)] = r
             rows.append(f"| {n} | {num_envs} | " + " | ".join(f"{v:,.0f}" for v in r.values()) + " |")
             print(rows[-1], flush=True)
@@ -131,7 +140,8 @@ def main() -> None:
             f"Command: `{COMMAND}` (needs `pip install -e \".[bench]\"`). Machine: {machine()}.\n"
             "UGVEnv: n UGVs, n ground targets, 3 obstacles, 1 rough-terrain patch; UAVEnv: 2 UGVs on a scripted path, "
             "n UAVs, n aerial targets, 3 obstacles. Episodes of at most 100 steps (ours) and 25 steps (VMAS, MPE), "
-            "reset inside the timed loop. MPE is one env in a Python loop, so its column repeats per agent count.\n\n"
+            f"reset inside the timed loop. Each rate is the best of {REPEATS} runs. MPE is one env in a Python loop, "
+            "so its column repeats per agent count.\n\n"
             f"{table}\n\n{summary}\n")
         update_section("env_throughput", body)
 

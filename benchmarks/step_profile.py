@@ -18,14 +18,23 @@ from benchmarks.report import machine, update_section  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 REPEATS = 40
+ROUNDS = 3
+"""Each row is the best of ``ROUNDS`` rounds of ``REPEATS`` calls (noise on a shared machine only adds time)."""
+
+
+def best_ms(run_round) -> float:
+    """Milliseconds per call of the fastest of ``ROUNDS`` calls of ``run_round()`` (each makes ``REPEATS`` calls)."""
+    times = []
+    for _ in range(ROUNDS):
+        start = time.perf_counter()
+        run_round()
+        times.append((time.perf_counter() - start) / REPEATS * 1e3)
+    return min(times)
 
 
 def per_call_ms(fn) -> float:
     fn()
-    start = time.perf_counter()
-    for _ in range(REPEATS):
-        fn()
-    return (time.perf_counter() - start) / REPEATS * 1e3
+    return best_ms(lambda: [fn() for _ in range(REPEATS)])
 
 
 def main() -> None:
@@ -46,9 +55,8 @@ def main() -> None:
         "full reset of the 1024 envs (`env.reset()`: scenarios + assignment; once per `env.rollout`)": per_call_ms(env.reset),
     }
     env.rollout(5, break_when_any_done=False)
-    start = time.perf_counter()
-    env.rollout(REPEATS, break_when_any_done=False)
-    rows["`env.rollout`, per step (includes stacking the rollout)"] = (time.perf_counter() - start) / REPEATS * 1e3
+    rows["`env.rollout`, per step (includes stacking the rollout)"] = best_ms(
+        lambda: env.rollout(REPEATS, break_when_any_done=False))
     table = "\n".join(["| part | ms per batched step |", "|---|---:|", *(f"| {k} | {v:.2f} |" for k, v in rows.items())])
     print(table)
     body = (
@@ -61,7 +69,14 @@ def main() -> None:
         "observation and their concatenation (`ObservationWriter` writes each block into its columns), and at "
         "reset a distance test per placed disc and try (`Placer` tests all placed discs at once, only in the "
         "envs still without a place) and the per-env assignment bookkeeping (cost matrices built for all reset "
-        "envs at once). "
+        "envs at once). Then arrays with a trailing axis of 2 (x, y): numpy loops over such pairs with a "
+        "slow inner loop of length 2, so offsets are stored component-first (`geometry.offsets`, a view of "
+        "`[2, B, N, M]`; `pairwise` 5x faster) and norms add the squared components instead of an `einsum`; "
+        "the sorted blocks gather their inputs in order and encode only the kept entries (float32 sort keys), "
+        "and `env.step` no longer computes the episode info twice: at commit `0204e1a`, before these, this "
+        "script measured 6.89 ms of physics, 10.86 ms of observations, 17.67 ms for the numpy step and 22.57 ms "
+        "per `env.rollout` step (`git worktree add /tmp/before 0204e1a`, copy this script into its "
+        "`benchmarks/`, run it there). "
         "What remains is mostly memory traffic of arrays of `1024 x 8 x M`, and, in `env.rollout`, TorchRL "
         "stacking the rollout into freshly allocated memory.\n")
     update_section("step_profile", body)

@@ -1,6 +1,9 @@
 """The paper's reward terms against hand-computed numbers (coefficients of RewardConfig())."""
 
+import math
+
 import numpy as np
+import pytest
 
 from meancrft_rl.world import RewardConfig, ScenarioConfig, UAVTask, UGVTask
 from meancrft_rl.world import rewards
@@ -110,6 +113,33 @@ def test_paper_preset_has_no_progress_term():
     task = _ugv_task(scene(n_ugvs=1, ground=[[3.5, 0]], obstacles=[[30, 30]], ugv_pos=[[0, 0]]), progress_coef=0.0)
     out = task.step({"ugv": np.array([[[1.0, 0.0]]])})
     np.testing.assert_allclose(out.reward["ugv"], [[0.0]], atol=1e-6)
+
+
+def test_progress_around_obstacles_pays_for_going_around_one_in_the_way():
+    # Obstacle (radius 3) halfway to a target 20 m north; grown by the UGV radius and the danger
+    # width 2 it is a disc of radius 6 centred 10 m away. The UGV steps 1 m east, sideways.
+    state = lambda: scene(n_ugvs=1, ground=[[0, 20]], obstacles=[[0, 10]], ugv_pos=[[0, 0]])
+    east = {"ugv": np.array([[[1.0, 0.0]]])}
+    r = 6.0
+
+    def around(x):  # from (x, 0) to (0, 20) past the disc: two tangents and the arc between them
+        d_start, d_end = math.hypot(x, 10.0), 10.0
+        between = math.acos(-10.0 / d_start)  # angle at the centre between (x, -10) and (0, 10)
+        arc = between - math.acos(r / d_start) - math.acos(r / d_end)
+        return math.sqrt(d_start**2 - r**2) + math.sqrt(d_end**2 - r**2) + r * arc
+
+    r1 = -0.05 * math.hypot(1.0, 20.0)
+    straight = _ugv_task(state())
+    np.testing.assert_allclose(straight.step(east).reward["ugv"], [[r1 + 20.0 - math.hypot(1.0, 20.0)]], atol=1e-5)
+    detour = _ugv_task(state(), progress_around_obstacles=True)
+    progress = around(0.0) - around(1.0)
+    assert progress > 0.3  # sideways is progress around the obstacle, not a loss of 0.025 m
+    np.testing.assert_allclose(detour.step(east).reward["ugv"], [[r1 + progress]], atol=1e-5)
+
+
+def test_progress_around_obstacles_must_be_a_bool():
+    with pytest.raises(ValueError, match="progress_around_obstacles"):
+        RewardConfig(progress_around_obstacles=1.5).validate()
 
 
 def _uav_task(state):

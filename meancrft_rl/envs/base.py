@@ -85,13 +85,14 @@ class MultiGroupEnv(EnvBase):
             out[k] = t
         return out
 
-    def _output(self, observation: dict, terminated: np.ndarray, truncated: np.ndarray, reward: Optional[dict] = None) -> TensorDict:
+    def _output(self, observation: dict, terminated: np.ndarray, truncated: np.ndarray, info: dict,
+                reward: Optional[dict] = None) -> TensorDict:
         B = self.task.num_envs
         term = torch.from_numpy(terminated).unsqueeze(-1)
         trunc = torch.from_numpy(truncated).unsqueeze(-1)
         done = term | trunc
         data = {"done": done, "terminated": term, "truncated": trunc,
-                "info": TensorDict(self._numpy_info_to_torch(self.task.info()), batch_size=(B,))}
+                "info": TensorDict(self._numpy_info_to_torch(info), batch_size=(B,))}
         for g in self.groups:
             n = self.task.n_agents(g)
             entry = {
@@ -115,7 +116,7 @@ class MultiGroupEnv(EnvBase):
                 rows = torch.stack(masks).any(0).cpu().numpy()
         observation = self.task.reset(rows)
         none = np.zeros(self.task.num_envs, dtype=bool)
-        return self._output(observation, none, none)
+        return self._output(observation, none, none, self.task.info())
 
     def _step(self, tensordict: TensorDictBase) -> TensorDict:
         actions = {}
@@ -123,7 +124,7 @@ class MultiGroupEnv(EnvBase):
             action = tensordict.get((g, "action"))
             actions[g] = action.detach().cpu().numpy()
         result = self.task.step(actions)
-        return self._output(result.observation, result.terminated, result.truncated, result.reward)
+        return self._output(result.observation, result.terminated, result.truncated, result.info, result.reward)
 
     def _set_seed(self, seed: Optional[int]) -> None:
         self.task.seed(0 if seed is None else int(seed))

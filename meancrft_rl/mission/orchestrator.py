@@ -122,7 +122,7 @@ class Orchestrator:
                                    (s.terrain_pos[rows], s.terrain_valid[rows], p.terrain_radius)):
             clear = radius + p.ugv_radius + 1.0
             offset = stage[:, :, None, :] - pos[:, None, :, :]
-            dist = np.sqrt((offset**2).sum(-1))
+            dist = norm(offset)
             inside = valid[:, None, :] & (dist < clear)
             direction = np.where(dist[..., None] > 1e-9, offset / np.maximum(dist, 1e-9)[..., None], [1.0, 0.0])
             push = np.where(inside[..., None], (clear - dist)[..., None] * direction, 0.0).sum(axis=2)
@@ -232,7 +232,7 @@ class Orchestrator:
         env = np.arange(zone.shape[0])[:, None]
         stage = self.zone_stage[env, np.maximum(zone, 0)]
         s = self.world.state
-        return np.sqrt(((s.ugv_pos - stage) ** 2).sum(-1)) <= self.method.arrival_distance
+        return norm(s.ugv_pos - stage) <= self.method.arrival_distance
 
     def _remaining_targets(self) -> tuple[np.ndarray, np.ndarray]:
         """``[B, Z]`` unreached ground targets and unreached aerial targets per zone."""
@@ -324,8 +324,8 @@ class Orchestrator:
         if n == 0:
             return
         c = self.zone_centre[b, :n]
-        from_depot = np.sqrt(((c - depot) ** 2).sum(-1))
-        legs = np.concatenate([[0.0], np.cumsum(np.sqrt((np.diff(c, axis=0) ** 2).sum(-1)))])
+        from_depot = norm(c - depot)
+        legs = np.concatenate([[0.0], np.cumsum(norm(np.diff(c, axis=0)))])
         work = 2 * self.zone_radius
 
         def job(i: int, j: int) -> float:  # zones i..j-1
@@ -397,4 +397,4 @@ class Orchestrator:
     def waypoint_offset(self) -> tuple[np.ndarray, np.ndarray]:
         """Offset ``[B, G, 2]`` and distance ``[B, G]`` from each UGV to its waypoint."""
         offset = self.ugv_waypoint - self.world.state.ugv_pos
-        return offset, np.sqrt((offset**2).sum(-1))
+        return offset, norm(offset)

@@ -83,7 +83,7 @@ class MissionTask(Task):
         s = self.state
         ugv_action = check_action("ugv", actions.get("ugv"), (s.batch_size, s.n_ugvs, 2))
         ugv_action = np.where(self.orchestrator.ugv_hold[..., None], 0.0, ugv_action)
-        outcome = self.world.step(ugv_action, actions.get("uav"))
+        outcome = self.world.step(ugv_action, actions.get("uav"), self.progress_margin)
         self.orchestrator.update()
         return outcome
 

@@ -15,6 +15,7 @@ from typing import Optional
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .geometry import pairwise
 from .state import NO_ASSIGNMENT, NO_TEAM
 
 
@@ -48,8 +49,7 @@ def assign_targets(
     solvable = np.flatnonzero((same_team & agent_open[:, :, None] & target_open[:, None, :]).any(axis=(1, 2)))
     if solvable.size == 0:
         return
-    offset = target_pos[rows[solvable], None, :, :] - agent_pos[rows[solvable], :, None, :]
-    distance = np.sqrt((offset**2).sum(-1))
+    distance = pairwise(agent_pos[rows[solvable]], target_pos[rows[solvable]])[1]
     for k, i in enumerate(solvable):
         # The solver sees only the open agents and targets of this env (its tie-breaking, hence
         # which of two equally near UAVs aboard one UGV takes a target, depends on the matrix).

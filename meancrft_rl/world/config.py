@@ -90,7 +90,9 @@ class RewardConfig:
     T3; ``vehicle_danger_width`` and ``obstacle_danger_width`` are sigma_V and sigma_O (delta_V and
     delta_O are the touching distances, sums of radii). ``progress_coef`` is potential-based
     shaping (reward per metre gained toward the assigned target); it is not in the paper and
-    is 0 in :meth:`paper`.
+    is 0 in :meth:`paper`. ``progress_around_obstacles`` measures that gain along the way around
+    the obstacles (for UGVs also rough terrain) grown by ``obstacle_danger_width``, instead of
+    straight, so that going around an obstacle in the way pays as progress.
     """
 
     distance_coef: float = 0.05
@@ -105,6 +107,7 @@ class RewardConfig:
     lost_penalty: float = 20.0
     """Paid once when a UAV's battery empties in the air (the paper leaves this implicit)."""
     progress_coef: float = 1.0
+    progress_around_obstacles: bool = False
 
     @classmethod
     def paper(cls) -> "RewardConfig":
@@ -112,8 +115,13 @@ class RewardConfig:
         return cls(progress_coef=0.0)
 
     def validate(self) -> "RewardConfig":
+        if not isinstance(self.progress_around_obstacles, bool):
+            raise ValueError(f"RewardConfig.progress_around_obstacles must be True or False, "
+                             f"got {self.progress_around_obstacles!r}")
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "progress_around_obstacles":
+                continue
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"RewardConfig.{f.name} must be a finite number >= 0, got {value!r}")
         for name in ("vehicle_danger_width", "obstacle_danger_width"):

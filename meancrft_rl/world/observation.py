@@ -19,8 +19,8 @@ import numpy as np
 
 from .geometry import EPS, clip_to_unit_disk
 
-ABSENT_KEY = 1e9
-REACHED_KEY = 1e6
+ABSENT_KEY = np.float32(1e30)
+"""Sort key of absent entities: after every present one."""
 
 ENTITY_FIELDS = ("dir_x", "dir_y", "gap", "present")
 TARGET_FIELDS = ("dir_x", "dir_y", "gap", "reached", "present")
@@ -149,8 +149,10 @@ class ObservationWriter:
         first. ``valid`` and ``reached`` are ``[B, M]`` (every agent sees the same targets) or ``[B, n, M]``."""
         valid = np.broadcast_to(valid if valid.ndim == 3 else valid[:, None, :], dist.shape)
         reached = np.broadcast_to(reached if reached.ndim == 3 else reached[:, None, :], dist.shape) & valid
-        self._write_sorted(name, dist + REACHED_KEY * reached + ABSENT_KEY * ~valid,
-                           offset, dist, valid, touch, sensing_range, reached, valid)
+        # Reached targets sort after every unreached one: their key is pushed past the largest distance.
+        behind = dist.max(initial=0.0) + np.float32(1.0)
+        key = np.where(valid, np.where(reached, dist + behind, dist), ABSENT_KEY)
+        self._write_sorted(name, key, offset, dist, valid, touch, sensing_range, reached, valid)
 
     def write_entities(self, name: str, offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch,
                        sensing_range: float) -> None:
@@ -183,15 +185,17 @@ class ObservationWriter:
         block[:, :, kept:, 2] = 1.0  # absent: gap 1
         if kept == 0:
             return
-        features = np.empty(dist.shape + (F,), dtype=np.float32)
-        features[..., :2], features[..., 2] = encode(offset, dist, present, touch, sensing_range)
-        for i, flag in enumerate(flags):
-            features[..., 3 + i] = flag
-        if M == 1:
-            block[:, :, :1] = features
-            return
-        # One row gather of the packed features: far cheaper than ``take_along_axis`` per field
-        # (and, on this strided block, than ``np.take(..., out=)``).
-        order = np.argsort(key, axis=-1, kind="stable").reshape(B * n, M)[:, :kept]
-        order += (np.arange(B * n) * M)[:, None]
-        block.reshape(B * n, slots, F, copy=False)[:, :kept] = np.take(features.reshape(B * n * M, F), order, axis=0)
+        # Pick the kept entities' inputs in order (one flat gather per contiguous [B, n, M] input),
+        # then encode only those, straight into the block's columns.
+        order = np.argsort(key, axis=-1, kind="stable")[..., :kept] if M > 1 else np.zeros((B, n, 1), np.intp)
+        order += (np.arange(B * n) * M).reshape(B, n, 1)
+
+        def pick(values: np.ndarray) -> np.ndarray:
+            return np.take(np.broadcast_to(values, dist.shape).reshape(-1), order)
+
+        d, shown = pick(dist), pick(present)
+        scale = shown / np.maximum(d, EPS)
+        gap = np.where(shown, np.clip((d - touch) * (1.0 / sensing_range), 0.0, 1.0), 1.0)
+        # One stacked copy into the block's interleaved columns beats a strided write per field.
+        block[:, :, :kept] = np.stack([pick(offset[..., 0]) * scale, pick(offset[..., 1]) * scale, gap,
+                                       *(pick(flag) for flag in flags)], axis=-1)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import EPS, clip_to_unit_disk
+from .geometry import EPS, clip_to_unit_disk, offsets, squared_norm
 
 CONTACT_TOLERANCE = 1e-6
 """Metres; a disc resting exactly on another's boundary after push-out counts as touching."""
@@ -31,8 +31,8 @@ def separate_pairs(pos: np.ndarray, active: np.ndarray, touch: float) -> tuple[n
 
     Only the envs with a contact pay for the correction.
     """
-    offset = pos[:, None, :, :] - pos[:, :, None, :]
-    squared = np.einsum("...i,...i->...", offset, offset)  # no square root until a contact needs one
+    offset = offsets(pos, pos)
+    squared = squared_norm(offset)  # no square root until a contact needs one
     n = pos.shape[1]
     contact = (squared <= (touch + CONTACT_TOLERANCE) ** 2) & active[:, :, None] & active[:, None, :] & ~np.eye(n, dtype=bool)
     rows = np.flatnonzero(contact.any(axis=(1, 2)))
@@ -59,8 +59,8 @@ def push_out_of_discs(
     keeps static discs far enough apart that a vehicle touches at most one, so summing the
     corrections is exact. Returns new positions and contacts ``[B, N, M]`` (decided on ``pos``).
     """
-    offset = disc_pos[:, None, :, :] - pos[:, :, None, :]  # offset[b, n, m]: from vehicle n to disc m
-    squared = np.einsum("...i,...i->...", offset, offset)
+    offset = offsets(pos, disc_pos)  # offset[b, n, m]: from vehicle n to disc m
+    squared = squared_norm(offset)
     contact = (squared <= (touch + CONTACT_TOLERANCE) ** 2) & active[:, :, None] & disc_valid[:, None, :]
     rows = np.flatnonzero(contact.any(axis=(1, 2)))
     if rows.size == 0:

@@ -16,7 +16,7 @@ import numpy as np
 from . import physics
 from .assignment import assign_targets
 from .config import PhysicsConfig
-from .geometry import nearest, norm, pairwise
+from .geometry import nearest, norm, pairwise, path_around_discs
 from .relations import Relations
 from .state import CARRIED, FLYING, LOST, NO_TEAM, WorldState
 
@@ -164,9 +164,22 @@ class World:
         radius = self.physics.launch_pad_radius
         return radius * np.stack([np.cos(angle), np.sin(angle)], axis=-1)
 
-    def _target_gap(self, pos: np.ndarray, targets: np.ndarray, index: np.ndarray, radius: float) -> np.ndarray:
-        """Metres left before touching the held target (0 for none)."""
-        return np.where(index >= 0, np.maximum(distance_to(pos, targets, index) - radius - self.physics.target_radius, 0.0), 0.0)
+    def _target_gap(self, kind: str, targets: np.ndarray, index: np.ndarray, margin: Optional[float]) -> np.ndarray:
+        """Metres left before each vehicle of ``kind`` touches its held target (0 for none),
+        straight or, with a ``margin``, around the discs in the way (see :meth:`step`)."""
+        s, p = self.state, self.physics
+        pos, radius = getattr(s, f"{kind}_pos"), getattr(p, f"{kind}_radius")
+        if margin is None or targets.shape[1] == 0:
+            dist = distance_to(pos, targets, index)
+        else:
+            held = np.take_along_axis(targets, np.maximum(index, 0)[..., None], axis=1)
+            discs = [("obstacle", p.obstacle_radius)] + ([("terrain", p.terrain_radius)] if kind == "ugv" else [])
+            centres = np.concatenate([getattr(s, f"{d}_pos") for d, _ in discs], axis=1)
+            valid = np.concatenate([getattr(s, f"{d}_valid") for d, _ in discs], axis=1)
+            radii = np.concatenate([np.full(getattr(s, f"{d}_pos").shape[1], radius + r + margin)
+                                    for d, r in discs])
+            dist = path_around_discs(pos, held, centres, radii, valid)
+        return np.where(index >= 0, np.maximum(dist - radius - p.target_radius, 0.0), 0.0)
 
     def _landing_gap(self, dist: np.ndarray) -> np.ndarray:
         """Metres left before landing range, from the distance to the landing UGV (0 when there is none)."""
@@ -227,8 +240,15 @@ class World:
         self.relations = Relations(self.state)
 
     # --------------------------------------------------------------------- step
-    def step(self, ugv_action: Optional[np.ndarray] = None, uav_action: Optional[np.ndarray] = None) -> StepOutcome:
-        """Advance every env by ``dt``. Actions are ``[B, n, 2]`` in ``[-1, 1]``; ``None`` means stand still."""
+    def step(self, ugv_action: Optional[np.ndarray] = None, uav_action: Optional[np.ndarray] = None,
+             progress_margin: Optional[float] = None) -> StepOutcome:
+        """Advance every env by ``dt``. Actions are ``[B, n, 2]`` in ``[-1, 1]``; ``None`` means stand still.
+
+        The progress of the outcome is the gap closed toward each vehicle's target: straight by
+        default, or, given ``progress_margin`` (metres), along the way around the discs the vehicle
+        must not touch (obstacles; for UGVs also rough terrain) grown by that margin, so that going
+        around an obstacle in the way counts as progress.
+        """
         s, p = self.state, self.physics
         B, G, A = s.batch_size, s.n_ugvs, s.n_uavs
         ugv_action = check_action("ugv", ugv_action, (B, G, 2))
@@ -243,9 +263,9 @@ class World:
 
         uav_free_before = self._uav_free(s)
         # Potentials of the progress term: gap to the held target, or to landing range when returning.
-        ugv_gap_before = self._target_gap(s.ugv_pos, s.ground_pos, s.ugv_target, p.ugv_radius)
+        ugv_gap_before = self._target_gap("ugv", s.ground_pos, s.ugv_target, progress_margin)
         uav_target_before = s.uav_target.copy()
-        uav_gap_before = self._target_gap(s.uav_pos, s.aerial_pos, uav_target_before, p.uav_radius)
+        uav_gap_before = self._target_gap("uav", s.aerial_pos, uav_target_before, progress_margin)
         returning_before = s.uav_returning & (s.uav_status == FLYING)
         land_gap_before = self._landing_gap(self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])[1])
 
@@ -353,8 +373,8 @@ class World:
         s.steps += 1
 
         # Progress toward what each agent was heading for at the start of the step.
-        ugv_progress = ugv_gap_before - self._target_gap(s.ugv_pos, s.ground_pos, s.ugv_target, p.ugv_radius)
-        toward_target = uav_gap_before - self._target_gap(s.uav_pos, s.aerial_pos, uav_target_before, p.uav_radius)
+        ugv_progress = ugv_gap_before - self._target_gap("ugv", s.ground_pos, s.ugv_target, progress_margin)
+        toward_target = uav_gap_before - self._target_gap("uav", s.aerial_pos, uav_target_before, progress_margin)
         toward_ugv = land_gap_before - np.where(landed, 0.0, self._landing_gap(landing_dist))
         uav_progress = np.where(uav_target_before >= 0, toward_target, np.where(returning_before, toward_ugv, 0.0))
 

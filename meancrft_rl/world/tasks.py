@@ -69,6 +69,12 @@ class Task:
     def seed(self, seed: int) -> None:
         self.world.seed(seed)
 
+    @property
+    def progress_margin(self) -> Optional[float]:
+        """Margin of the discs the progress term goes around (``World.step``); ``None``: straight."""
+        cfg = self.reward_config
+        return cfg.obstacle_danger_width if cfg.progress_around_obstacles else None
+
     # -- episode ------------------------------------------------------------------------------
     def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
         self.world.reset(rows)
@@ -86,7 +92,7 @@ class Task:
         return TaskStep(self.observe(), reward, terminated, truncated, self.info())
 
     def _advance(self, actions: dict[str, np.ndarray]) -> StepOutcome:
-        return self.world.step(actions.get("ugv"), actions.get("uav"))
+        return self.world.step(actions.get("ugv"), actions.get("uav"), self.progress_margin)
 
     def _reward(self, outcome: StepOutcome) -> dict[str, np.ndarray]:
         raise NotImplementedError
@@ -376,7 +382,7 @@ class UAVTask(Task):
         self.cursor = np.minimum(self.cursor + moving, self.max_steps)
         waypoint = np.take_along_axis(self.routes, self.cursor[:, None, :, None].repeat(2, axis=3), axis=1)[:, 0]
         ugv_action = (waypoint - s.ugv_pos) / (p.ugv_max_speed * p.dt)
-        return self.world.step(ugv_action, actions.get("uav"))
+        return self.world.step(ugv_action, actions.get("uav"), self.progress_margin)
 
     def _observe_uav(self) -> np.ndarray:
         return self._observe_vehicle("uav", self.state.aerial_valid)
