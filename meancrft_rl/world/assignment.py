@@ -50,7 +50,14 @@ def assign_targets(
     if solvable.size == 0:
         return
     distance = pairwise(agent_pos[rows[solvable]], target_pos[rows[solvable]])[1]
+    # Envs where every agent may take every target (the training tasks' usual case) hand the whole
+    # matrix to the solver: no index bookkeeping, and the same matrix the general path builds.
+    everyone = (same_team & agent_open[:, :, None] & target_open[:, None, :]).all(axis=(1, 2))[solvable]
     for k, i in enumerate(solvable):
+        if everyone[k]:
+            agent_rows, target_cols = linear_sum_assignment(distance[k])
+            assignment[rows[i], agent_rows] = target_cols
+            continue
         # The solver sees only the open agents and targets of this env (its tie-breaking, hence
         # which of two equally near UAVs aboard one UGV takes a target, depends on the matrix).
         agents, targets = np.flatnonzero(agent_open[i]), np.flatnonzero(target_open[i])

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import ScenarioConfig, count_range
-from .geometry import norm
+from .geometry import norm, offsets
 from .state import WorldState
 
 PLACEMENT_TRIES = 40
@@ -24,10 +24,16 @@ def sample_counts(rng: np.random.Generator, batch: int, spec, name: str, low: in
     return rng.integers(lo, hi + 1, size=batch)
 
 
-def uniform_in_disk(rng: np.random.Generator, shape: tuple, radius: float | np.ndarray) -> np.ndarray:
-    """Points uniform in a disc of ``radius`` around the origin, shape ``shape + (2,)``."""
-    r = np.sqrt(rng.random(shape)) * np.asarray(radius)
-    angle = rng.random(shape) * 2 * np.pi
+def uniform_in_disk(rng: np.random.Generator, shape: tuple, radius: float | np.ndarray,
+                    keep: np.ndarray | None = None) -> np.ndarray:
+    """Points uniform in a disc of ``radius`` around the origin, shape ``shape + (2,)``; with
+    ``keep`` (an index into the first axis) only those points, drawn from the same random
+    numbers as the whole batch (the stream does not depend on ``keep``)."""
+    u_radius, u_angle = rng.random(shape), rng.random(shape)
+    if keep is not None:
+        u_radius, u_angle = u_radius[keep], u_angle[keep]
+    r = np.sqrt(u_radius) * np.asarray(radius)
+    angle = u_angle * 2 * np.pi
     return np.stack([r * np.cos(angle), r * np.sin(angle)], axis=-1)
 
 
@@ -79,12 +85,12 @@ class Placer:
                 todo = np.flatnonzero(~ok[:, slot])
                 if todo.size == 0:
                     break
-                candidate = uniform_in_disk(self.rng, (self.batch,), disk)[todo]
+                candidate = uniform_in_disk(self.rng, (self.batch,), disk, keep=todo)
                 if centre is not None:
                     candidate = candidate + centre[todo, slot]
                 fits = np.ones(todo.size, dtype=bool) if within is None else norm(candidate) <= within
                 if need.size:
-                    clear = norm(others[todo] - candidate[:, None]) >= need
+                    clear = norm(offsets(candidate[:, None], others[todo])[:, 0]) >= need
                     fits &= (clear | ~others_valid[todo]).all(axis=1)
                 pos[todo, slot] = candidate
                 ok[todo, slot] = fits

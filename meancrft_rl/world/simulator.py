@@ -18,7 +18,7 @@ from .assignment import assign_targets
 from .config import PhysicsConfig
 from .geometry import nearest, norm, pairwise, path_around_discs
 from .relations import Relations
-from .state import CARRIED, FLYING, LOST, NO_TEAM, WorldState
+from .state import CARRIED, FLYING, LOST, NO_TEAM, WorldState, count_per_ugv
 
 ScenarioFn = Callable[[np.random.Generator, int], WorldState]
 
@@ -203,7 +203,7 @@ class World:
 
     def _free_places(self, s: WorldState) -> np.ndarray:
         """``[B, G]`` places on each UGV neither taken nor promised to a returning UAV."""
-        promised = ((s.uav_landing[..., None] == np.arange(s.n_ugvs)) & (s.uav_status == FLYING)[..., None]).sum(axis=1)
+        promised = count_per_ugv(s.uav_status == FLYING, s.uav_landing, s.n_ugvs)
         return self.physics.ugv_capacity - s.ugv_load - promised
 
     def _promise_places(self, s: WorldState, returning: np.ndarray) -> None:
@@ -349,7 +349,7 @@ class World:
         # Landing pause: a UGV waits while a returning UAV that will land on it is close.
         flying = s.uav_status == FLYING
         approaching = flying & s.uav_returning & (landing_dist <= p.approach_distance)
-        s.ugv_paused = (approaching[..., None] & (landing_index[..., None] == np.arange(G))).any(axis=1)
+        s.ugv_paused = count_per_ugv(approaching, landing_index, G) > 0
 
         # Altitude is not modelled: a UAV climbing off its pad (take-off step) or descending onto
         # one (landing step) touches no other UAV; a take-off does not count obstacle contacts either.

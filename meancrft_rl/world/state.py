@@ -118,10 +118,7 @@ class WorldState:
     @property
     def ugv_load(self) -> np.ndarray:
         """``[B, G]`` number of UAVs each UGV carries."""
-        carried = (self.uav_status == CARRIED)[..., None] & (
-            self.uav_carrier[..., None] == np.arange(self.n_ugvs)
-        )
-        return carried.sum(axis=1)
+        return count_per_ugv(self.uav_status == CARRIED, self.uav_carrier, self.n_ugvs)
 
     def take(self, rows: np.ndarray) -> "WorldState":
         """The envs selected by ``rows`` (bool mask or indices), as a new state."""
@@ -150,3 +147,13 @@ class WorldState:
         out.contact_uav_uav = out.contact_uav_uav[:, :n_uavs, :n_uavs]
         out.contact_uav_obstacle = out.contact_uav_obstacle[:, :n_uavs]
         return out
+
+
+def count_per_ugv(which: np.ndarray, ugv: np.ndarray, n_ugvs: int) -> np.ndarray:
+    """``[B, G]``: how many of the UAVs selected by ``which [B, A]`` have ``ugv [B, A] == g``
+    (``-1``: none). One ``bincount`` over the batch: summing a ``[B, A, G]`` mask over its
+    middle axis costs several times more."""
+    B = which.shape[0]
+    picked = which & (ugv >= 0)
+    flat = (np.arange(B)[:, None] * n_ugvs + ugv)[picked]
+    return np.bincount(flat, minlength=B * n_ugvs).reshape(B, n_ugvs)
