@@ -2,6 +2,7 @@
 1,000 paper-preset episodes per method in under 2 minutes on 2 CPU cores).
 
     python benchmarks/mission_eval.py [--episodes 1000] [--methods meancrft,iadrl,no_zones] [--k all,1] [--docs]
+    python benchmarks/mission_eval.py --methods meancrft --stall-takeover     # MethodConfig.stall_takeover on (prints)
 
 Each method runs its episodes as one batched rollout (``evaluate_methods``), on the paper
 preset (2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000).
@@ -13,12 +14,15 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.report import machine, update_section  # noqa: E402
+from meancrft_rl.io import atomic_write_text  # noqa: E402
 from meancrft_rl.mission import MissionConfig  # noqa: E402
+from meancrft_rl.mission.config import method  # noqa: E402
 from meancrft_rl.mission.evaluate import evaluate_methods  # noqa: E402
 from meancrft_rl.world.mission_scenario import MissionScenarioConfig  # noqa: E402
 
@@ -32,7 +36,11 @@ def main() -> None:
     parser.add_argument("--methods", default="meancrft,iadrl,no_zones")
     parser.add_argument("--k", default="all,1", help="coalitions per zone for meancrft: 'all' and/or integers")
     parser.add_argument("--docs", action="store_true", help="write the table into docs/benchmarks.md")
+    parser.add_argument("--stall-takeover", action="store_true",
+                        help="the MEANCRFT methods with MethodConfig.stall_takeover (results file *_takeover.json; no --docs)")
     args = parser.parse_args()
+    if args.docs and args.stall_takeover:
+        parser.error("--docs writes the default methods' table; run --stall-takeover without it")
     import torch
 
     torch.set_num_threads(1)
@@ -41,12 +49,16 @@ def main() -> None:
         for k in (args.k.split(",") if name.startswith("meancrft") else ["all"]):
             config = MissionConfig(scenario=PAPER, coalitions_per_zone=None if k == "all" else int(k), max_steps=6000)
             started = time.perf_counter()
-            metrics = evaluate_methods(config, [name], "scripted", episodes=args.episodes, seed=0)[name]
+            chosen = method(name)
+            if args.stall_takeover and name.startswith("meancrft"):
+                chosen = replace(chosen, stall_takeover=True)
+            metrics = evaluate_methods(config, [chosen], "scripted", episodes=args.episodes, seed=0)[name]
             seconds = time.perf_counter() - started
             rows.append({"method": name, "K": k, "seconds": round(seconds, 1), **metrics})
             print(json.dumps(rows[-1]))
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(rows, indent=2))
+    results = RESULTS.with_name(RESULTS.stem + "_takeover.json") if args.stall_takeover else RESULTS
+    results.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(results, json.dumps(rows, indent=2))
     if args.docs:
         lines = [
             "## Mission evaluation (paper preset, scripted controller)", "",

@@ -3,12 +3,12 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
-        [--battery-margin 10] [--zone-radius 10] [--methods meancrft,meancrft_k1,iadrl]   # the default
+        [--battery-margin 10] [--zone-radius 10] [--stall-takeover] [--methods meancrft,meancrft_k1,iadrl]   # the default
 
 Each seed runs, per method M, ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
 mission.methods=[M] mission.controllers=[learned]`` plus the overrides of the options given (into
-``runs/results/A_seedS/paper[_reachL][_marginM][_rR]/M``) and the table (per seed, then mean and std
-over seeds) replaces the ``learned_A[_reachL][_marginM][_rR]`` section of ``docs/results.md``. An evaluation
+``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover]/M``) and the table (per seed, then mean
+and std over seeds) replaces the ``learned_A[_reachL][_marginM][_rR][_takeover]`` section of ``docs/results.md``. An evaluation
 whose ``metrics.json`` is already there with as many episodes is reused (delete it to rerun).
 """
 
@@ -32,13 +32,15 @@ RESULTS_MD = ROOT / "docs" / "results.md"
 
 
 SETTINGS = {"launch_reach": ("mission.launch_reach", "reach"), "battery_margin": ("mission.battery_margin", "margin"),
-            "zone_radius": ("coalition.zone_radius", "r")}
-"""Mission settings the table can vary: option name -> (Hydra override key, suffix)."""
+            "zone_radius": ("coalition.zone_radius", "r"), "stall_takeover": ("mission.stall_takeover", "takeover")}
+"""Mission settings the table can vary: option name -> (Hydra override key, suffix). ``stall_takeover``
+is a switch (``--stall-takeover``), the others take metres."""
 
 
-def variant(settings: dict[str, float]) -> str:
+def variant(settings: dict[str, float | bool]) -> str:
     """Suffix naming the mission settings that differ from the defaults (also of the docs section)."""
-    return "".join(f"_{SETTINGS[k][1]}{v:g}" for k, v in settings.items())
+    return "".join(f"_{SETTINGS[k][1]}" if isinstance(v, bool) else f"_{SETTINGS[k][1]}{v:g}"
+                   for k, v in settings.items())
 
 
 def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS) -> tuple[dict, dict]:
@@ -55,7 +57,7 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
             overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
                          f"mission.methods=[{name}]", "mission.controllers=[learned]", "mission.media=false",
                          "progress_bar=false", f"hydra.run.dir={out / name}"]
-            overrides += [f"{SETTINGS[k][0]}={v}" for k, v in settings.items()]
+            overrides += [f"{SETTINGS[k][0]}={str(v).lower()}" for k, v in settings.items()]
             subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
         metrics.update(json.loads(done.read_text()))
     return metrics, json.loads((run / "results.json").read_text())
@@ -90,7 +92,10 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated mission methods")
     for name, (key, _) in SETTINGS.items():
-        parser.add_argument("--" + name.replace("_", "-"), type=float, default=None, help=f"{key} (metres)")
+        if name == "stall_takeover":
+            parser.add_argument("--stall-takeover", action="store_true", default=None, help=f"{key}=true")
+        else:
+            parser.add_argument("--" + name.replace("_", "-"), type=float, default=None, help=f"{key} (metres)")
     args = parser.parse_args()
     settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
     rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")))

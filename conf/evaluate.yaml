@@ -19,6 +19,7 @@ mission:
   controllers: [learned, scripted]
   zoning: null
   launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
+  stall_takeover: null  # true: a done coalition group takes over the zone of a stalled one (MethodConfig.stall_takeover)
   media: true
 
 hydra:

@@ -149,3 +149,11 @@ def test_launch_reach_override_reaches_the_meancrft_methods_only():
     assert resolved["meancrft"].launch_reach == 12.0 and resolved["meancrft"].zoning == "meanshift"
     assert resolved["meancrft_k1"].launch_reach == 12.0 and resolved["meancrft_k1"].zoning == "cover"
     assert resolved["iadrl"].launch_reach is None
+
+
+def test_stall_takeover_override_reaches_the_meancrft_methods_only():
+    methods = "mission.methods=[meancrft,meancrft_k1,iadrl]"
+    assert not any(m.stall_takeover for m in evaluate.methods(_cfg("evaluate", methods)))
+    resolved = {m.name: m for m in evaluate.methods(_cfg("evaluate", "mission.stall_takeover=true", methods))}
+    assert resolved["meancrft"].stall_takeover and resolved["meancrft_k1"].stall_takeover
+    assert not resolved["iadrl"].stall_takeover

@@ -3,6 +3,7 @@
 records, determinism of an evaluation, method configs, bad input, the TorchRL boundary and
 the orchestrator's invariants (hypothesis)."""
 
+import dataclasses
 import re
 
 import numpy as np
@@ -16,7 +17,8 @@ from meancrft_rl.mission.config import method as resolve_method
 from meancrft_rl.mission.evaluate import evaluate_methods, make_controllers, rollout
 from meancrft_rl.mission.metrics import (METRIC_KEYS, EpisodeRecords, accuracy, collisions_per_1k, completion_rate,
                                          completion_time, mission_metrics, steps_per_episode, uavs_lost)
-from meancrft_rl.mission.orchestrator import CLEAR, DONE, NO_ZONE, OPEN, TAKEN, TRAVEL, WORK
+from meancrft_rl.mission.orchestrator import (CLEAR, DONE, GOAL_NONE, GOAL_TARGET, NO_ZONE, OPEN, STALL_STEPS, TAKEN,
+                                             TRAVEL, WORK)
 from meancrft_rl.world import CARRIED, FLYING, LOST, PhysicsConfig
 from meancrft_rl.world.mission_scenario import MissionScenarioConfig
 
@@ -267,6 +269,56 @@ def test_a_group_done_with_its_stretch_takes_another_groups_last_zone_only_when_
     # Group 1, with zone 2 still its own, is never sent to help.
     o._take_next_zone(1, np.ones(1, dtype=bool))
     assert o.group_zone[0, 1] == 2
+
+
+def _stall_scene(group_zone, status):
+    """Two groups of one coalition (K = 1) on the SEVERAL_ZONES world with stall takeover on; group
+    1 owns zones 1 and 2 (ranks 0, 1) and heads for a target in zone 1 without having moved for
+    STALL_STEPS steps."""
+    method = dataclasses.replace(resolve_method("meancrft"), stall_takeover=True)
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), method, num_envs=1, seed=0)
+    o, s = task.orchestrator, task.state
+    o.zone_centre[0, :3] = [[100.0, 0.0], [-100.0, 0.0], [-150.0, 0.0]]
+    o.zone_count[0] = 3
+    o.zone_owner[0, :3], o.zone_rank[0, :3] = [0, 1, 1], [0, 0, 1]
+    o.zone_status[0, :3] = status
+    o.zone_status[0, 3:] = CLEAR
+    o.group_zone[0] = group_zone
+    s.ugv_pos[0] = [[100.0, 0.0], [-100.0, 5.0]]
+    o.ugv_goal_kind[0] = [GOAL_NONE if group_zone[0] == NO_ZONE else GOAL_TARGET, GOAL_TARGET]
+    o.ugv_mark[0], o.ugv_mark_step[0] = s.ugv_pos[0], [0, 0]
+    s.steps[0] = STALL_STEPS - 1
+    return o, s
+
+
+def test_a_stalled_group_hands_its_zone_to_a_done_group_and_goes_on_to_its_next_zone():
+    o, s = _stall_scene([NO_ZONE, 1], [CLEAR, TAKEN, OPEN])
+    o._take_over_stalled_zones()
+    assert o.group_zone[0].tolist() == [NO_ZONE, 1], "99 steps without moving is not a stall yet"
+    s.ugv_pos[0, 1] += [1.5, 0.0]  # 1.5 m is still less than STALL_METRES
+    s.steps[0] = STALL_STEPS
+    o._take_over_stalled_zones()
+    # Group 0 (done) takes zone 1 and must travel there; group 1 goes on to zone 2.
+    assert o.group_zone[0].tolist() == [1, 2]
+    assert o.zone_status[0, :3].tolist() == [CLEAR, TAKEN, TAKEN]
+    assert not o.ugv_arrived[0].any()
+    assert o.ugv_mark_step[0, 1] == STALL_STEPS, "the stall clock restarts with the new goal"
+
+
+def test_a_stalled_group_with_nobody_free_puts_its_zone_back_at_the_end_of_its_stretch():
+    o, s = _stall_scene([0, 1], [TAKEN, TAKEN, OPEN])
+    o.ugv_goal_kind[0, 0] = GOAL_TARGET
+    o.ugv_mark[0, 0] = s.ugv_pos[0, 0] - [3.0, 0.0]  # group 0 is moving: not stalled
+    s.steps[0] = STALL_STEPS
+    o._take_over_stalled_zones()
+    assert o.group_zone[0].tolist() == [0, 2]
+    assert o.zone_status[0, 1] == OPEN and o.zone_rank[0, 1] == 2, "zone 1 comes after zone 2 now"
+
+
+def test_stall_takeover_is_off_by_default_and_checked():
+    assert not resolve_method("meancrft").stall_takeover
+    with pytest.raises(ValueError, match="stall_takeover"):
+        MethodConfig("meancrft", stall_takeover=1).validate()
 
 
 # ------------------------------------------------------------------- 3. the landing pause

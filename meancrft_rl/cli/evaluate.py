@@ -60,7 +60,8 @@ def training_layouts(env_cfg: DictConfig) -> dict:
 
 def methods(cfg: DictConfig) -> list:
     """The configured methods; ``mission.zoning`` overrides the zoning of the MEANCRFT method,
-    ``mission.launch_reach`` the take-off distance of the MEANCRFT methods."""
+    ``mission.launch_reach`` the take-off distance and ``mission.stall_takeover`` the takeover
+    of stalled zones of the MEANCRFT methods."""
     out = []
     for name in cfg.mission.methods:
         if name not in METHODS:
@@ -70,6 +71,8 @@ def methods(cfg: DictConfig) -> list:
             m = replace(m, zoning=cfg.mission.zoning)
         if cfg.mission.launch_reach is not None and name.startswith("meancrft"):
             m = replace(m, launch_reach=float(cfg.mission.launch_reach))
+        if cfg.mission.stall_takeover is not None and name.startswith("meancrft"):
+            m = replace(m, stall_takeover=bool(cfg.mission.stall_takeover))
         out.append(m.validate())
     return out
 

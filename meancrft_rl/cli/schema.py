@@ -121,6 +121,7 @@ class MissionEvalSchema:
     zoning: Optional[str] = None  # overrides the zoning of the meancrft method: cover | meanshift | exact
     launch_reach: Optional[float] = None  # overrides the take-off distance of the MEANCRFT methods (metres)
     battery_margin: Optional[float] = None  # metres a UAV keeps when it turns back (None: PhysicsConfig's 5 m)
+    stall_takeover: Optional[bool] = None  # overrides MethodConfig.stall_takeover of the MEANCRFT methods
     media: bool = True  # zones picture and mission GIF
 
 

@@ -49,6 +49,10 @@ class MethodConfig:
     arrival_distance: float = 5.0
     """A travelling UGV this close to its zone's staging point has arrived and deploys its UAVs
     (IADRL: the launch distance from an aerial target)."""
+    stall_takeover: bool = False
+    """A coalition group whose UGVs have stalled (moved less than 2 m in 100 steps while heading
+    somewhere) hands its zone to a group done with its own, or with none puts the zone back at
+    the end of its stretch, and goes on to its next zone (:mod:`meancrft_rl.mission.orchestrator`)."""
 
     def validate(self) -> "MethodConfig":
         if self.zoning not in ZONINGS:
@@ -62,6 +66,8 @@ class MethodConfig:
         if self.launch_reach is not None and not (isinstance(self.launch_reach, (int, float))
                                                   and math.isfinite(self.launch_reach) and self.launch_reach > 0):
             raise ValueError(f"launch_reach must be None or a positive number, got {self.launch_reach!r}")
+        if not isinstance(self.stall_takeover, bool):
+            raise ValueError(f"stall_takeover must be True or False, got {self.stall_takeover!r}")
         if not (math.isfinite(self.arrival_distance) and self.arrival_distance > 0):
             raise ValueError(f"arrival_distance must be a positive number, got {self.arrival_distance!r}")
         for name in ("n_ugvs", "n_uavs", "coalitions_per_zone"):

@@ -13,7 +13,9 @@ that serve one zone together. Per group:
    targets. UAVs land on the UGV that promised them a place (that UGV pauses; battery rules
    included: :mod:`meancrft_rl.world.simulator`).
 3. The zone is clear when its targets are reached and no UAV of the group is airborne; the
-   group takes the next zone, or is ``DONE``. A zone whose only targets left are aerial while
+   group takes the next zone, or is ``DONE``. With ``stall_takeover``, a group whose UGVs have
+   stalled (:data:`STALL_STEPS`) hands its zone to a ``DONE`` group, or with none puts it back
+   at the end of its stretch, and goes on to its next zone. A zone whose only targets left are aerial while
    every UAV of the group is lost is given up (``ABANDONED``): nobody could reach them.
 
 The orchestrator tells the world what to do only through the state's teams (which agent may
@@ -37,6 +39,9 @@ GOAL_NONE, GOAL_TARGET, GOAL_WAYPOINT = 0, 1, 2
 PHASES = ("travel", "work", "done")
 OPEN, TAKEN, CLEAR, ABANDONED = 0, 1, 2, 3
 NO_ZONE = -1
+STALL_STEPS, STALL_METRES = 100, 2.0
+"""A UGV heading somewhere that has moved less than ``STALL_METRES`` in ``STALL_STEPS`` steps has
+stalled (a learned policy caught in front of an obstacle; see ``benchmarks/mission_losses.py``)."""
 
 
 class Orchestrator:
@@ -71,6 +76,8 @@ class Orchestrator:
         self.uav_group = np.zeros((B, A), dtype=np.int64)
         self.ugv_goal_kind = np.zeros((B, G), dtype=np.int64)
         self.ugv_waypoint = np.zeros((B, G, 2))
+        self.ugv_mark = s.ugv_pos.copy()  # where each UGV last moved STALL_METRES from, and when
+        self.ugv_mark_step = np.zeros((B, G), dtype=np.int64)
 
     # ----------------------------------------------------------------------- episode start
     def reset(self, rows: np.ndarray) -> None:
@@ -79,6 +86,8 @@ class Orchestrator:
         self.zone_status[rows] = CLEAR
         self.group_zone[rows] = NO_ZONE
         self.ugv_arrived[rows] = False
+        self.ugv_mark[rows] = s.ugv_pos[rows]
+        self.ugv_mark_step[rows] = s.steps[rows, None]
         for b in np.flatnonzero(rows):
             self._zone_episode(b)
         self.zone_stage[rows] = self._staging_points(self.zone_centre[rows], rows)
@@ -164,6 +173,8 @@ class Orchestrator:
             self.zone_status[abandoned, zone_g[abandoned]] = ABANDONED
             if (cleared | abandoned).any():
                 self._take_next_zone(g, cleared | abandoned)
+        if self.method.stall_takeover:
+            self._take_over_stalled_zones()
         zone = self.ugv_zone
         active = zone != NO_ZONE
 
@@ -283,6 +294,45 @@ class Orchestrator:
         if self.method.zoning != "none":
             self.ugv_arrived[rows[:, None] & (self.ugv_group == g)] = False
 
+    def _stalled_groups(self) -> np.ndarray:
+        """``[B, n_groups]``: groups whose UGVs with somewhere to go have all stalled (at least one
+        has somewhere to go). Updates each UGV's last-moved mark first."""
+        s = self.world.state
+        busy = self.ugv_goal_kind != GOAL_NONE
+        fresh = ~busy | (norm(s.ugv_pos - self.ugv_mark) >= STALL_METRES)
+        self.ugv_mark = np.where(fresh[..., None], s.ugv_pos, self.ugv_mark)
+        self.ugv_mark_step = np.where(fresh, s.steps[:, None], self.ugv_mark_step)
+        stalled = busy & (s.steps[:, None] - self.ugv_mark_step >= STALL_STEPS)
+        member = self.ugv_group[..., None] == np.arange(self.n_groups)  # [B, G, n_groups]
+        return (member & busy[..., None]).any(axis=1) & ~(member & busy[..., None] & ~stalled[..., None]).any(axis=1)
+
+    def _take_over_stalled_zones(self) -> None:
+        """A stalled group hands its zone to a group that is done (the lowest-numbered), or, with
+        none, puts it back at the end of its own stretch; either way it goes on to its next zone
+        (possibly the same one again, from its staging point), so it gets a new goal."""
+        stalled = self._stalled_groups() & (self.group_zone != NO_ZONE)
+        if not stalled.any():
+            return
+        s = self.world.state
+        idle = self.group_zone == NO_ZONE
+        for h in range(self.n_groups):
+            rows = stalled[:, h]
+            if not rows.any():
+                continue
+            env, zone = np.flatnonzero(rows), self.group_zone[rows, h]
+            helped = idle[env].any(axis=1)
+            helper = np.argmax(idle[env], axis=1)
+            to, hz = env[helped], zone[helped]
+            self.group_zone[to, helper[helped]] = hz
+            self.ugv_arrived[to] &= self.ugv_group[to] != helper[helped][:, None]
+            idle[to, helper[helped]] = False
+            back, bz = env[~helped], zone[~helped]
+            self.zone_status[back, bz] = OPEN
+            self.zone_rank[back, bz] = self.zone_rank[back].max(axis=1) + 1
+            self._take_next_zone(h, rows)
+            self.ugv_mark[rows] = s.ugv_pos[rows]
+            self.ugv_mark_step[rows] = s.steps[rows, None]
+
     def _group_position(self, g: int) -> np.ndarray:
         """``[B, 2]`` mean position of group ``g``'s UGVs."""
         members = self.ugv_group == g
@@ -358,7 +408,8 @@ class Orchestrator:
         return np.where(target_zone != NO_ZONE, team, NO_TEAM)
 
     _PER_ENV = ("ugv_group", "zone_centre", "zone_stage", "zone_status", "zone_count", "zone_owner", "zone_rank", "ground_zone",
-                "aerial_zone", "group_zone", "ugv_arrived", "uav_group", "ugv_goal_kind", "ugv_waypoint")
+                "aerial_zone", "group_zone", "ugv_arrived", "uav_group", "ugv_goal_kind", "ugv_waypoint",
+                "ugv_mark", "ugv_mark_step")
 
     def keep(self, rows: np.ndarray) -> None:
         """Keep only the envs selected by ``rows`` (after :meth:`World.keep`): finished episodes
