@@ -270,3 +270,11 @@ def test_fixed_ugv_starts_are_checked():
     scenario = ScenarioConfig(n_ugvs=2, n_uavs=2, n_ground_targets=0, n_aerial_targets=2)
     with pytest.raises(ValueError, match=r"ugv_start must have shape \(4, 2, 2\)"):
         generate(scenario, np.random.default_rng(0), 4, ugv_start=np.zeros((4, 3, 2)))
+
+
+def test_count_per_ugv_counts_the_selected_uavs_of_each_ugv():
+    from meancrft_rl.world.state import count_per_ugv
+
+    which = np.array([[True, True, False, True], [True, False, True, True]])
+    ugv = np.array([[0, 1, 1, 1], [-1, 0, 2, 2]])  # -1: no UGV
+    np.testing.assert_array_equal(count_per_ugv(which, ugv, 3), [[1, 2, 0], [0, 0, 2]])

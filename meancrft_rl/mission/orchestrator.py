@@ -294,9 +294,10 @@ class Orchestrator:
         if self.method.zoning != "none":
             self.ugv_arrived[rows[:, None] & (self.ugv_group == g)] = False
 
-    def _stalled_groups(self) -> np.ndarray:
-        """``[B, n_groups]``: groups whose UGVs with somewhere to go have all stalled (at least one
-        has somewhere to go). Updates each UGV's last-moved mark first."""
+    def _track_stalls(self) -> np.ndarray:
+        """Move each UGV's last-moved mark where it has moved ``STALL_METRES`` (or has nowhere to
+        go), and return ``[B, n_groups]``: the groups whose UGVs with somewhere to go (at least
+        one) have all stalled."""
         s = self.world.state
         busy = self.ugv_goal_kind != GOAL_NONE
         fresh = ~busy | (norm(s.ugv_pos - self.ugv_mark) >= STALL_METRES)
@@ -310,7 +311,7 @@ class Orchestrator:
         """A stalled group hands its zone to a group that is done (the lowest-numbered), or, with
         none, puts it back at the end of its own stretch; either way it goes on to its next zone
         (possibly the same one again, from its staging point), so it gets a new goal."""
-        stalled = self._stalled_groups() & (self.group_zone != NO_ZONE)
+        stalled = self._track_stalls() & (self.group_zone != NO_ZONE)
         if not stalled.any():
             return
         s = self.world.state
