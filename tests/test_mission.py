@@ -685,6 +685,29 @@ def test_orchestrator_invariants_under_scripted_control(seed, k, name):
         clear_before = task.orchestrator.zones_clear.copy()
 
 
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), k=st.sampled_from([1, None]))
+def test_orchestrator_invariants_hold_while_stalled_groups_hand_over_their_zones(seed, k):
+    # UGVs that never move stall every STALL_STEPS steps: zones keep changing hands.
+    method = dataclasses.replace(resolve_method("meancrft"), stall_takeover=True)
+    task = MissionTask(MissionConfig(INVARIANT_WORLD, zone_radius=12.0, coalitions_per_zone=k, max_steps=400), method,
+                       num_envs=4, seed=seed)
+    uav = make_controllers("scripted", task)["uav"]
+    observation, o = task.observe(), task.orchestrator
+    handed_or_put_back = 0
+    for _ in range(3 * STALL_STEPS + 10):
+        rank, held = o.zone_rank.copy(), o.group_zone.copy()
+        step = task.step({"ugv": np.zeros((4, task.state.n_ugvs, 2)), "uav": uav(observation["uav"])})
+        observation = step.observation
+        _check_orchestrator(task)
+        put_back = (o.zone_rank > rank).sum()
+        # A zone held before and now held by another group was handed over.
+        handed = sum(int(z in held[b] and held[b].tolist().index(z) != g)
+                     for b in range(4) for g, z in enumerate(o.group_zone[b]) if z != NO_ZONE)
+        handed_or_put_back += int(put_back) + handed
+    assert handed_or_put_back > 0
+
+
 # ---------------------------------------------------------------- a bug the tests revealed
 def test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever():
     """Seed 10, env 7 of the several-zone world with K=1, rebuilt by hand: a UGV stands still
