@@ -6,7 +6,8 @@ the last 200 steps while heading for a target or a waypoint), with how many of t
 the sensing range of their zone centre (where their own-position input is clipped), and how
 they act: action norm and cosine to the goal, with and without the obstacle block.
 
-    python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200] [--method meancrft] [env=paper ...]
+    python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200] [--method meancrft] [env=paper
+        mission.stall_takeover=true ...]
 """
 
 from __future__ import annotations
@@ -48,10 +49,11 @@ def main() -> None:
     torch.set_num_threads(1)
     schema.register()
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=args.overrides)
+        cfg = compose(config_name="config", overrides=[*args.overrides, f"mission.methods=[{args.method}]"])
     config = cli.mission_config(cfg)
     trained_in = OmegaConf.load(Path(args.run) / "config.yaml").env  # the layouts the models were trained with
-    task = MissionTask(config, args.method, num_envs=args.episodes, seed=0, layouts=cli.training_layouts(trained_in))
+    method = cli.methods(cfg)[0]  # with the mission.* overrides (launch_reach, stall_takeover)
+    task = MissionTask(config, method, num_envs=args.episodes, seed=0, layouts=cli.training_layouts(trained_in))
     models = {g: load_model(Path(args.run) / f"{g}_model.pt") for g in ("ugv", "uav")}
     controllers = make_controllers(models, task)
     observation, ended = task.observe(), np.zeros(args.episodes, bool)
