@@ -29,19 +29,14 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks import baselines  # noqa: E402
-from benchmarks.report import machine, update_section  # noqa: E402
+from benchmarks.report import best_of, machine, update_section  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 
 NUM_ENVS = (1, 64, 1024)
 AGENTS = (4, 8)
 REPEATS = 3
-"""Each rate is the best of this many measurements (a fresh env each), as ``timeit`` reports its
-best: on a shared 2-core machine a slower run measures the neighbours, not the code."""
+"""Each rate is the best of this many measurements (a fresh env each; :func:`report.best_of`)."""
 COMMAND = "python benchmarks/env_throughput.py"
-
-
-def best_of(measure, repeats: int = REPEATS) -> float:
-    return max(measure() for _ in range(repeats))
 
 
 def _steps(num_envs: int, quick: bool) -> int:

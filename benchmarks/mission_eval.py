@@ -14,7 +14,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -22,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.report import machine, update_section  # noqa: E402
 from meancrft_rl.io import atomic_write_text  # noqa: E402
 from meancrft_rl.mission import MissionConfig  # noqa: E402
-from meancrft_rl.mission.config import method  # noqa: E402
+from meancrft_rl.mission.config import method, with_meancrft_overrides  # noqa: E402
 from meancrft_rl.mission.evaluate import evaluate_methods  # noqa: E402
 from meancrft_rl.world.mission_scenario import MissionScenarioConfig  # noqa: E402
 
@@ -49,9 +48,7 @@ def main() -> None:
         for k in (args.k.split(",") if name.startswith("meancrft") else ["all"]):
             config = MissionConfig(scenario=PAPER, coalitions_per_zone=None if k == "all" else int(k), max_steps=6000)
             started = time.perf_counter()
-            chosen = method(name)
-            if args.stall_takeover and name.startswith("meancrft"):
-                chosen = replace(chosen, stall_takeover=True)
+            chosen = with_meancrft_overrides(method(name), stall_takeover=args.stall_takeover or None)
             metrics = evaluate_methods(config, [chosen], "scripted", episodes=args.episodes, seed=0)[name]
             seconds = time.perf_counter() - started
             rows.append({"method": name, "K": k, "seconds": round(seconds, 1), **metrics})

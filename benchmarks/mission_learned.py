@@ -31,16 +31,17 @@ METHODS = ("meancrft", "meancrft_k1", "iadrl")
 RESULTS_MD = ROOT / "docs" / "results.md"
 
 
-SETTINGS = {"launch_reach": ("mission.launch_reach", "reach"), "battery_margin": ("mission.battery_margin", "margin"),
-            "zone_radius": ("coalition.zone_radius", "r"), "stall_takeover": ("mission.stall_takeover", "takeover")}
-"""Mission settings the table can vary: option name -> (Hydra override key, suffix). ``stall_takeover``
-is a switch (``--stall-takeover``), the others take metres."""
+SETTINGS = {"launch_reach": ("mission.launch_reach", "reach", float),
+            "battery_margin": ("mission.battery_margin", "margin", float),
+            "zone_radius": ("coalition.zone_radius", "r", float),
+            "stall_takeover": ("mission.stall_takeover", "takeover", bool)}
+"""Mission settings the table can vary: option name -> (Hydra override key, suffix, type): metres
+(``--zone-radius 10``) or a switch (``--stall-takeover``)."""
 
 
 def variant(settings: dict[str, float | bool]) -> str:
     """Suffix naming the mission settings that differ from the defaults (also of the docs section)."""
-    return "".join(f"_{SETTINGS[k][1]}" if isinstance(v, bool) else f"_{SETTINGS[k][1]}{v:g}"
-                   for k, v in settings.items())
+    return "".join(f"_{SETTINGS[k][1]}" + ("" if isinstance(v, bool) else f"{v:g}") for k, v in settings.items())
 
 
 def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS) -> tuple[dict, dict]:
@@ -91,11 +92,12 @@ def main() -> None:
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated mission methods")
-    for name, (key, _) in SETTINGS.items():
-        if name == "stall_takeover":
-            parser.add_argument("--stall-takeover", action="store_true", default=None, help=f"{key}=true")
+    for name, (key, _, kind) in SETTINGS.items():
+        flag = "--" + name.replace("_", "-")
+        if kind is bool:
+            parser.add_argument(flag, action="store_true", default=None, help=f"{key}=true")
         else:
-            parser.add_argument("--" + name.replace("_", "-"), type=float, default=None, help=f"{key} (metres)")
+            parser.add_argument(flag, type=kind, default=None, help=f"{key} (metres)")
     args = parser.parse_args()
     settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
     rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")))

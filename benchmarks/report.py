@@ -28,6 +28,12 @@ def machine() -> str:
             f"1-min load average {os.getloadavg()[0]:.1f} at the end (above 1, other jobs shared the cores)")
 
 
+def best_of(measure, repeats: int, key=max) -> float:
+    """The best of ``repeats`` calls of ``measure()`` (``key=max`` for rates, ``min`` for times),
+    as ``timeit`` reports its best: on a shared machine a slower run measures the neighbours."""
+    return key(measure() for _ in range(repeats))
+
+
 def update_section(name: str, body: str, path: Path = BENCHMARKS_MD) -> None:
     start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
     text = path.read_text() if path.exists() else "# Benchmarks\n"

@@ -14,22 +14,21 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.report import machine, update_section  # noqa: E402
+from benchmarks.report import best_of, machine, update_section  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 REPEATS = 40
 ROUNDS = 3
-"""Each row is the best of ``ROUNDS`` rounds of ``REPEATS`` calls (noise on a shared machine only adds time)."""
+"""Each row is the fastest of ``ROUNDS`` rounds of ``REPEATS`` calls (:func:`report.best_of`)."""
 
 
 def best_ms(run_round) -> float:
-    """Milliseconds per call of the fastest of ``ROUNDS`` calls of ``run_round()`` (each makes ``REPEATS`` calls)."""
-    times = []
-    for _ in range(ROUNDS):
+    """Milliseconds per call in the fastest of ``ROUNDS`` calls of ``run_round()`` (each makes ``REPEATS`` calls)."""
+    def round_ms() -> float:
         start = time.perf_counter()
         run_round()
-        times.append((time.perf_counter() - start) / REPEATS * 1e3)
-    return min(times)
+        return (time.perf_counter() - start) / REPEATS * 1e3
+    return best_of(round_ms, ROUNDS, key=min)
 
 
 def per_call_ms(fn) -> float:

@@ -701,10 +701,10 @@ def test_orchestrator_invariants_hold_while_stalled_groups_hand_over_their_zones
         observation = step.observation
         _check_orchestrator(task)
         put_back = (o.zone_rank > rank).sum()
-        # A zone held before and now held by another group was handed over.
-        handed = sum(int(z in held[b] and held[b].tolist().index(z) != g)
-                     for b in range(4) for g, z in enumerate(o.group_zone[b]) if z != NO_ZONE)
-        handed_or_put_back += int(put_back) + handed
+        # A zone held before by one group and now by another was handed over.
+        same_zone = (o.group_zone[:, :, None] == held[:, None, :]) & (o.group_zone != NO_ZONE)[:, :, None]
+        handed = (same_zone & ~np.eye(o.n_groups, dtype=bool)).sum()
+        handed_or_put_back += int(put_back + handed)
     assert handed_or_put_back > 0
 
 

@@ -6,6 +6,7 @@ from hypothesis import given, settings, strategies as st
 
 from meancrft_rl.world import CARRIED, FLYING, LOST, PhysicsConfig, RewardConfig, ScenarioConfig, UAVTask, UGVTask
 from meancrft_rl.world.geometry import pairwise
+from meancrft_rl.world.state import count_per_ugv
 
 from conftest import scene, world_from
 
@@ -273,8 +274,6 @@ def test_fixed_ugv_starts_are_checked():
 
 
 def test_count_per_ugv_counts_the_selected_uavs_of_each_ugv():
-    from meancrft_rl.world.state import count_per_ugv
-
     which = np.array([[True, True, False, True], [True, False, True, True]])
     ugv = np.array([[0, 1, 1, 1], [-1, 0, 2, 2]])  # -1: no UGV
     np.testing.assert_array_equal(count_per_ugv(which, ugv, 3), [[1, 2, 0], [0, 0, 2]])

@@ -26,6 +26,7 @@ from ..envs import UAVEnv, UGVEnv
 from ..envs.render import EpisodeRecorder, ZoneCircles, save_png
 from ..io import atomic_write_text
 from ..mission import METHODS, PHASES, MissionConfig, MissionTask
+from ..mission.config import with_meancrft_overrides
 from ..mission.evaluate import evaluate_methods, make_controllers
 from ..world import PhysicsConfig, UAVTask, UGVTask
 from ..world.mission_scenario import MissionScenarioConfig
@@ -69,10 +70,9 @@ def methods(cfg: DictConfig) -> list:
         m = METHODS[name]
         if cfg.mission.zoning is not None and name == "meancrft":
             m = replace(m, zoning=cfg.mission.zoning)
-        if cfg.mission.launch_reach is not None and name.startswith("meancrft"):
-            m = replace(m, launch_reach=float(cfg.mission.launch_reach))
-        if cfg.mission.stall_takeover is not None and name.startswith("meancrft"):
-            m = replace(m, stall_takeover=bool(cfg.mission.stall_takeover))
+        reach, takeover = cfg.mission.launch_reach, cfg.mission.stall_takeover
+        m = with_meancrft_overrides(m, launch_reach=None if reach is None else float(reach),
+                                    stall_takeover=None if takeover is None else bool(takeover))
         out.append(m.validate())
     return out
 

@@ -93,6 +93,14 @@ METHODS = {
 """The named methods of the paper's comparison (``docs/results.md``)."""
 
 
+def with_meancrft_overrides(m: MethodConfig, **changes) -> MethodConfig:
+    """``m`` with the ``changes`` that are not ``None`` when it is a MEANCRFT method (its name
+    starts with ``meancrft``); the baselines unchanged. How ``mission.launch_reach`` and
+    ``mission.stall_takeover`` reach the methods."""
+    changes = {k: v for k, v in changes.items() if v is not None}
+    return replace(m, **changes) if changes and m.name.startswith("meancrft") else m
+
+
 def method(name_or_config) -> MethodConfig:
     """A :class:`MethodConfig` from a name of :data:`METHODS` or a config (validated)."""
     if isinstance(name_or_config, MethodConfig):

@@ -314,7 +314,6 @@ class Orchestrator:
         stalled = self._track_stalls() & (self.group_zone != NO_ZONE)
         if not stalled.any():
             return
-        s = self.world.state
         idle = self.group_zone == NO_ZONE
         for h in range(self.n_groups):
             rows = stalled[:, h]
@@ -331,8 +330,10 @@ class Orchestrator:
             self.zone_status[back, bz] = OPEN
             self.zone_rank[back, bz] = self.zone_rank[back].max(axis=1) + 1
             self._take_next_zone(h, rows)
-            self.ugv_mark[rows] = s.ugv_pos[rows]
-            self.ugv_mark_step[rows] = s.steps[rows, None]
+        # Every UGV of these envs has a new goal or a new helper: their stall clocks restart.
+        restart, s = stalled.any(axis=1), self.world.state
+        self.ugv_mark[restart] = s.ugv_pos[restart]
+        self.ugv_mark_step[restart] = s.steps[restart, None]
 
     def _group_position(self, g: int) -> np.ndarray:
         """``[B, 2]`` mean position of group ``g``'s UGVs."""

@@ -46,13 +46,14 @@ def assign_targets(
     target_team[held_row, held[held_row, held_agent]] = NO_TEAM  # a held target is taken
     agent_open, target_open = agent_team != NO_TEAM, target_team != NO_TEAM
     same_team = agent_team[:, :, None] == target_team[:, None, :]
-    solvable = np.flatnonzero((same_team & agent_open[:, :, None] & target_open[:, None, :]).any(axis=(1, 2)))
+    may_take = same_team & agent_open[:, :, None] & target_open[:, None, :]  # [rows, N, M]
+    solvable = np.flatnonzero(may_take.any(axis=(1, 2)))
     if solvable.size == 0:
         return
     distance = pairwise(agent_pos[rows[solvable]], target_pos[rows[solvable]])[1]
     # Envs where every agent may take every target (the training tasks' usual case) hand the whole
     # matrix to the solver: no index bookkeeping, and the same matrix the general path builds.
-    everyone = (same_team & agent_open[:, :, None] & target_open[:, None, :]).all(axis=(1, 2))[solvable]
+    everyone = may_take.all(axis=(1, 2))[solvable]
     for k, i in enumerate(solvable):
         if everyone[k]:
             agent_rows, target_cols = linear_sum_assignment(distance[k])

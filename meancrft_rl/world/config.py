@@ -115,14 +115,12 @@ class RewardConfig:
         return cls(progress_coef=0.0)
 
     def validate(self) -> "RewardConfig":
-        if not isinstance(self.progress_around_obstacles, bool):
-            raise ValueError(f"RewardConfig.progress_around_obstacles must be True or False, "
-                             f"got {self.progress_around_obstacles!r}")
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name == "progress_around_obstacles":
-                continue
-            if not math.isfinite(value) or value < 0:
+                if not isinstance(value, bool):
+                    raise ValueError(f"RewardConfig.{f.name} must be True or False, got {value!r}")
+            elif not math.isfinite(value) or value < 0:
                 raise ValueError(f"RewardConfig.{f.name} must be a finite number >= 0, got {value!r}")
         for name in ("vehicle_danger_width", "obstacle_danger_width"):
             if getattr(self, name) <= 0:

@@ -193,9 +193,8 @@ class ObservationWriter:
         def pick(values: np.ndarray) -> np.ndarray:
             return np.take(np.broadcast_to(values, dist.shape).reshape(-1), order)
 
-        d, shown = pick(dist), pick(present)
-        scale = shown / np.maximum(d, EPS)
-        gap = np.where(shown, np.clip((d - touch) * (1.0 / sensing_range), 0.0, 1.0), 1.0)
+        kept_offset = np.moveaxis(np.stack([pick(offset[..., 0]), pick(offset[..., 1])]), 0, -1)  # component-first
+        direction, gap = encode(kept_offset, pick(dist), pick(present), touch, sensing_range)
         # One stacked copy into the block's interleaved columns beats a strided write per field.
-        block[:, :, :kept] = np.stack([pick(offset[..., 0]) * scale, pick(offset[..., 1]) * scale, gap,
-                                       *(pick(flag) for flag in flags)], axis=-1)
+        block[:, :, :kept] = np.stack([direction[..., 0], direction[..., 1], gap, *(pick(flag) for flag in flags)],
+                                      axis=-1)
