@@ -70,7 +70,7 @@ def main() -> None:
         "envs still without a place) and the per-env assignment bookkeeping (cost matrices built for all reset "
         "envs at once). Then arrays with a trailing axis of 2 (x, y): numpy loops over such pairs with a "
         "slow inner loop of length 2, so offsets are stored component-first (`geometry.offsets`, a view of "
-        "`[2, B, N, M]`; `pairwise` 5x faster) and norms add the squared components instead of an `einsum`; "
+        "`[2, B, N, M]`) and norms add the squared components instead of an `einsum`; "
         "the sorted blocks gather their inputs in order and encode only the kept entries (float32 sort keys), "
         "and `env.step` no longer computes the episode info twice: at commit `0204e1a`, before these, this "
         "script measured 6.89 ms of physics, 10.86 ms of observations, 17.67 ms for the numpy step and 22.57 ms "
