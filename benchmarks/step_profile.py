@@ -76,6 +76,9 @@ def main() -> None:
         "script measured 6.89 ms of physics, 10.86 ms of observations, 17.67 ms for the numpy step and 22.57 ms "
         "per `env.rollout` step (`git worktree add /tmp/before 0204e1a`, copy this script into its "
         "`benchmarks/`, run it there). "
+        "Since then the sorted blocks order their entries by sorting integers that pack each float32 key's bits "
+        "with the entry's index (`observation.nearest_first`: the stable argsort's order, which numpy's "
+        "vectorised sort gives only for unique keys). "
         "What remains is mostly memory traffic of arrays of `1024 x 8 x M`, and, in `env.rollout`, TorchRL "
         "stacking the rollout into freshly allocated memory.\n")
     update_section("step_profile", body)

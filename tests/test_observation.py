@@ -2,9 +2,12 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from meancrft_rl.world.geometry import pairwise
-from meancrft_rl.world.observation import ENTITY_FIELDS, TARGET_FIELDS, ObservationLayout, ObservationWriter
+from meancrft_rl.world.observation import ABSENT_KEY, ENTITY_FIELDS, TARGET_FIELDS, ObservationLayout, ObservationWriter, nearest_first
 
 AGENTS = np.array([[[0.0, 0.0], [10.0, 0.0]]])  # [B=1, n=2, 2]
 TARGETS = np.array([[[3.0, 4.0], [0.0, -2.0], [20.0, 0.0]]])  # 5, 2 and 20 m from agent 0
@@ -61,3 +64,15 @@ def test_assigned_target_and_no_target():
     writer.write_assigned("assigned_target", offset, dist, np.array([[0, -1]]), TOUCH, RANGE)
     np.testing.assert_allclose(writer.view("assigned_target")[0, :, 0], [[0.6, 0.8, 0.4, 1.0], [0.0, 0.0, 1.0, 0.0]],
                                atol=1e-6)
+
+
+# Few distinct values, so that ties (which a plain argsort may reorder) are common.
+_keys = st.sampled_from([0.0, -0.0, 0.5, 1.0, 1.0 + 2**-23, 7.25, 1e6, float(ABSENT_KEY)])
+
+
+@settings(max_examples=200, deadline=None)
+@given(hnp.arrays(np.float32, hnp.array_shapes(min_dims=1, max_dims=3, min_side=1, max_side=12), elements=_keys))
+def test_nearest_first_is_the_stable_argsort(key):
+    np.testing.assert_array_equal(nearest_first(key), np.argsort(key, axis=-1, kind="stable"))
+    # float64 keys (a mission goal joined to float32 distances) take numpy's stable argsort
+    np.testing.assert_array_equal(nearest_first(key.astype(np.float64)), np.argsort(key, axis=-1, kind="stable"))

@@ -105,6 +105,22 @@ def encode(offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch, sen
     return offset * scale[..., None], gap
 
 
+def nearest_first(key: np.ndarray) -> np.ndarray:
+    """``np.argsort(key, axis=-1, kind="stable")`` for non-negative ``key [..., M]``. For float32
+    keys and rows of up to 256 it is about twice as fast: each key's bits (ordered like the floats)
+    carry the entry's index in their low byte, and numpy's vectorised sort of those unique integers
+    needs no stability."""
+    M = key.shape[-1]
+    if key.dtype != np.float32 or M > 256:
+        return np.argsort(key, axis=-1, kind="stable")
+    packed = (key.view(np.int32) & 0x7FFFFFFF).astype(np.int64)  # & clears the sign of a -0.0
+    packed <<= 8
+    packed |= np.arange(M)
+    packed.sort(axis=-1)
+    packed &= 0xFF
+    return packed
+
+
 class ObservationWriter:
     """One group's ``[B, n, layout.dim]`` float32 observations, filled block by block in place.
 
@@ -187,7 +203,7 @@ class ObservationWriter:
             return
         # Pick the kept entities' inputs in order (one flat gather per contiguous [B, n, M] input),
         # then encode only those, straight into the block's columns.
-        order = np.argsort(key, axis=-1, kind="stable")[..., :kept] if M > 1 else np.zeros((B, n, 1), np.intp)
+        order = nearest_first(key)[..., :kept] if M > 1 else np.zeros((B, n, 1), np.intp)
         order += (np.arange(B * n) * M).reshape(B, n, 1)
 
         def pick(values: np.ndarray) -> np.ndarray:
