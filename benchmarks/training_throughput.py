@@ -19,11 +19,17 @@ from benchmarks.report import machine, update_section  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, BaseCallback  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
+PAPER_NETWORKS = dict(critic="multi_head", hidden=(64, 64), actor_param_penalty=0.0)
+"""The MADDPGConfig defaults (the paper's networks) that the ``maddpg`` preset changes."""
+ONE_UPDATE_PER_100_FRAMES = dict(frames_per_batch=2560, gradient_steps=25, warmup_frames=0)
+
 CASES = {
     "MAPPO (algo=mappo preset: 4 epochs)": (MAPPO, presets("mappo", "ugv")[0], 300_000),
     "MAPPO (paper: 10 epochs)": (MAPPO, {}, 200_000),
-    "MADDPG (1 update of batch 1024 per 100 frames)": (
-        MADDPG, dict(presets("maddpg", "ugv")[0], frames_per_batch=2560, gradient_steps=25, warmup_frames=0), 100_000),
+    "MADDPG (paper networks: 64-64, multi-head critic; 1 update of batch 1024 per 100 frames)": (
+        MADDPG, dict(presets("maddpg", "ugv")[0], **PAPER_NETWORKS, **ONE_UPDATE_PER_100_FRAMES), 100_000),
+    "MADDPG (algo=maddpg preset networks: 128-128, agent-centric critic; 1 update per 100 frames)": (
+        MADDPG, dict(presets("maddpg", "ugv")[0], **ONE_UPDATE_PER_100_FRAMES), 50_000),
     "MADDPG (algo=maddpg preset: 8 updates per 1024 frames)": (MADDPG, dict(presets("maddpg", "ugv")[0], warmup_frames=0), 100_000),
 }
 

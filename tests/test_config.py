@@ -65,8 +65,8 @@ def test_group_hyperparameters_change_one_stage_and_are_checked():
     assert ugv["critic"] == "shared" and ugv["recurrent"] and ugv["lr"] == 0.001
     maddpg = _compose("algo=maddpg").algo
     uav, ugv = schema.group_hyperparameters(maddpg, "uav"), schema.group_hyperparameters(maddpg, "ugv")
-    assert uav["critic"] == "agent_centric" and uav["hidden"] == [128, 128] and uav["actor_param_penalty"] == 0.001 and uav["actor_lr"] == 0.001
-    assert ugv["hidden"] == [64, 64] and ugv["actor_param_penalty"] == 0.0 and ugv["actor_lr"] == 0.001
+    assert uav["critic"] == ugv["critic"] == "agent_centric" and uav["hidden"] == ugv["hidden"] == [128, 128]
+    assert uav["batch_size"] == 512 and ugv["batch_size"] == 1024 and uav["actor_lr"] == ugv["actor_lr"] == 0.001
     bad = _compose("algo=mappo", "+algo.group_hyperparameters.uav.critc=shared")
     with pytest.raises(ValueError, match=r"group_hyperparameters.uav: unknown hyperparameter\(s\) \['critc'\]"):
         schema.group_hyperparameters(bad.algo, "ugv")
