@@ -304,8 +304,8 @@ class Orchestrator:
         self.ugv_mark = np.where(fresh[..., None], s.ugv_pos, self.ugv_mark)
         self.ugv_mark_step = np.where(fresh, s.steps[:, None], self.ugv_mark_step)
         stalled = busy & (s.steps[:, None] - self.ugv_mark_step >= STALL_STEPS)
-        member = self.ugv_group[..., None] == np.arange(self.n_groups)  # [B, G, n_groups]
-        return (member & busy[..., None]).any(axis=1) & ~(member & busy[..., None] & ~stalled[..., None]).any(axis=1)
+        busy_member = (self.ugv_group[..., None] == np.arange(self.n_groups)) & busy[..., None]  # [B, G, n_groups]
+        return busy_member.any(axis=1) & ~(busy_member & ~stalled[..., None]).any(axis=1)
 
     def _take_over_stalled_zones(self) -> None:
         """A stalled group hands its zone to a group that is done (the lowest-numbered), or, with

@@ -117,7 +117,7 @@ class RewardConfig:
     def validate(self) -> "RewardConfig":
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "progress_around_obstacles":
+            if isinstance(f.default, bool):  # a switch
                 if not isinstance(value, bool):
                     raise ValueError(f"RewardConfig.{f.name} must be True or False, got {value!r}")
             elif not math.isfinite(value) or value < 0:
