@@ -4,11 +4,14 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
         [--battery-margin 10] [--zone-radius 10] [--stall-takeover] [--methods meancrft,meancrft_k1,iadrl]   # the default
+        [--recovery]
 
 Each seed runs, per method M, ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
-mission.methods=[M] mission.controllers=[learned]`` plus the overrides of the options given (into
-``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover]/M``) and the table (per seed, then mean
-and std over seeds) replaces the ``learned_A[_reachL][_marginM][_rR][_takeover]`` section of ``docs/results.md``. An evaluation
+mission.methods=[M] mission.controllers=[learned]`` (``[recovering]`` with ``--recovery``: the scripted
+controller takes over stalled UGVs) plus the overrides of the options given (into
+``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery]/M``) and the table (per seed, then
+mean and std over seeds) replaces the ``learned_A[_reachL][_marginM][_rR][_takeover][_recovery]`` section of
+``docs/results.md``. An evaluation
 whose ``metrics.json`` is already there with as many episodes is reused (delete it to rerun).
 """
 
@@ -44,19 +47,20 @@ def variant(settings: dict[str, float | bool]) -> str:
     return "".join(f"_{SETTINGS[k][1]}" + ("" if isinstance(v, bool) else f"{v:g}") for k, v in settings.items())
 
 
-def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS) -> tuple[dict, dict]:
+def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS,
+             controller: str = "learned") -> tuple[dict, dict]:
     """Metrics per method (keys ``<method>/<algo>``) and the run's training results. Each method is
     evaluated on its own into ``<out>/<method>`` (every method runs the same episodes whether
     evaluated alone or together), so adding a method to the table reruns only that method."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
-    out = run / ("paper" + variant(settings))
+    out = run / ("paper" + variant(settings) + ("_recovery" if controller == "recovering" else ""))
     metrics = {}
     for name in methods:
         done = out / name / "metrics.json"
         saved = json.loads(done.read_text()) if done.exists() else {}  # one key, "<method>/<controller>"
         if len(saved) != 1 or next(iter(saved.values()))["episodes"] != episodes:
             overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
-                         f"mission.methods=[{name}]", "mission.controllers=[learned]", "mission.media=false",
+                         f"mission.methods=[{name}]", f"mission.controllers=[{controller}]", "mission.media=false",
                          "progress_bar=false", f"hydra.run.dir={out / name}"]
             overrides += [f"{SETTINGS[k][0]}={str(v).lower()}" for k, v in settings.items()]
             subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
@@ -98,13 +102,17 @@ def main() -> None:
             parser.add_argument(flag, action="store_true", default=None, help=f"{key}=true")
         else:
             parser.add_argument(flag, type=kind, default=None, help=f"{key} (metres)")
+    parser.add_argument("--recovery", action="store_true",
+                        help="mission.controllers=[recovering]: the scripted controller takes over stalled UGVs")
     args = parser.parse_args()
     settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
-    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")))
+    controller = "recovering" if args.recovery else "learned"
+    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")), controller)
             for s in args.seeds.split(",")}
     text = table(rows)
     print(text)
-    update_section(f"learned_{args.algo}" + variant(settings), text, path=RESULTS_MD)
+    update_section(f"learned_{args.algo}" + variant(settings) + ("_recovery" if args.recovery else ""), text,
+                   path=RESULTS_MD)
 
 
 if __name__ == "__main__":

@@ -46,6 +46,13 @@ def test_evaluate_a_run_directory(trained_run, tmp_path):
     assert (tmp_path / "report.md").exists() and (tmp_path / "config.yaml").exists()
 
 
+def test_the_recovering_controller_gets_rows_of_its_own(trained_run, tmp_path):
+    results = evaluate.run(_cfg("evaluate", f"run={trained_run}", "mission.controllers=[learned,recovering]",
+                                "mission.methods=[meancrft]", *QUICK), tmp_path)
+    assert set(results) == {"meancrft/mappo", "meancrft/mappo+recovery"}
+    assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 4 for m in results.values())
+
+
 def test_scripted_only_needs_no_models_and_is_deterministic(tmp_path):
     cfg = _cfg("evaluate", "mission.controllers=[scripted]", "mission.methods=[meancrft,iadrl]", *QUICK)
     a = evaluate.run(cfg, tmp_path / "a")
@@ -63,6 +70,7 @@ def test_media_are_written(tmp_path):
 @pytest.mark.parametrize("overrides, message", [
     (["mission.methods=[meancrft,nonsense]"], "unknown method 'nonsense'"),
     (["mission.controllers=[learned]"], "pass run="),
+    (["mission.controllers=[recovering]"], "pass run="),
     (["mission.controllers=[telepathy]"], "unknown controller 'telepathy'"),
     (["run=/nonexistent/run"], "not a train.py run directory"),
     (["coalition.zone_radius=-5", "mission.controllers=[scripted]"], "zone_radius must be a positive"),

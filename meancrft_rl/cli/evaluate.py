@@ -2,7 +2,8 @@
 
 Every method of ``mission.methods`` runs the same ``mission.episodes`` episodes (one batched
 rollout each) with each low-level controller of ``mission.controllers`` (``learned``: the
-trained UGV and UAV models; ``scripted``: the potential-field controller). Writes to the run
+trained UGV and UAV models; ``recovering``: the same, with the scripted controller taking over a
+stalled UGV for a while; ``scripted``: the potential-field controller). Writes to the run
 directory: ``metrics.json`` (one entry per ``<method>/<controller>``), ``metrics.csv``, a
 picture of one episode's zones, a GIF of one mission and ``report.md``.
 """
@@ -35,7 +36,10 @@ from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.evaluate")
 
-CONTROLLERS = ("learned", "scripted")
+CONTROLLERS = ("learned", "recovering", "scripted")
+RECOVERED_GROUPS = ("ugv",)
+"""The groups ``recovering`` hands to the scripted controller when they stall: the learned UGVs'
+stalls are what leaves missions unfinished (``docs/results.md``)."""
 GIF_STRIDE = 3
 """Steps between GIF frames: a mission is hundreds of steps."""
 
@@ -108,20 +112,21 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     for name in cfg.mission.controllers:
         if name not in CONTROLLERS:
             raise ValueError(f"unknown controller {name!r}; choose from {list(CONTROLLERS)}")
-        if name == "learned":
+        if name in ("learned", "recovering"):
             if not models:
-                raise ValueError("controllers include 'learned' but no models are given: pass run=<train.py run directory> "
+                raise ValueError(f"controllers include {name!r} but no models are given: pass run=<train.py run directory> "
                                  "or ugv_model= and uav_model=, or mission.controllers=[scripted]")
-            controllers[algo] = models
+            recovered = RECOVERED_GROUPS if name == "recovering" else ()
+            controllers[algo + ("+recovery" if recovered else "")] = (models, recovered)
         else:
-            controllers["scripted"] = "scripted"
+            controllers["scripted"] = ("scripted", ())
     seed = int(cfg.seed) + 30_000  # episodes no training stage has drawn
     results: dict[str, Any] = {}
     timings = {}
-    for label, spec in controllers.items():
+    for label, (spec, recovered) in controllers.items():
         started = time.perf_counter()
         metrics = evaluate_methods(mission, compared, spec, episodes=int(cfg.mission.episodes), seed=seed,
-                                   layouts=layouts, progress_bar=bool(cfg.progress_bar))
+                                   layouts=layouts, progress_bar=bool(cfg.progress_bar), recover=recovered)
         timings[label] = time.perf_counter() - started
         for method_name, m in metrics.items():
             results[f"{method_name}/{label}"] = m
@@ -134,7 +139,7 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     media = {}
     if cfg.mission.media:
         # One episode of the first method with the first controller (the learned one when given).
-        media = mission_media(mission, compared[0], next(iter(controllers.values())), layouts, out, seed)
+        media = mission_media(mission, compared[0], *next(iter(controllers.values())), layouts, out, seed)
     atomic_write_text(out / "report.md", report(cfg, results, media, timings, out))
     return results
 
@@ -154,13 +159,13 @@ def metrics_csv(results: dict) -> str:
     return buffer.getvalue()
 
 
-def mission_media(mission: MissionConfig, method, controllers, layouts, out: Path, seed: int) -> dict[str, str]:
+def mission_media(mission: MissionConfig, method, controllers, recovered, layouts, out: Path, seed: int) -> dict[str, str]:
     """A picture of one episode's zones and a GIF of the whole mission."""
     task = MissionTask(mission, method, num_envs=1, seed=seed, layouts=layouts)
     o = task.orchestrator
     zones = ZoneCircles(o.zone_centre[0, :o.zone_count[0]].copy(), mission.zone_radius)
     save_png(out / "zones.png", task.state, task.physics, zones=zones, title=f"{method.name}: {o.zone_count[0]} zones")
-    act = make_controllers(controllers, task)
+    act = make_controllers(controllers, task, recovered)
     recorder = EpisodeRecorder(task, zones=zones)
     observation = task.observe()
     recorder.record(phase_caption(task))
@@ -225,10 +230,10 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
     ugv_model, uav_model, env_cfg = _resolve_models(cfg)
     models = None
     algo = "learned"
-    if "learned" in cfg.mission.controllers:
+    if {"learned", "recovering"} & set(cfg.mission.controllers):
         if ugv_model is None or uav_model is None:
-            raise ValueError("controllers include 'learned': pass run=<train.py run directory> or both ugv_model= and "
-                             "uav_model= (or mission.controllers=[scripted])")
+            raise ValueError("controllers include trained models ('learned' or 'recovering'): pass run=<train.py run "
+                             "directory> or both ugv_model= and uav_model= (or mission.controllers=[scripted])")
         models = {"ugv": load_model(ugv_model), "uav": load_model(uav_model)}
         for group, model in models.items():
             if model.group != group:

@@ -3,7 +3,10 @@
 A controller is a callable ``observation [B, n, obs_dim] -> action [B, n, 2]`` (numpy). The
 mission runs with trained models (:class:`ModelController`) or the scripted potential-field
 controller (:class:`ScriptedController`), so every comparison can show learned against
-scripted navigation.
+scripted navigation. :class:`StallRecovery` puts the two together: the trained model drives,
+and the scripted controller takes over a vehicle that has stopped getting anywhere. A
+controller that keeps state per env also has ``keep(mask)``, which the rollout calls when
+finished episodes leave the batch.
 """
 
 from __future__ import annotations
@@ -26,6 +29,61 @@ class ScriptedController:
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
         return scripted_actions(observation, self.layout, self.clearance_range)
+
+
+class StallRecovery:
+    """``primary`` drives; an agent that stalls is driven by ``fallback`` for a while.
+
+    An agent *stalls* when it holds a goal (the ``has_target`` flag of its assigned-target
+    block) and its moves over the last ``window`` steps add up to less than ``metres``. The
+    moves are read off its own observation: the own-velocity block is the last step's velocity
+    divided by ``max_speed`` (``dt`` seconds per step). A stalled agent is handed to ``fallback``
+    for the next ``hold`` steps, then back to ``primary``, whose stall is judged again only on
+    ``window`` moves of its own. With the scripted controller as the fallback this is a recovery
+    behaviour for the learned UGVs' one remaining failure: standing in front of a narrow pass
+    between an obstacle and rough terrain (``docs/benchmarks.md``).
+    """
+
+    def __init__(self, primary: Controller, fallback: Controller, layout: ObservationLayout, max_speed: float,
+                 dt: float, window: int = 10, metres: float = 2.0, hold: int = 10):
+        for name, value in (("window", window), ("hold", hold)):
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"StallRecovery.{name} must be an integer >= 1, got {value!r}")
+        if not metres > 0:
+            raise ValueError(f"StallRecovery.metres must be > 0, got {metres!r}")
+        self.primary, self.fallback = primary, fallback
+        self.velocity, self.goal = layout.slice("self_velocity"), layout["assigned_target"]
+        self.metres_per_unit = max_speed * dt
+        self.window, self.metres, self.hold = window, metres, hold
+        self.moves = None  # [window, B, n, 2] the last window moves (metres), oldest first
+        self.seen = None  # [B, n] moves of primary control in each agent's window
+        self.left = None  # [B, n] fallback steps still to go
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        B, n = observation.shape[:2]
+        if self.moves is None:
+            self.moves = np.zeros((self.window, B, n, 2))
+            # -1: an observation shows the move of the step before it; the first one shows none.
+            self.seen, self.left = np.full((B, n), -1, np.int64), np.zeros((B, n), np.int64)
+        self.moves = np.roll(self.moves, -1, axis=0)
+        self.moves[-1] = observation[..., self.velocity] * self.metres_per_unit
+        self.seen += 1
+        has_goal = observation[..., self.goal.start + self.goal.fields.index("has_target")] > 0.5
+        moved = np.linalg.norm(self.moves.sum(axis=0), axis=-1)
+        stalled = has_goal & (self.seen >= self.window) & (moved < self.metres) & (self.left == 0)
+        self.left[stalled] = self.hold
+        recovering = self.left > 0
+        self.left[recovering] -= 1
+        self.seen[recovering] = -1  # the next observation still shows the fallback's move
+        action = self.primary(observation)
+        if recovering.any():
+            action = np.where(recovering[..., None], self.fallback(observation), action)
+        return action
+
+    def keep(self, mask: np.ndarray) -> None:
+        """Keep the state of the envs in ``mask`` only (finished episodes left the batch)."""
+        if self.moves is not None:
+            self.moves, self.seen, self.left = self.moves[:, mask], self.seen[mask], self.left[mask]
 
 
 class ModelController:

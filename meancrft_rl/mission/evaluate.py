@@ -4,8 +4,10 @@
 >>> from meancrft_rl.mission.evaluate import evaluate_methods
 >>> metrics = evaluate_methods(MissionConfig(), ["meancrft", "iadrl", "no_zones"], "scripted", episodes=1000)
 
-The controllers are ``"scripted"`` or trained models ``{"ugv": ugv_model, "uav": uav_model}``;
-every method runs the same episodes (same seed, same maps).
+The controllers are ``"scripted"`` or trained models ``{"ugv": ugv_model, "uav": uav_model}``,
+optionally with the scripted controller recovering the stalled vehicles of some groups
+(``recover=("ugv",)``, :class:`~meancrft_rl.mission.controllers.StallRecovery`); every method
+runs the same episodes (same seed, same maps).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import numpy as np
 
 from ..world.observation import ObservationLayout
 from .config import MethodConfig, MissionConfig, method as resolve_method
-from .controllers import Controller, ModelController, ScriptedController
+from .controllers import Controller, ModelController, ScriptedController, StallRecovery
 from .metrics import EpisodeRecords, mission_metrics
 from .task import MissionTask
 
@@ -26,16 +28,26 @@ RECORD_KEYS = ("success", "targets_reached", "targets_total", "collisions_agent_
 ControllerSpec = Union[str, Mapping[str, object]]
 
 
-def make_controllers(spec: ControllerSpec, task: MissionTask) -> dict[str, Controller]:
-    """``"scripted"``, or a trained model (anything with ``predict``) or controller per group."""
+def make_controllers(spec: ControllerSpec, task: MissionTask, recover: Sequence[str] = ()) -> dict[str, Controller]:
+    """``"scripted"``, or a trained model (anything with ``predict``) or controller per group;
+    the groups in ``recover`` get the scripted controller as their :class:`StallRecovery`."""
+    scripted = {g: ScriptedController(task.layouts[g], task.physics.clearance_range) for g in task.groups}
+    unknown = set(recover) - set(task.groups)
+    if unknown:
+        raise ValueError(f"recover names groups the mission does not have: {sorted(unknown)}; its groups are "
+                         f"{list(task.groups)}")
     if isinstance(spec, str):
         if spec != "scripted":
             raise ValueError(f"unknown controller {spec!r}: use 'scripted' or {{'ugv': model, 'uav': model}}")
-        return {g: ScriptedController(task.layouts[g], task.physics.clearance_range) for g in task.groups}
+        return scripted
     missing = set(task.groups) - set(spec)
     if missing:
         raise ValueError(f"controllers must be given for every group; missing {sorted(missing)}")
-    return {g: ModelController(c) if hasattr(c, "predict") else c for g, c in spec.items() if g in task.groups}
+    controllers = {g: ModelController(c) if hasattr(c, "predict") else c for g, c in spec.items() if g in task.groups}
+    p = task.physics
+    for g in recover:
+        controllers[g] = StallRecovery(controllers[g], scripted[g], task.layouts[g], getattr(p, f"{g}_max_speed"), p.dt)
+    return controllers
 
 
 def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=None) -> EpisodeRecords:
@@ -56,6 +68,9 @@ def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=N
             if ids.size:
                 task.keep(~ended)
                 observation = {g: o[~ended] for g, o in observation.items()}
+                for controller in controllers.values():
+                    if hasattr(controller, "keep"):
+                        controller.keep(~ended)
             if progress is not None:
                 progress.update(int(ended.sum()))
     return EpisodeRecords.from_info(final)
@@ -63,9 +78,9 @@ def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=N
 
 def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodConfig]], controllers: ControllerSpec,
                      episodes: int = 1000, seed: int = 0, layouts: Optional[dict[str, ObservationLayout]] = None,
-                     progress_bar: bool = False) -> dict[str, dict]:
+                     progress_bar: bool = False, recover: Sequence[str] = ()) -> dict[str, dict]:
     """Metrics (:func:`~meancrft_rl.mission.metrics.mission_metrics`) of each method on the same
-    ``episodes`` episodes, each method as one batched rollout."""
+    ``episodes`` episodes, each method as one batched rollout (``recover``: :func:`make_controllers`)."""
     if not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     resolved = [resolve_method(m) for m in methods]
@@ -76,7 +91,7 @@ def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodC
         task = MissionTask(config, m, num_envs=int(episodes), seed=seed, layouts=layouts)
         progress = _progress(progress_bar, int(episodes), m.name)
         try:
-            records = rollout(task, make_controllers(controllers, task), progress)
+            records = rollout(task, make_controllers(controllers, task, recover), progress)
         finally:
             if progress is not None:
                 progress.close()

@@ -1,0 +1,101 @@
+"""Mission controllers: the stall recovery's rule on hand-built observations, its state across
+finished episodes leaving the batch, and a mission that only the recovery completes."""
+
+import numpy as np
+import pytest
+
+from meancrft_rl.mission import MissionConfig, MissionTask
+from meancrft_rl.mission.controllers import StallRecovery
+from meancrft_rl.mission.evaluate import make_controllers, rollout
+from meancrft_rl.mission.metrics import completion_rate
+from meancrft_rl.world import ScenarioConfig, UGVTask
+from meancrft_rl.world.mission_scenario import MissionScenarioConfig
+
+LAYOUT = UGVTask.observation_layout(ScenarioConfig(n_ugvs=2, n_ground_targets=2, n_obstacles=1, n_terrain=1))
+PRIMARY, FALLBACK = np.array([0.5, 0.0]), np.array([0.0, -1.0])
+
+
+def _recovery(**kwargs) -> StallRecovery:
+    return StallRecovery(lambda o: np.broadcast_to(PRIMARY, o.shape[:2] + (2,)).copy(),
+                         lambda o: np.broadcast_to(FALLBACK, o.shape[:2] + (2,)).copy(), LAYOUT,
+                         max_speed=1.0, dt=1.0, **kwargs)
+
+
+def _observation(velocity, has_goal) -> np.ndarray:
+    """``[1, n, dim]`` observations: agent ``i`` moved ``velocity[i]`` (m/s) and holds a goal when ``has_goal[i]``."""
+    o = np.zeros((1, len(velocity), LAYOUT.dim), np.float32)
+    o[0, :, LAYOUT.slice("self_velocity")] = velocity
+    goal = LAYOUT["assigned_target"]
+    o[0, :, goal.start + goal.fields.index("has_target")] = has_goal
+    return o
+
+
+def _drivers(actions) -> list[str]:
+    return ["fallback" if np.allclose(a, FALLBACK) else "primary" for a in actions]
+
+
+def test_a_stalled_agent_with_a_goal_is_driven_by_the_fallback_for_hold_steps():
+    recovery = _recovery(window=4, metres=2.0, hold=3)
+    # Agent 0 creeps (0.3 m/s: 1.2 m over 4 steps, below 2 m) toward its goal; agent 1 creeps
+    # without a goal; agent 2 moves 0.6 m/s (2.4 m over 4 steps).
+    o = _observation([[0.3, 0.0], [0.3, 0.0], [0.6, 0.0]], [1, 0, 1])
+    history = [_drivers(recovery(o)[0]) for _ in range(12)]
+    agent = list(zip(*history))
+    # An observation shows the previous step's move: judged on the 5th (4 moves), 3 fallback
+    # steps, then judged again on 4 moves of the primary's own.
+    assert agent[0] == ("primary",) * 4 + ("fallback",) * 3 + ("primary",) * 4 + ("fallback",)
+    assert agent[1] == ("primary",) * 12
+    assert agent[2] == ("primary",) * 12
+
+
+def test_moves_are_read_in_metres_from_the_velocity_scale():
+    # At 2 m/s top speed, 0.3 of it for 4 steps is 2.4 m: not a stall.
+    recovery = StallRecovery(lambda o: np.zeros(o.shape[:2] + (2,)), lambda o: np.ones(o.shape[:2] + (2,)), LAYOUT,
+                             max_speed=2.0, dt=1.0, window=4, metres=2.0, hold=3)
+    o = _observation([[0.3, 0.0]], [1])
+    assert all(np.allclose(recovery(o), 0.0) for _ in range(8))
+
+
+def test_back_and_forth_is_a_stall():
+    recovery = _recovery(window=4, metres=2.0, hold=2)
+    forward, back = _observation([[1.0, 0.0]], [1]), _observation([[-1.0, 0.0]], [1])
+    drivers = [_drivers(recovery(o)[0])[0] for o in (forward, back, forward, back, forward, back)]
+    assert drivers == ["primary"] * 4 + ["fallback"] * 2
+
+
+def test_keep_follows_the_envs_left_in_the_batch():
+    recovery = _recovery(window=3, metres=2.0, hold=5)
+    stalled, moving = _observation([[0.0, 0.0]], [1]), _observation([[1.0, 0.0]], [1])
+    both = np.concatenate([moving, stalled])  # env 0 moves, env 1 stalls
+    for _ in range(4):
+        actions = recovery(both)
+    assert _drivers(actions[:, 0]) == ["primary", "fallback"]
+    recovery.keep(np.array([False, True]))  # env 0's episode ended
+    assert _drivers(recovery(stalled)[:, 0]) == ["fallback"]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(window=0), "StallRecovery.window must be an integer >= 1"),
+    (dict(hold=1.5), "StallRecovery.hold must be an integer >= 1"),
+    (dict(metres=-1.0), "StallRecovery.metres must be > 0"),
+])
+def test_bad_recovery_settings_name_the_problem(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        _recovery(**kwargs)
+
+
+def test_a_ugv_controller_that_never_moves_completes_only_with_the_recovery():
+    world = MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1, cluster_radius=8.0,
+                                  obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
+    config = MissionConfig(world, max_steps=600)
+
+    def completion(recover):
+        task = MissionTask(config, "meancrft", num_envs=6, seed=0)
+        scripted = make_controllers("scripted", task)
+        frozen = {"ugv": lambda o: np.zeros(o.shape[:2] + (2,)), "uav": scripted["uav"]}
+        return completion_rate(rollout(task, make_controllers(frozen, task, recover)))
+
+    assert completion(()) == 0.0
+    assert completion(("ugv",)) == 1.0
+    with pytest.raises(ValueError, match=r"recover names groups the mission does not have: \['tank'\]"):
+        make_controllers("scripted", MissionTask(config), ("tank",))
