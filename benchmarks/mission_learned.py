@@ -7,8 +7,9 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
         [--recovery]
 
 Each seed runs, per method M, ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
-mission.methods=[M] mission.controllers=[learned]`` (``[recovering]`` with ``--recovery``: the scripted
-controller takes over stalled UGVs) plus the overrides of the options given (into
+mission.methods=[M] mission.controllers=[learned]`` (``[learned,recovering]`` with ``--recovery``: the
+same models, and the same with the scripted controller taking over stalled UGVs, row beside row) plus
+the overrides of the options given (into
 ``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery]/M``) and the table (per seed, then
 mean and std over seeds) replaces the ``learned_A[_reachL][_marginM][_rR][_takeover][_recovery]`` section of
 ``docs/results.md``. An evaluation
@@ -48,19 +49,19 @@ def variant(settings: dict[str, float | bool]) -> str:
 
 
 def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS,
-             controller: str = "learned") -> tuple[dict, dict]:
+             controllers: tuple[str, ...] = ("learned",)) -> tuple[dict, dict]:
     """Metrics per method (keys ``<method>/<algo>``) and the run's training results. Each method is
     evaluated on its own into ``<out>/<method>`` (every method runs the same episodes whether
     evaluated alone or together), so adding a method to the table reruns only that method."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
-    out = run / ("paper" + variant(settings) + ("_recovery" if controller == "recovering" else ""))
+    out = run / ("paper" + variant(settings) + ("_recovery" if "recovering" in controllers else ""))
     metrics = {}
     for name in methods:
         done = out / name / "metrics.json"
-        saved = json.loads(done.read_text()) if done.exists() else {}  # one key, "<method>/<controller>"
-        if len(saved) != 1 or next(iter(saved.values()))["episodes"] != episodes:
+        saved = json.loads(done.read_text()) if done.exists() else {}  # one key per controller, "<method>/<controller>"
+        if len(saved) != len(controllers) or any(m["episodes"] != episodes for m in saved.values()):
             overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
-                         f"mission.methods=[{name}]", f"mission.controllers=[{controller}]", "mission.media=false",
+                         f"mission.methods=[{name}]", f"mission.controllers=[{','.join(controllers)}]", "mission.media=false",
                          "progress_bar=false", f"hydra.run.dir={out / name}"]
             overrides += [f"{SETTINGS[k][0]}={str(v).lower()}" for k, v in settings.items()]
             subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
@@ -103,11 +104,12 @@ def main() -> None:
         else:
             parser.add_argument(flag, type=kind, default=None, help=f"{key} (metres)")
     parser.add_argument("--recovery", action="store_true",
-                        help="mission.controllers=[recovering]: the scripted controller takes over stalled UGVs")
+                        help="mission.controllers=[learned,recovering]: also with the scripted controller taking over "
+                             "stalled UGVs")
     args = parser.parse_args()
     settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
-    controller = "recovering" if args.recovery else "learned"
-    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")), controller)
+    controllers = ("learned", "recovering") if args.recovery else ("learned",)
+    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")), controllers)
             for s in args.seeds.split(",")}
     text = table(rows)
     print(text)
