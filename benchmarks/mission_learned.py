@@ -43,9 +43,11 @@ SETTINGS = {"launch_reach": ("mission.launch_reach", "reach", float),
 (``--zone-radius 10``) or a switch (``--stall-takeover``)."""
 
 
-def variant(settings: dict[str, float | bool]) -> str:
-    """Suffix naming the mission settings that differ from the defaults (also of the docs section)."""
-    return "".join(f"_{SETTINGS[k][1]}" + ("" if isinstance(v, bool) else f"{v:g}") for k, v in settings.items())
+def variant(settings: dict[str, float | bool], controllers: tuple[str, ...] = ("learned",)) -> str:
+    """Suffix naming the mission settings that differ from the defaults, and ``_recovery`` when the
+    recovering controller is evaluated too (of the output folder and of the docs section)."""
+    return ("".join(f"_{SETTINGS[k][1]}" + ("" if isinstance(v, bool) else f"{v:g}") for k, v in settings.items())
+            + ("_recovery" if "recovering" in controllers else ""))
 
 
 def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS,
@@ -54,7 +56,7 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
     evaluated on its own into ``<out>/<method>`` (every method runs the same episodes whether
     evaluated alone or together), so adding a method to the table reruns only that method."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
-    out = run / ("paper" + variant(settings) + ("_recovery" if "recovering" in controllers else ""))
+    out = run / ("paper" + variant(settings, controllers))
     metrics = {}
     for name in methods:
         done = out / name / "metrics.json"
@@ -113,8 +115,7 @@ def main() -> None:
             for s in args.seeds.split(",")}
     text = table(rows)
     print(text)
-    update_section(f"learned_{args.algo}" + variant(settings) + ("_recovery" if args.recovery else ""), text,
-                   path=RESULTS_MD)
+    update_section(f"learned_{args.algo}" + variant(settings, controllers), text, path=RESULTS_MD)
 
 
 if __name__ == "__main__":

@@ -55,7 +55,8 @@ class StallRecovery:
         self.velocity, self.goal = layout.slice("self_velocity"), layout["assigned_target"]
         self.metres_per_unit = max_speed * dt
         self.window, self.metres, self.hold = window, metres, hold
-        self.moves = None  # [window, B, n, 2] the last window moves (metres), oldest first
+        self.moves = None  # [window, B, n, 2] the last window moves (metres), a ring over steps
+        self.steps = 0  # calls so far: the ring's write position is steps % window
         self.seen = None  # [B, n] moves of primary control in each agent's window
         self.left = None  # [B, n] fallback steps still to go
 
@@ -65,8 +66,8 @@ class StallRecovery:
             self.moves = np.zeros((self.window, B, n, 2))
             # -1: an observation shows the move of the step before it; the first one shows none.
             self.seen, self.left = np.full((B, n), -1, np.int64), np.zeros((B, n), np.int64)
-        self.moves = np.roll(self.moves, -1, axis=0)
-        self.moves[-1] = observation[..., self.velocity] * self.metres_per_unit
+        self.moves[self.steps % self.window] = observation[..., self.velocity] * self.metres_per_unit
+        self.steps += 1
         self.seen += 1
         has_goal = observation[..., self.goal.start + self.goal.fields.index("has_target")] > 0.5
         moved = np.linalg.norm(self.moves.sum(axis=0), axis=-1)
