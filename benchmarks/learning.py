@@ -1,11 +1,12 @@
 """Learning quality: MADDPG and MAPPO against the scripted controller on the two training tasks.
 
-One run trains one algorithm on one task for a wall-clock budget, keeps the best model of
+One run trains one algorithm on one task for a wall-clock budget (or, with ``--frames``, a
+budget of env frames: the same work on a slower or shared machine), keeps the best model of
 periodic evaluations (every 500K frames and at the end of the budget), and evaluates it on 500
 fresh episodes (seeds never seen in training)::
 
     python benchmarks/learning.py run --algo mappo --task ugv --seed 0 --minutes 15 [--set critic=per_agent]
-        [--reward collision_penalty=20]
+        [--reward collision_penalty=20] [--frames 4000000]
     python benchmarks/learning.py scripted            # the scripted controller on both tasks
     python benchmarks/learning.py table               # results/*.json -> docs/benchmarks.md + curves PNG
 
@@ -77,7 +78,9 @@ def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None, ta
                   seed=seed, reward=reward, target_reach=target_reach)
 
 
-def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward: dict) -> dict:
+def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward: dict,
+        frames: int | None = None) -> dict:
+    """Train, evaluate and save one row; the budget is ``frames`` env frames when given, else ``minutes``."""
     torch.set_num_threads(1)
     preset_hyper, preset_reward = presets(algo, task)
     reward_overrides, reward = reward, {**preset_reward, **reward}
@@ -91,7 +94,10 @@ def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward
     evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out,
                               eval_at_end=True, verbose=1)
     start = time.perf_counter()
-    budget = LambdaCallback(on_batch=lambda m, batch: time.perf_counter() - start < minutes * 60)
+    if frames is None:
+        budget = LambdaCallback(on_batch=lambda m, batch: time.perf_counter() - start < minutes * 60)
+    else:
+        budget = LambdaCallback(on_batch=lambda m, batch: m.num_timesteps < frames)
     model.learn(10**9, callback=[metrics, evaluation, budget])
     wall = time.perf_counter() - start
     frames = model.num_timesteps
@@ -154,7 +160,9 @@ def main() -> None:
     r.add_argument("--algo", choices=sorted(ALGORITHMS), required=True)
     r.add_argument("--task", choices=("ugv", "uav"), required=True)
     r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--minutes", type=float, default=15.0)
+    budget = r.add_mutually_exclusive_group()
+    budget.add_argument("--minutes", type=float, default=15.0, help="wall-clock training budget")
+    budget.add_argument("--frames", type=int, default=None, help="env-frame training budget instead of --minutes")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a preset hyperparameter (repeatable), e.g. --set critic=per_agent")
     r.add_argument("--reward", action="append", default=[], metavar="KEY=VALUE",
@@ -166,7 +174,7 @@ def main() -> None:
         def parse(items):  # numbers, booleans and strings as YAML reads them
             return {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in items)}
 
-        run(args.algo, args.task, args.seed, args.minutes, parse(args.set), parse(args.reward))
+        run(args.algo, args.task, args.seed, args.minutes, parse(args.set), parse(args.reward), args.frames)
     elif args.command == "scripted":
         scripted()
     else:
