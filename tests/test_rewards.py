@@ -7,7 +7,6 @@ import pytest
 
 from meancrft_rl.world import RewardConfig, ScenarioConfig, UAVTask, UGVTask
 from meancrft_rl.world import rewards
-from meancrft_rl.world.tasks import static_danger_widths
 
 from conftest import scene, world_from
 
@@ -46,37 +45,6 @@ def test_obstacle_danger_term_ignores_absent_discs():
     dist = np.array([[[np.inf, 5.0, 7.0]]])
     contact = np.zeros((1, 1, 3), bool)
     np.testing.assert_allclose(rewards.obstacle_danger_term(dist, contact, np.ones((1, 1), bool), 4.0, CFG), [[-1.0]])
-
-
-def test_pass_danger_widths_narrow_only_at_passes():
-    # Discs of radius 3: A-B 10 m apart (a 4 m gap: a 2 m vehicle leaves 1 m on each side), C far
-    # away, D overlapping C (no pass), E absent (it would make a 0.5 m-a-side pass with A).
-    centres = np.array([[[0.0, 0.0], [10.0, 0.0], [50.0, 0.0], [54.0, 0.0], [-9.0, 0.0]]])
-    valid = np.array([[True, True, True, True, False]])
-    got = rewards.pass_danger_widths(centres, np.full(5, 3.0), valid, vehicle_radius=1.0, width=2.0)
-    np.testing.assert_allclose(got, [[1.0, 1.0, 2.0, 2.0, 2.0]])
-    # A gap of 7 m leaves 2.5 m a side: wider than the zone, nothing to narrow.
-    centres[0, 1, 0] = 13.0
-    np.testing.assert_allclose(rewards.pass_danger_widths(centres, np.full(5, 3.0), valid, 1.0, 2.0)[0, :2], [2.0, 2.0])
-
-
-def test_pass_aware_danger_leaves_the_middle_of_a_pass_free():
-    # A UGV in the middle of the 4 m pass between an obstacle and a terrain patch: 5 m from each
-    # centre (touching at 4 m). Danger zones 2 m wide charge 6 - 5 = 1 from each side; narrowed
-    # to 1 m they charge nothing. Target 10 m north, no move: r1 = -0.5.
-    state = lambda: scene(n_ugvs=1, ground=[[0, 10]], obstacles=[[-5, 0]], terrain=[[5, 0]], ugv_pos=[[0, 0]])
-    still = {"ugv": np.zeros((1, 1, 2))}
-    np.testing.assert_allclose(_ugv_task(state()).step(still).reward["ugv"], [[-2.5]], atol=1e-6)
-    np.testing.assert_allclose(_ugv_task(state(), pass_aware_danger=True).step(still).reward["ugv"], [[-0.5]], atol=1e-6)
-
-
-def test_pass_aware_widths_count_terrain_for_ugvs_only():
-    # UAVs fly over rough terrain: an obstacle 4 m from a terrain patch is a pass for UGVs only.
-    world = world_from(scene(n_ugvs=1, ground=[[0, 10]], obstacles=[[-5, 0]], terrain=[[5, 0]], ugv_pos=[[0, 0]]))
-    cfg = RewardConfig(pass_aware_danger=True)
-    np.testing.assert_allclose(static_danger_widths(world, "ugv", cfg), [[[1.0, 1.0]]])
-    np.testing.assert_allclose(static_danger_widths(world, "uav", cfg), [[[2.0]]])
-    assert static_danger_widths(world, "ugv", RewardConfig()) == 2.0
 
 
 def test_return_term_constant_then_distance_to_ugv():

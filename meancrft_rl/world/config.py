@@ -92,10 +92,7 @@ class RewardConfig:
     shaping (reward per metre gained toward the assigned target); it is not in the paper and
     is 0 in :meth:`paper`. ``progress_around_obstacles`` measures that gain along the way around
     the obstacles (for UGVs also rough terrain) grown by ``obstacle_danger_width``, instead of
-    straight, so that going around an obstacle in the way pays as progress. ``pass_aware_danger``
-    narrows the danger zone of a static disc that faces another across a pass a vehicle fits
-    through, so that the middle of the pass pays nothing
-    (:func:`~meancrft_rl.world.rewards.pass_danger_widths`).
+    straight, so that going around an obstacle in the way pays as progress.
     """
 
     distance_coef: float = 0.05
@@ -111,7 +108,6 @@ class RewardConfig:
     """Paid once when a UAV's battery empties in the air (the paper leaves this implicit)."""
     progress_coef: float = 1.0
     progress_around_obstacles: bool = False
-    pass_aware_danger: bool = False
 
     @classmethod
     def paper(cls) -> "RewardConfig":

@@ -38,32 +38,13 @@ def vehicle_danger_term(dist: np.ndarray, contact: np.ndarray, active: np.ndarra
     return np.where(pair, penalty, 0.0).sum(axis=2)
 
 
-def obstacle_danger_term(dist: np.ndarray, contact: np.ndarray, active: np.ndarray, delta, cfg: RewardConfig,
-                         width=None) -> np.ndarray:
+def obstacle_danger_term(dist: np.ndarray, contact: np.ndarray, active: np.ndarray, delta, cfg: RewardConfig) -> np.ndarray:
     """r3 (UGVs: obstacles and rough terrain) and r6 (UAVs: obstacles), summed over static discs.
 
-    ``dist`` is ``inf`` for absent discs, which pay nothing. ``width`` (default
-    ``cfg.obstacle_danger_width``) may be one per disc, e.g. from :func:`pass_danger_widths`.
+    ``dist`` is ``inf`` for absent discs, which pay nothing.
     """
-    width = cfg.obstacle_danger_width if width is None else width
-    penalty = danger_penalty(dist, contact, delta, width, cfg.obstacle_danger_coef, cfg.collision_penalty)
+    penalty = danger_penalty(dist, contact, delta, cfg.obstacle_danger_width, cfg.obstacle_danger_coef, cfg.collision_penalty)
     return np.where(active[..., None], penalty, 0.0).sum(axis=2)
-
-
-def pass_danger_widths(centres: np.ndarray, radii: np.ndarray, valid: np.ndarray, vehicle_radius: float,
-                       width: float) -> np.ndarray:
-    """``[B, S]`` danger width of each static disc, narrowed where it faces another disc across a
-    pass a vehicle fits through: to ``(gap - 2 * vehicle_radius) / 2``, half the room the vehicle
-    leaves, so that the middle of the pass pays no danger penalty (not in the paper).
-
-    ``centres [B, S, 2]``, ``radii [S]``, ``valid [B, S]``; ``gap`` is the surface-to-surface
-    distance of two valid discs. A gap narrower than the vehicle is no pass: it keeps ``width``.
-    """
-    n = centres.shape[1]
-    gap = np.linalg.norm(centres[:, :, None] - centres[:, None], axis=-1) - radii[:, None] - radii[None, :]
-    pair = valid[:, :, None] & valid[:, None, :] & ~np.eye(n, dtype=bool)
-    room = (np.where(pair, gap, np.inf) - 2 * vehicle_radius) / 2
-    return np.where(room >= 0, np.minimum(width, room), width).min(axis=2, initial=width)
 
 
 def assigned_target_term(distance: np.ndarray, has_target: np.ndarray, coef: float) -> np.ndarray:

@@ -218,23 +218,6 @@ def static_distances(world: World, kind: str) -> np.ndarray:
                            np.where(s.terrain_valid[:, None, :], rel.dist(kind, "terrain"), np.inf)], axis=2)
 
 
-def static_danger_widths(world: World, kind: str, cfg: RewardConfig):
-    """Danger width of the static discs in ``kind``'s r3 / r6: ``cfg.obstacle_danger_width``, or
-    with ``cfg.pass_aware_danger`` one per disc (``[B, 1, S]``) narrowed at passes (UGVs:
-    obstacles then terrain, as :func:`static_distances`; UAVs: obstacles)."""
-    if not cfg.pass_aware_danger:
-        return cfg.obstacle_danger_width
-    s, p = world.state, world.physics
-    centres, valid = s.obstacle_pos, s.obstacle_valid
-    radii = np.full(s.obstacle_pos.shape[1], p.obstacle_radius)
-    if kind == "ugv":
-        centres = np.concatenate([centres, s.terrain_pos], axis=1)
-        valid = np.concatenate([valid, s.terrain_valid], axis=1)
-        radii = np.concatenate([radii, np.full(s.terrain_pos.shape[1], p.terrain_radius)])
-    widths = rewards.pass_danger_widths(centres, radii, valid, getattr(p, f"{kind}_radius"), cfg.obstacle_danger_width)
-    return widths[:, None, :]
-
-
 def ugv_reward(world: World, outcome: StepOutcome, cfg: RewardConfig, unreached: Optional[np.ndarray] = None) -> np.ndarray:
     """r1 + r2 + r3 (+ progress) per UGV ``[B, G]``; ``unreached`` (default: every unreached
     ground target) are the targets of r1."""
@@ -249,8 +232,7 @@ def ugv_reward(world: World, outcome: StepOutcome, cfg: RewardConfig, unreached:
     reward = (
         rewards.target_distance_term(rel.dist("ugv", "ground"), unreached, cfg.distance_coef)
         + rewards.vehicle_danger_term(rel.dist("ugv", "ugv"), s.contact_ugv_ugv, everyone, 2 * p.ugv_radius, cfg)
-        + rewards.obstacle_danger_term(static_distances(world, "ugv"), static_contact, everyone, touch_static, cfg,
-                                       static_danger_widths(world, "ugv", cfg))
+        + rewards.obstacle_danger_term(static_distances(world, "ugv"), static_contact, everyone, touch_static, cfg)
         + rewards.progress_term(outcome.ugv_progress, cfg.progress_coef)
     )
     return reward.astype(np.float32)
@@ -266,8 +248,7 @@ def uav_reward(world: World, outcome: StepOutcome, cfg: RewardConfig) -> np.ndar
     reward = (
         rewards.assigned_target_term(target_dist, has_target, cfg.distance_coef)
         + rewards.vehicle_danger_term(rel.dist("uav", "uav"), s.contact_uav_uav, flying, 2 * p.uav_radius, cfg)
-        + rewards.obstacle_danger_term(obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg,
-                                       static_danger_widths(world, "uav", cfg))
+        + rewards.obstacle_danger_term(obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg)
         + rewards.return_term(has_target, s.uav_returning & flying, world.landing_ugv()[1], cfg)
         + rewards.progress_term(outcome.uav_progress, cfg.progress_coef)
         - cfg.lost_penalty * outcome.newly_lost
