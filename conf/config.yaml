@@ -20,7 +20,7 @@ progress_bar: true
 mission:                # stage "mission" of group=all (see evaluate.yaml)
   episodes: 200
   methods: [meancrft, iadrl, no_zones]
-  controllers: [learned, scripted]
+  controllers: [learned, recovering, scripted]
   zoning: null          # null: the method's own (cover); or meanshift | exact
   launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
   stall_takeover: null  # true: a done coalition group takes over the zone of a stalled one (MethodConfig.stall_takeover)

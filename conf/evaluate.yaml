@@ -1,5 +1,5 @@
 # python evaluate.py run=<train.py group=all run directory> [episodes=1000] [mission.methods=[meancrft,iadrl,no_zones]]
-#                    [mission.controllers=[learned,scripted]] [env=fast|paper] [coalition.n_uavs=8] ...
+#                    [mission.controllers=[learned,recovering,scripted]] [env=fast|paper] [coalition.n_uavs=8] ...
 defaults:
   - evaluate_schema
   - env: fast
@@ -16,7 +16,7 @@ progress_bar: true
 mission:
   episodes: 1000
   methods: [meancrft, iadrl, no_zones]
-  controllers: [learned, scripted]
+  controllers: [learned, recovering, scripted]
   zoning: null
   launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
   stall_takeover: null  # true: a done coalition group takes over the zone of a stalled one (MethodConfig.stall_takeover)

@@ -38,7 +38,8 @@ def trained_run(tmp_path_factory):
 
 def test_evaluate_a_run_directory(trained_run, tmp_path):
     results = evaluate.run(_cfg("evaluate", f"run={trained_run}", *QUICK), tmp_path)
-    assert set(results) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones") for c in ("mappo", "scripted")}
+    assert set(results) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones")
+                            for c in ("mappo", "mappo+recovery", "scripted")}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 4 for m in results.values())
     assert json.loads((tmp_path / "metrics.json").read_text()) == results
     rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
@@ -46,10 +47,10 @@ def test_evaluate_a_run_directory(trained_run, tmp_path):
     assert (tmp_path / "report.md").exists() and (tmp_path / "config.yaml").exists()
 
 
-def test_the_recovering_controller_gets_rows_of_its_own(trained_run, tmp_path):
-    results = evaluate.run(_cfg("evaluate", f"run={trained_run}", "mission.controllers=[learned,recovering]",
+def test_the_recovering_controller_runs_without_the_learned_one(trained_run, tmp_path):
+    results = evaluate.run(_cfg("evaluate", f"run={trained_run}", "mission.controllers=[recovering]",
                                 "mission.methods=[meancrft]", *QUICK), tmp_path)
-    assert set(results) == {"meancrft/mappo", "meancrft/mappo+recovery"}
+    assert set(results) == {"meancrft/mappo+recovery"}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 4 for m in results.values())
 
 

@@ -39,8 +39,10 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
                  "report.md", "zones.png", "mission.gif"):
         assert (tmp_path / name).exists(), name
     assert set(results) == {"ugv", "uav", "mission"} and 0.0 <= results["uav"]["success_rate"] <= 1.0
-    # The mission stage: every method with the trained models and with the scripted controller.
-    assert set(results["mission"]) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones") for c in ("mappo", "scripted")}
+    # The mission stage: every method with the trained models, with them and the stall recovery,
+    # and with the scripted controller.
+    assert set(results["mission"]) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones")
+                                       for c in ("mappo", "mappo+recovery", "scripted")}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 6 for m in results["mission"].values())
     assert json.loads((tmp_path / "metrics.json").read_text()) == results["mission"]
     report = (tmp_path / "report.md").read_text()
