@@ -79,8 +79,8 @@ def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None, ta
 
 
 def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward: dict,
-        frames: int | None = None) -> dict:
-    """Train, evaluate and save one row; the budget is ``frames`` env frames when given, else ``minutes``."""
+        frame_budget: int | None = None) -> dict:
+    """Train, evaluate and save one row; the budget is ``frame_budget`` env frames when given, else ``minutes``."""
     torch.set_num_threads(1)
     preset_hyper, preset_reward = presets(algo, task)
     reward_overrides, reward = reward, {**preset_reward, **reward}
@@ -94,10 +94,10 @@ def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward
     evaluation = EvalCallback(eval_env, n_eval_episodes=300, eval_freq=500_000, best_model_save_path=out,
                               eval_at_end=True, verbose=1)
     start = time.perf_counter()
-    if frames is None:
+    if frame_budget is None:
         budget = LambdaCallback(on_batch=lambda m, batch: time.perf_counter() - start < minutes * 60)
     else:
-        budget = LambdaCallback(on_batch=lambda m, batch: m.num_timesteps < frames)
+        budget = LambdaCallback(on_batch=lambda m, batch: m.num_timesteps < frame_budget)
     model.learn(10**9, callback=[metrics, evaluation, budget])
     wall = time.perf_counter() - start
     frames = model.num_timesteps
