@@ -4,16 +4,20 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
         [--battery-margin 10] [--zone-radius 10] [--stall-takeover] [--methods meancrft,meancrft_k1,iadrl]   # the default
-        [--recovery]
+        [--recovery [ugv | ugv,uav]]
 
 Each seed runs, per method M, ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
 mission.methods=[M] mission.controllers=[learned]`` (``[learned,recovering]`` with ``--recovery``: the
-same models, and the same with the scripted controller taking over stalled UGVs, row beside row) plus
-the overrides of the options given (into
-``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery]/M``) and the table (per seed, then
-mean and std over seeds) replaces the ``learned_A[_reachL][_marginM][_rR][_takeover][_recovery]`` section of
-``docs/results.md``. An evaluation
-whose ``metrics.json`` is already there with as many episodes is reused (delete it to rerun).
+same models, and the same with the scripted controller taking over the stalled vehicles of the
+groups given, UGVs by default, row beside row) plus the overrides of the options given (into
+``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery[-ugv-uav]]/M``) and the table (per
+seed, then mean and std over seeds) replaces the ``learned_A<same suffix>`` section of
+``docs/results.md``. An evaluation whose ``metrics.json`` is already there with as many episodes
+is reused (delete it to rerun).
+
+Each seed's rows are also kept in ``benchmarks/results/mission_learned/A_seedS_paper<suffix>.json``
+(committed). A seed whose run directory is absent (trained on another machine or in an earlier
+session) comes from that file, so one table can hold seeds trained apart.
 """
 
 from __future__ import annotations
@@ -30,9 +34,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.report import update_section  # noqa: E402
+from meancrft_rl.io import atomic_write_text  # noqa: E402
 
 METHODS = ("meancrft", "meancrft_k1", "iadrl")
 RESULTS_MD = ROOT / "docs" / "results.md"
+SUMMARIES = ROOT / "benchmarks" / "results" / "mission_learned"
 
 
 SETTINGS = {"launch_reach": ("mission.launch_reach", "reach", float),
@@ -43,20 +49,27 @@ SETTINGS = {"launch_reach": ("mission.launch_reach", "reach", float),
 (``--zone-radius 10``) or a switch (``--stall-takeover``)."""
 
 
-def variant(settings: dict[str, float | bool], controllers: tuple[str, ...] = ("learned",)) -> str:
+def variant(settings: dict[str, float | bool], recovered: tuple[str, ...] = ()) -> str:
     """Suffix naming the mission settings that differ from the defaults, and ``_recovery`` when the
-    recovering controller is evaluated too (of the output folder and of the docs section)."""
-    return ("".join(f"_{SETTINGS[k][1]}" + ("" if isinstance(v, bool) else f"{v:g}") for k, v in settings.items())
-            + ("_recovery" if "recovering" in controllers else ""))
+    recovering controller is evaluated too (``_recovery-ugv-uav`` when it takes over other groups
+    than the UGVs alone; of the output folder, the saved rows and the docs section)."""
+    recovery = "" if not recovered else "_recovery" + ("" if recovered == ("ugv",) else "-" + "-".join(recovered))
+    return "".join(f"_{SETTINGS[k][1]}" + ("" if isinstance(v, bool) else f"{v:g}") for k, v in settings.items()) + recovery
 
 
 def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS,
-             controllers: tuple[str, ...] = ("learned",)) -> tuple[dict, dict]:
-    """Metrics per method (keys ``<method>/<algo>``) and the run's training results. Each method is
-    evaluated on its own into ``<out>/<method>`` (every method runs the same episodes whether
-    evaluated alone or together), so adding a method to the table reruns only that method."""
+             recovered: tuple[str, ...] = ()) -> tuple[dict, dict]:
+    """Metrics per method (keys ``<method>/<algo>[+recovery]``) and the run's training results.
+    Each method is evaluated on its own into ``<out>/<method>`` (every method runs the same
+    episodes whether evaluated alone or together), so adding a method to the table reruns only
+    that method. Without the run directory, the seed's saved rows are read instead."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
-    out = run / ("paper" + variant(settings, controllers))
+    suffix = "paper" + variant(settings, recovered)
+    kept = SUMMARIES / f"{algo}_seed{seed}_{suffix}.json"
+    if not (run / "results.json").exists():
+        return saved_rows(kept, run, methods, episodes)
+    out = run / suffix
+    controllers = ("learned", "recovering") if recovered else ("learned",)
     metrics = {}
     for name in methods:
         done = out / name / "metrics.json"
@@ -66,9 +79,30 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
                          f"mission.methods=[{name}]", f"mission.controllers=[{','.join(controllers)}]", "mission.media=false",
                          "progress_bar=false", f"hydra.run.dir={out / name}"]
             overrides += [f"{SETTINGS[k][0]}={str(v).lower()}" for k, v in settings.items()]
+            if recovered:
+                overrides.append(f"mission.recovered_groups=[{','.join(recovered)}]")
             subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
         metrics.update(json.loads(done.read_text()))
-    return metrics, json.loads((run / "results.json").read_text())
+    results = json.loads((run / "results.json").read_text())
+    training = {g: {"success_rate": results[g]["success_rate"]} for g in ("ugv", "uav")}
+    atomic_write_text(kept, json.dumps({"training": training, "metrics": metrics}, indent=2))
+    return metrics, training
+
+
+def saved_rows(kept: Path, run: Path, methods, episodes: int) -> tuple[dict, dict]:
+    """A seed's rows from ``kept`` (its run directory is not on this machine), if it holds every
+    method on as many episodes."""
+    if not kept.exists():
+        sys.exit(f"no run {run.relative_to(ROOT)} and no saved rows {kept.relative_to(ROOT)}: train the seed first "
+                 f"(the command at the top of {Path(__file__).name})")
+    saved = json.loads(kept.read_text())
+    metrics = {k: m for k, m in saved["metrics"].items() if k.split("/")[0] in methods}
+    missing = set(methods) - {k.split("/")[0] for k in metrics}
+    stale = sorted(k for k, m in metrics.items() if m["episodes"] != episodes)
+    if missing or stale:
+        sys.exit(f"{kept.relative_to(ROOT)} lacks methods {sorted(missing)} or has other episode counts for {stale}, "
+                 f"and the run {run.relative_to(ROOT)} is not here to evaluate them")
+    return metrics, saved["training"]
 
 
 def table(rows: dict[int, tuple[dict, dict]]) -> str:
@@ -83,7 +117,7 @@ def table(rows: dict[int, tuple[dict, dict]]) -> str:
             lines.append(f"| {seed} | {success} | {name} | {m['completion_rate']:.3f} | {m['accuracy']:.3f} | {steps} | "
                          f"{c['total']:.0f} ({c['agent_agent']:.0f} + {c['agent_obstacle']:.0f}) | {m['uavs_lost']:.3f} | "
                          f"{m['episodes']} |")
-    for name in next(iter(rows.values()))[0]:
+    for name in next(iter(rows.values()))[0] if len(rows) > 1 else ():
         per_seed = [metrics[name] for metrics, _ in rows.values()]
         completion = np.array([m["completion_rate"] for m in per_seed])
         accuracy = np.array([m["accuracy"] for m in per_seed])
@@ -105,17 +139,17 @@ def main() -> None:
             parser.add_argument(flag, action="store_true", default=None, help=f"{key}=true")
         else:
             parser.add_argument(flag, type=kind, default=None, help=f"{key} (metres)")
-    parser.add_argument("--recovery", action="store_true",
+    parser.add_argument("--recovery", nargs="?", const="ugv", default=None, metavar="GROUPS",
                         help="mission.controllers=[learned,recovering]: also with the scripted controller taking over "
-                             "stalled UGVs")
+                             "the stalled vehicles of these comma-separated groups (mission.recovered_groups; default ugv)")
     args = parser.parse_args()
     settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
-    controllers = ("learned", "recovering") if args.recovery else ("learned",)
-    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")), controllers)
+    recovered = tuple(args.recovery.split(",")) if args.recovery else ()
+    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")), recovered)
             for s in args.seeds.split(",")}
     text = table(rows)
     print(text)
-    update_section(f"learned_{args.algo}" + variant(settings, controllers), text, path=RESULTS_MD)
+    update_section(f"learned_{args.algo}" + variant(settings, recovered), text, path=RESULTS_MD)
 
 
 if __name__ == "__main__":

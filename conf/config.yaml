@@ -21,6 +21,7 @@ mission:                # stage "mission" of group=all (see evaluate.yaml)
   episodes: 200
   methods: [meancrft, iadrl, no_zones]
   controllers: [learned, recovering, scripted]
+  recovered_groups: [ugv, uav]   # the groups `recovering` hands to the scripted controller when they stall
   zoning: null          # null: the method's own (cover); or meanshift | exact
   launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
   stall_takeover: null  # true: a done coalition group takes over the zone of a stalled one (MethodConfig.stall_takeover)

@@ -17,6 +17,7 @@ mission:
   episodes: 1000
   methods: [meancrft, iadrl, no_zones]
   controllers: [learned, recovering, scripted]
+  recovered_groups: [ugv, uav]   # the groups `recovering` hands to the scripted controller when they stall
   zoning: null
   launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
   stall_takeover: null  # true: a done coalition group takes over the zone of a stalled one (MethodConfig.stall_takeover)

@@ -1,5 +1,5 @@
 """Mission controllers: the stall recovery's rule on hand-built observations, its state across
-finished episodes leaving the batch, and a mission that only the recovery completes."""
+finished episodes leaving the batch, and missions that only the recovery completes."""
 
 import numpy as np
 import pytest
@@ -99,3 +99,28 @@ def test_a_ugv_controller_that_never_moves_completes_only_with_the_recovery():
     assert completion(("ugv",)) == 1.0
     with pytest.raises(ValueError, match=r"recover names groups the mission does not have: \['tank'\]"):
         make_controllers("scripted", MissionTask(config), ("tank",))
+
+
+def test_uavs_that_hover_short_of_their_goal_are_landed_by_the_recovery():
+    # The learned UAVs' failure: hovering a few metres from the UGV they should land on until the
+    # battery is empty. This UAV controller stops wherever its goal is near (a target or a UGV).
+    world = MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1, cluster_radius=8.0,
+                                  obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
+    config = MissionConfig(world, max_steps=600)
+
+    def outcome(recover):
+        task = MissionTask(config, "meancrft", num_envs=12, seed=0)
+        scripted = make_controllers("scripted", task)
+        goal = task.layouts["uav"]["assigned_target"]
+        gap = goal.start + goal.fields.index("gap")
+
+        def hovering(o):
+            return np.where((o[..., gap] < 0.1)[..., None], 0.0, scripted["uav"](o))
+
+        records = rollout(task, make_controllers({"ugv": scripted["ugv"], "uav": hovering}, task, recover))
+        return completion_rate(records), int(records.uavs_lost.sum())
+
+    completion, lost = outcome(())
+    assert completion == 0.0 and lost > 0
+    assert outcome(("uav",)) == (1.0, 0)
+    assert outcome(("ugv", "uav")) == (1.0, 0)

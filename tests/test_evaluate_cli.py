@@ -49,9 +49,19 @@ def test_evaluate_a_run_directory(trained_run, tmp_path):
 
 def test_the_recovering_controller_runs_without_the_learned_one(trained_run, tmp_path):
     results = evaluate.run(_cfg("evaluate", f"run={trained_run}", "mission.controllers=[recovering]",
-                                "mission.methods=[meancrft]", *QUICK), tmp_path)
+                                "mission.recovered_groups=[ugv,uav]", "mission.methods=[meancrft]", *QUICK), tmp_path)
     assert set(results) == {"meancrft/mappo+recovery"}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 4 for m in results.values())
+
+
+@pytest.mark.parametrize("groups, message", [
+    ("[]", "controller 'recovering' needs mission.recovered_groups"),
+    ("[ugv,tank]", r"recover names groups the mission does not have: \['tank'\]"),
+])
+def test_bad_recovered_groups_are_a_clear_error(trained_run, tmp_path, groups, message):
+    with pytest.raises(ValueError, match=message):
+        evaluate.run(_cfg("evaluate", f"run={trained_run}", "mission.controllers=[recovering]",
+                          f"mission.recovered_groups={groups}", "mission.methods=[meancrft]", *QUICK), tmp_path)
 
 
 def test_scripted_only_needs_no_models_and_is_deterministic(tmp_path):

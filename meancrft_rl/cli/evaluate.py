@@ -3,9 +3,10 @@
 Every method of ``mission.methods`` runs the same ``mission.episodes`` episodes (one batched
 rollout each) with each low-level controller of ``mission.controllers`` (``learned``: the
 trained UGV and UAV models; ``recovering``: the same, with the scripted controller taking over a
-stalled UGV for a while; ``scripted``: the potential-field controller). Writes to the run
-directory: ``metrics.json`` (one entry per ``<method>/<controller>``), ``metrics.csv``, a
-picture of one episode's zones, a GIF of one mission and ``report.md``.
+stalled vehicle of the groups of ``mission.recovered_groups`` for a while; ``scripted``: the
+potential-field controller). Writes to the run directory: ``metrics.json`` (one entry per
+``<method>/<controller>``), ``metrics.csv``, a picture of one episode's zones, a GIF of one
+mission and ``report.md``.
 """
 
 from __future__ import annotations
@@ -37,9 +38,6 @@ from .wandb_run import start_wandb
 log = logging.getLogger("meancrft_rl.evaluate")
 
 CONTROLLERS = ("learned", "recovering", "scripted")
-RECOVERED_GROUPS = ("ugv",)
-"""The groups ``recovering`` hands to the scripted controller when they stall: the learned UGVs'
-stalls are what leaves missions unfinished (``docs/results.md``)."""
 GIF_STRIDE = 3
 """Steps between GIF frames: a mission is hundreds of steps."""
 
@@ -116,7 +114,10 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
             if not models:
                 raise ValueError(f"controllers include {name!r} but no models are given: pass run=<train.py run directory> "
                                  "or ugv_model= and uav_model=, or mission.controllers=[scripted]")
-            recovered = RECOVERED_GROUPS if name == "recovering" else ()
+            recovered = tuple(cfg.mission.recovered_groups) if name == "recovering" else ()
+            if name == "recovering" and not recovered:
+                raise ValueError("controller 'recovering' needs mission.recovered_groups: the groups it takes over "
+                                 "when they stall, e.g. [ugv] or [ugv,uav]")
             controllers[algo + ("+recovery" if recovered else "")] = (models, recovered)
         else:
             controllers["scripted"] = ("scripted", ())

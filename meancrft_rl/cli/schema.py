@@ -118,6 +118,7 @@ class MissionEvalSchema:
     episodes: int = 1000
     methods: List[str] = field(default_factory=lambda: ["meancrft", "iadrl", "no_zones"])
     controllers: List[str] = field(default_factory=lambda: ["learned", "recovering", "scripted"])
+    recovered_groups: List[str] = field(default_factory=lambda: ["ugv", "uav"])  # the groups ``recovering`` takes over when they stall
     zoning: Optional[str] = None  # overrides the zoning of the meancrft method: cover | meanshift | exact
     launch_reach: Optional[float] = None  # overrides the take-off distance of the MEANCRFT methods (metres)
     battery_margin: Optional[float] = None  # metres a UAV keeps when it turns back (None: PhysicsConfig's 5 m)
