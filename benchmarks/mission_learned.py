@@ -68,6 +68,10 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
     kept = SUMMARIES / f"{algo}_seed{seed}_{suffix}.json"
     if not (run / "results.json").exists():
         return saved_rows(kept, run, methods, episodes)
+    results = json.loads((run / "results.json").read_text())
+    if not {"ugv", "uav"} <= set(results):
+        sys.exit(f"{run.relative_to(ROOT)} has not finished training both groups (its results.json holds {sorted(results)})")
+    training = {g: {"success_rate": results[g]["success_rate"]} for g in ("ugv", "uav")}
     out = run / suffix
     controllers = ("learned", "recovering") if recovered else ("learned",)
     metrics = {}
@@ -83,8 +87,6 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
                 overrides.append(f"mission.recovered_groups=[{','.join(recovered)}]")
             subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
         metrics.update(json.loads(done.read_text()))
-    results = json.loads((run / "results.json").read_text())
-    training = {g: {"success_rate": results[g]["success_rate"]} for g in ("ugv", "uav")}
     atomic_write_text(kept, json.dumps({"training": training, "metrics": metrics}, indent=2))
     return metrics, training
 
