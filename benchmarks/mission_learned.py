@@ -119,7 +119,9 @@ def table(rows: dict[int, tuple[dict, dict]]) -> str:
             lines.append(f"| {seed} | {success} | {name} | {m['completion_rate']:.3f} | {m['accuracy']:.3f} | {steps} | "
                          f"{c['total']:.0f} ({c['agent_agent']:.0f} + {c['agent_obstacle']:.0f}) | {m['uavs_lost']:.3f} | "
                          f"{m['episodes']} |")
-    for name in next(iter(rows.values()))[0] if len(rows) > 1 else ():
+    if len(rows) == 1:
+        return "\n".join(lines)  # one seed: its rows are its mean
+    for name in next(iter(rows.values()))[0]:
         per_seed = [metrics[name] for metrics, _ in rows.values()]
         completion = np.array([m["completion_rate"] for m in per_seed])
         accuracy = np.array([m["accuracy"] for m in per_seed])

@@ -84,40 +84,42 @@ def test_bad_recovery_settings_name_the_problem(kwargs, message):
         _recovery(**kwargs)
 
 
+SMALL_MISSION = MissionConfig(MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1,
+                                                   cluster_radius=8.0, obstacles_per_cluster=(0, 1), terrain_per_cluster=0),
+                              max_steps=600)
+
+
+def _small_missions(num_envs: int, faulty: dict, recover):
+    """Records of ``num_envs`` small missions driven by the scripted controller, except that
+    ``faulty`` maps a group to ``(task, scripted controllers) -> controller`` replacing it."""
+    task = MissionTask(SMALL_MISSION, "meancrft", num_envs=num_envs, seed=0)
+    scripted = make_controllers("scripted", task)
+    controllers = {g: faulty[g](task, scripted) if g in faulty else scripted[g] for g in task.groups}
+    return rollout(task, make_controllers(controllers, task, recover))
+
+
 def test_a_ugv_controller_that_never_moves_completes_only_with_the_recovery():
-    world = MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1, cluster_radius=8.0,
-                                  obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
-    config = MissionConfig(world, max_steps=600)
+    frozen = {"ugv": lambda task, scripted: lambda o: np.zeros(o.shape[:2] + (2,))}
 
     def completion(recover):
-        task = MissionTask(config, "meancrft", num_envs=6, seed=0)
-        scripted = make_controllers("scripted", task)
-        frozen = {"ugv": lambda o: np.zeros(o.shape[:2] + (2,)), "uav": scripted["uav"]}
-        return completion_rate(rollout(task, make_controllers(frozen, task, recover)))
+        return completion_rate(_small_missions(6, frozen, recover))
 
     assert completion(()) == 0.0
     assert completion(("ugv",)) == 1.0
     with pytest.raises(ValueError, match=r"recover names groups the mission does not have: \['tank'\]"):
-        make_controllers("scripted", MissionTask(config), ("tank",))
+        make_controllers("scripted", MissionTask(SMALL_MISSION), ("tank",))
 
 
 def test_uavs_that_hover_short_of_their_goal_are_landed_by_the_recovery():
     # The learned UAVs' failure: hovering a few metres from the UGV they should land on until the
     # battery is empty. This UAV controller stops wherever its goal is near (a target or a UGV).
-    world = MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1, cluster_radius=8.0,
-                                  obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
-    config = MissionConfig(world, max_steps=600)
-
-    def outcome(recover):
-        task = MissionTask(config, "meancrft", num_envs=12, seed=0)
-        scripted = make_controllers("scripted", task)
+    def hovering(task, scripted):
         goal = task.layouts["uav"]["assigned_target"]
         gap = goal.start + goal.fields.index("gap")
+        return lambda o: np.where((o[..., gap] < 0.1)[..., None], 0.0, scripted["uav"](o))
 
-        def hovering(o):
-            return np.where((o[..., gap] < 0.1)[..., None], 0.0, scripted["uav"](o))
-
-        records = rollout(task, make_controllers({"ugv": scripted["ugv"], "uav": hovering}, task, recover))
+    def outcome(recover):
+        records = _small_missions(12, {"uav": hovering}, recover)
         return completion_rate(records), int(records.uavs_lost.sum())
 
     completion, lost = outcome(())

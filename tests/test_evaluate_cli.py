@@ -49,7 +49,7 @@ def test_evaluate_a_run_directory(trained_run, tmp_path):
 
 def test_the_recovering_controller_runs_without_the_learned_one(trained_run, tmp_path):
     results = evaluate.run(_cfg("evaluate", f"run={trained_run}", "mission.controllers=[recovering]",
-                                "mission.recovered_groups=[ugv,uav]", "mission.methods=[meancrft]", *QUICK), tmp_path)
+                                "mission.recovered_groups=[uav]", "mission.methods=[meancrft]", *QUICK), tmp_path)
     assert set(results) == {"meancrft/mappo+recovery"}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 4 for m in results.values())
 

@@ -106,6 +106,10 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     mission = mission_config(cfg)
     compared = methods(cfg)
     layouts = training_layouts(env_cfg if env_cfg is not None else cfg.env)
+    recovered_groups = tuple(cfg.mission.recovered_groups)
+    if "recovering" in cfg.mission.controllers and not recovered_groups:
+        raise ValueError("controller 'recovering' needs mission.recovered_groups: the groups it takes over "
+                         "when they stall, e.g. [ugv] or [ugv,uav]")
     controllers = {}
     for name in cfg.mission.controllers:
         if name not in CONTROLLERS:
@@ -114,10 +118,7 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
             if not models:
                 raise ValueError(f"controllers include {name!r} but no models are given: pass run=<train.py run directory> "
                                  "or ugv_model= and uav_model=, or mission.controllers=[scripted]")
-            recovered = tuple(cfg.mission.recovered_groups) if name == "recovering" else ()
-            if name == "recovering" and not recovered:
-                raise ValueError("controller 'recovering' needs mission.recovered_groups: the groups it takes over "
-                                 "when they stall, e.g. [ugv] or [ugv,uav]")
+            recovered = recovered_groups if name == "recovering" else ()
             controllers[algo + ("+recovery" if recovered else "")] = (models, recovered)
         else:
             controllers["scripted"] = ("scripted", ())
