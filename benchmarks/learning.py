@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.report import machine, update_section  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy  # noqa: E402
+from meancrft_rl.cli.train import imitation_teacher  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv, record_ugv_demos  # noqa: E402
 from meancrft_rl.evaluation import collect_episodes, summarise  # noqa: E402
 from meancrft_rl.io import atomic_write_text  # noqa: E402
@@ -86,7 +87,8 @@ def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward
     reward_overrides, reward = reward, {**preset_reward, **reward}
     env = make_env(task, 256, seed, reward)
     eval_env = make_env(task, 300, seed + 1000, reward)
-    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, **{**preset_hyper, **overrides})
+    hyper = {**preset_hyper, **overrides}
+    model = ALGORITHMS[algo](env, task, seed=seed, verbose=0, teacher=imitation_teacher(env, task, hyper), **hyper)
     label = (algo + "".join(f"+{k}={v}" for k, v in overrides.items())
              + "".join(f"+reward.{k}={v}" for k, v in reward_overrides.items()))
     out = RESULTS / f"{label}_{task}_seed{seed}"

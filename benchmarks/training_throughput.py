@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.learning import presets  # noqa: E402
 from benchmarks.report import machine, update_section  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, BaseCallback  # noqa: E402
+from meancrft_rl.cli.train import imitation_teacher  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 PAPER_NETWORKS = dict(critic="multi_head", hidden=(64, 64), actor_param_penalty=0.0)
@@ -25,12 +26,16 @@ ONE_UPDATE_PER_100_FRAMES = dict(frames_per_batch=2560, gradient_steps=25, warmu
 
 CASES = {
     "MAPPO (algo=mappo preset: 4 epochs)": (MAPPO, presets("mappo", "ugv")[0], 300_000),
+    "MAPPO (algo=mappo_imitation preset: 4 epochs, imitating the scripted controller)": (
+        MAPPO, dict(presets("mappo", "ugv")[0], imitation_coef=1.0), 300_000),
     "MAPPO (paper: 10 epochs)": (MAPPO, {}, 200_000),
     "MADDPG (paper networks: 64-64, multi-head critic; 1 update of batch 1024 per 100 frames)": (
         MADDPG, dict(presets("maddpg", "ugv")[0], **PAPER_NETWORKS, **ONE_UPDATE_PER_100_FRAMES), 100_000),
     "MADDPG (algo=maddpg preset networks: 128-128, agent-centric critic; 1 update per 100 frames)": (
         MADDPG, dict(presets("maddpg", "ugv")[0], **ONE_UPDATE_PER_100_FRAMES), 50_000),
     "MADDPG (algo=maddpg preset: 8 updates per 1024 frames)": (MADDPG, dict(presets("maddpg", "ugv")[0], warmup_frames=0), 100_000),
+    "MADDPG (algo=maddpg preset, imitating the scripted controller)": (
+        MADDPG, dict(presets("maddpg", "ugv")[0], warmup_frames=0, imitation_coef=1.0), 100_000),
 }
 
 
@@ -61,7 +66,8 @@ def main() -> None:
     rows = ["| algorithm | env frames | frames/s (with updates) | collection % | updates % | ms per update |",
             "|---|---:|---:|---:|---:|---:|"]
     for name, (algo, hyper, frames) in CASES.items():
-        model = algo(UGVEnv(num_envs=256, n_ugvs=3, n_targets=3, n_obstacles=3, seed=0), "ugv", seed=0, verbose=0, **hyper)
+        env = UGVEnv(num_envs=256, n_ugvs=3, n_targets=3, n_obstacles=3, seed=0)
+        model = algo(env, "ugv", seed=0, verbose=0, teacher=imitation_teacher(env, "ugv", hyper), **hyper)
         model.learn(model.frames_per_batch)  # warm-up: first allocations, buffer
         timer = Timer()
         start = time.perf_counter()

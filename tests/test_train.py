@@ -1,5 +1,6 @@
 """train.py end to end on a tiny budget: files of a run, determinism, Ctrl-C and resume."""
 
+import csv
 import json
 import signal
 import subprocess
@@ -108,6 +109,16 @@ def test_resume_continues_from_a_checkpoint(tmp_path):
     resumed = tmp_path / "second"
     train.run(_cfg("group=ugv", "total_timesteps=1536", f"resume={tmp_path / 'first' / 'ugv_model.pt'}"), resumed)
     assert MAPPO.load(resumed / "ugv_model.pt").num_timesteps == 1536
+
+
+def test_an_imitating_stage_learns_from_the_scripted_controller_also_when_resumed(tmp_path):
+    imitate = ["group=ugv", "algo.hyperparameters.imitation_coef=1.0", "algo.hyperparameters.imitation_frames=100000"]
+    train.run(_cfg(*imitate, "total_timesteps=512"), tmp_path / "first")
+    train.run(_cfg(*imitate, "total_timesteps=1536", f"resume={tmp_path / 'first' / 'ugv_model.pt'}"), tmp_path / "second")
+    for run, iterations in (("first", 1), ("second", 2)):
+        with open(tmp_path / run / "metrics_ugv.csv") as f:
+            rows = list(csv.DictReader(f))
+        assert len(rows) == iterations and all(float(r["loss_imitation"]) > 0 for r in rows)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -114,6 +114,13 @@ class MultiAgentAlgorithm:
         The group whose agents learn.
     other_policies:
         ``{group: model or TensorDict module}`` acting for the other groups, deterministically.
+    teacher:
+        A model or TensorDict module acting for this group (e.g. the scripted controller,
+        :class:`~meancrft_rl.policies.ScriptedPolicy`) whose deterministic actions the learner
+        imitates on its own training states while ``imitation_coef > 0``; the imitation weight
+        goes linearly to ``imitation_coef_end`` over ``imitation_frames`` (with 0 the policy is
+        trained by the RL loss alone from then on). Only needed for training; checkpoints do
+        not hold it.
     seed, device, verbose:
         Seed of torch and of the environment; torch device; 0 silent, 1 progress messages.
     **hyperparameters:
@@ -128,7 +135,7 @@ class MultiAgentAlgorithm:
         MultiAgentAlgorithm.registry[cls.__name__] = cls
 
     def __init__(self, env, group: str = "ugv", *, other_policies: Optional[Mapping[str, Any]] = None,
-                 seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
+                 teacher: Optional[Any] = None, seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
                  _spec: Optional[GroupSpec] = None, **hyperparameters):
         unknown = set(hyperparameters) - {f.name for f in dataclasses.fields(self.Config)}
         if unknown:
@@ -143,6 +150,9 @@ class MultiAgentAlgorithm:
             raise ValueError("an environment is needed to build a new model")
         self.spec = GroupSpec.of(self.env, group) if self.env is not None else _spec
         self.other_policies = {g: _frozen(p) for g, p in (other_policies or {}).items()}
+        self.teacher = None if teacher is None else _frozen(teacher)
+        if self.teacher is not None and self.key("action") not in self.teacher.out_keys:
+            raise ValueError(f"the teacher must write {self.key('action')}, it writes {self.teacher.out_keys}")
         if self.env is not None:
             self._check_other_groups()
         torch.manual_seed(seed)
@@ -213,6 +223,9 @@ class MultiAgentAlgorithm:
             raise ValueError("this model was loaded without an environment: pass env= to load() to train it")
         if not isinstance(total_timesteps, int) or total_timesteps < 1:
             raise ValueError(f"total_timesteps must be a positive integer, got {total_timesteps!r}")
+        if self.teacher is None and self.imitation_weight() > 0:
+            raise ValueError(f"imitation_coef={self.config.imitation_coef} needs a teacher: pass teacher= "
+                             f"(e.g. ScriptedPolicy(env, {self.group!r})) or set imitation_coef=0")
         frames_per_batch = self.frames_per_batch
         num_envs = self.env.batch_size.numel()
         if frames_per_batch % num_envs:
@@ -275,6 +288,26 @@ class MultiAgentAlgorithm:
     @property
     def frames_per_batch(self) -> int:
         return self.config.frames_per_batch
+
+    # ---------------------------------------------------------------------- imitation
+    def imitation_weight(self) -> float:
+        """The weight of the imitation loss now: linear from ``imitation_coef`` to
+        ``imitation_coef_end`` over the first ``imitation_frames`` collected frames, then constant."""
+        c = self.config
+        fraction = min(self.num_timesteps / c.imitation_frames, 1.0)
+        return c.imitation_coef + (c.imitation_coef_end - c.imitation_coef) * fraction
+
+    def _imitation_loss(self, observation: torch.Tensor, action: torch.Tensor) -> Optional[torch.Tensor]:
+        """``imitation_weight() * mean ||action - teacher(observation)||^2`` (squared distance
+        summed over the action dimensions, averaged over frames and agents), or ``None`` once
+        the weight is zero."""
+        weight = self.imitation_weight()
+        if weight == 0.0:
+            return None
+        group = TensorDict({"observation": observation}, batch_size=observation.shape[:-1])
+        td = TensorDict({self.group: group}, batch_size=observation.shape[:-2], device=observation.device)
+        target = self.teacher(td).get(self.key("action")).to(action.dtype)
+        return weight * (action - target).pow(2).sum(-1).mean()
 
     # ------------------------------------------------------------------------ predict
     @torch.no_grad()
@@ -351,7 +384,7 @@ class MultiAgentAlgorithm:
 
     @classmethod
     def load(cls, path: PathType, env=None, *, other_policies: Optional[Mapping[str, Any]] = None,
-             device: Union[str, torch.device] = "cpu", verbose: int = 1) -> "MultiAgentAlgorithm":
+             teacher: Optional[Any] = None, device: Union[str, torch.device] = "cpu", verbose: int = 1) -> "MultiAgentAlgorithm":
         """Restore a model saved with :meth:`save`; with ``env``, check that its specs match."""
         if not Path(path).is_file():
             raise ValueError(f"no checkpoint at {path}")
@@ -370,7 +403,7 @@ class MultiAgentAlgorithm:
             if differences:
                 raise ValueError(f"the checkpoint {path} was trained on other specs than this environment's: "
                                  + "; ".join(differences))
-        model = cls(env, spec.group, other_policies=other_policies, seed=payload["seed"], device=device,
+        model = cls(env, spec.group, other_policies=other_policies, teacher=teacher, seed=payload["seed"], device=device,
                     verbose=verbose, _spec=spec, **payload["config"])
         model.set_parameters(payload["parameters"])
         model.num_timesteps, model.num_updates = payload["num_timesteps"], payload["num_updates"]

@@ -90,6 +90,10 @@ class MADDPGConfig:
     Networks: ``share_actor_params``, ``actor_agent_id``, ``critic`` ("multi_head" |
     "agent_centric"), ``policy_gradient`` ("own" | "all").
     Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``.
+    Imitation: ``imitation_coef`` weighs the squared distance between the actor's action and a
+    teacher's (``MADDPG(..., teacher=...)``) on replayed observations, added to the actor loss and
+    annealed linearly to ``imitation_coef_end`` over ``imitation_frames`` collected frames; 0:
+    plain MADDPG.
     """
 
     actor_lr: float = 0.01
@@ -117,6 +121,9 @@ class MADDPGConfig:
     policy_gradient: str = "own"
     storage: str = "memory"
     memmap_dir: Optional[str] = None
+    imitation_coef: float = 0.0
+    imitation_coef_end: float = 0.0
+    imitation_frames: int = 1_000_000
 
     def validate(self) -> "MADDPGConfig":
         def fail(name: str, why: str):
@@ -157,6 +164,12 @@ class MADDPGConfig:
             fail("max_grad_norm", "must be positive or None")
         if number("actor_param_penalty") < 0:
             fail("actor_param_penalty", "must be >= 0")
+        if number("imitation_coef") < 0:
+            fail("imitation_coef", "must be >= 0")
+        if not 0 <= number("imitation_coef_end") <= self.imitation_coef:
+            fail("imitation_coef_end", f"must be in [0, imitation_coef={self.imitation_coef}]")
+        if integer("imitation_frames") < 1:
+            fail("imitation_frames", "must be a positive integer")
         if self.warmup_actions not in ("random", "policy"):
             fail("warmup_actions", "must be 'random' or 'policy'")
         if self.noise not in ("gaussian", "ou"):
@@ -415,9 +428,12 @@ class MADDPG(MultiAgentAlgorithm):
         out = self.loss(sample)
         losses = {"loss_actor": out["loss_actor"], "loss_value": out["loss_value"],
                   "pred_value": out["pred_value"].mean(), "target_value": out["target_value"].mean()}
+        if self.config.actor_param_penalty or self.imitation_weight():
+            acted = self.actor(sample.select(self.key("observation")))
         if self.config.actor_param_penalty:
-            param = self.actor[0](sample.select(self.key("observation")))[self.key("param")]
-            losses["loss_actor_param_penalty"] = self.config.actor_param_penalty * param.pow(2).mean()
+            losses["loss_actor_param_penalty"] = self.config.actor_param_penalty * acted[self.key("param")].pow(2).mean()
+        if self.imitation_weight():
+            losses["loss_imitation"] = self._imitation_loss(acted[self.key("observation")], acted[self.key("action")])
         return losses
 
     def _update(self, sample: TensorDictBase) -> dict[str, float]:

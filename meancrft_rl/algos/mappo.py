@@ -99,6 +99,13 @@ class MAPPOConfig:
     sequence_length: int = 16
     """Recurrent only: steps per training sequence; must divide the steps per env in a batch
     (``frames_per_batch / num_envs``)."""
+    imitation_coef: float = 0.0
+    """Weight of the squared distance between the policy's deterministic action and a teacher's
+    (``MAPPO(..., teacher=...)``), added to the loss; 0: plain MAPPO. Not with ``recurrent``."""
+    imitation_coef_end: float = 0.0
+    """The weight after ``imitation_frames`` (0: the RL loss alone from then on)."""
+    imitation_frames: int = 2_000_000
+    """Collected frames over which the weight goes linearly from ``imitation_coef`` to ``imitation_coef_end``."""
 
     def __post_init__(self):
         if not isinstance(self.hidden, (tuple, str)) and hasattr(self.hidden, "__iter__"):  # list, ListConfig
@@ -135,6 +142,9 @@ class MAPPOConfig:
         number("entropy_coeff", 0.0, low_open=False)
         number("critic_coeff", 0.0)
         number("policy_final_gain", 0.0)
+        number("imitation_coef", 0.0, low_open=False)
+        number("imitation_coef_end", 0.0, self.imitation_coef, low_open=False)
+        integer("imitation_frames")
         integer("epochs")
         integer("frames_per_batch")
         integer("minibatch_size")
@@ -151,6 +161,8 @@ class MAPPOConfig:
         if (not isinstance(self.hidden, tuple) or not self.hidden
                 or not all(isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in self.hidden)):
             raise ValueError(f"MAPPO hidden must be a non-empty tuple of positive layer sizes, got {self.hidden!r}")
+        if self.recurrent and self.imitation_coef > 0:
+            raise ValueError("MAPPO imitation_coef > 0 is for feed-forward policies: use recurrent=False")
         if self.recurrent and not self.share_params:
             raise ValueError("recurrent MAPPO shares one GRU policy among the agents: use share_params=True")
         if self.recurrent and self.minibatch_size < self.sequence_length:
@@ -232,7 +244,7 @@ class MAPPO(MultiAgentAlgorithm):
 
     Hyperparameters: the fields of :class:`MAPPOConfig`. ``learn`` yields, per gradient update,
     the losses to callbacks (``loss_objective``, ``loss_critic``, ``loss_entropy``, ``entropy``,
-    ``loss`` (their sum), ``grad_norm``, ``clip_fraction``, ``kl_approx``, ``max_ratio``, ``mean_ratio``).
+    ``loss_imitation`` while a teacher is imitated, ``loss`` (their sum), ``grad_norm``, ``clip_fraction``, ``kl_approx``, ``max_ratio``, ``mean_ratio``).
     """
 
     Config = MAPPOConfig
@@ -391,6 +403,10 @@ class MAPPO(MultiAgentAlgorithm):
                 with set_recurrent_mode(cfg.recurrent):
                     out = loss(sub)
                 total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                if self.imitation_weight():
+                    observation = sub.get(self.key("observation"))
+                    out["loss_imitation"] = self._imitation_loss(observation, self._mean_action(observation))
+                    total = total + out["loss_imitation"]
                 self.optimizer.zero_grad(set_to_none=True)
                 total.backward()
                 grad_norm = torch.nn.utils.clip_grad_norm_(self._params, cfg.max_grad_norm)
@@ -399,6 +415,11 @@ class MAPPO(MultiAgentAlgorithm):
                 losses["loss"] = float(total.detach())
                 losses["grad_norm"] = float(grad_norm)
                 yield losses
+
+    def _mean_action(self, observation: torch.Tensor) -> torch.Tensor:
+        """The deterministic (squashed mean) action, with its gradient."""
+        loc = self.actor_module.module[0](observation).chunk(2, -1)[0]
+        return self._deterministic[-1].module(loc)
 
     @torch.no_grad()
     def _sequence_advantages(self, batch: TensorDictBase) -> None:

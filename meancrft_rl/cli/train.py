@@ -24,6 +24,7 @@ from ..algos import (MADDPG, MAPPO, CheckpointCallback, EvalCallback, LambdaCall
 from ..envs import UAVEnv, UGVEnv, record_ugv_demos
 from ..io import atomic_write_text
 from ..plots import training_curves
+from ..policies import ScriptedPolicy
 from ..world import RewardConfig
 from .evaluate import evaluate_mission
 from .schema import group_hyperparameters, kwargs_of, stage_timesteps
@@ -73,6 +74,12 @@ class Interrupt:
                 signal.signal(sig, handler)
 
 
+def imitation_teacher(env, group: str, hyperparameters: dict) -> Optional[ScriptedPolicy]:
+    """The teacher of a stage whose hyperparameters imitate one (``imitation_coef > 0``): the
+    library's scripted controller for the group; ``None`` otherwise."""
+    return ScriptedPolicy(env, group) if hyperparameters.get("imitation_coef", 0) > 0 else None
+
+
 class Stage:
     """Trains one group: environment, model, callbacks, checkpoints, curves."""
 
@@ -98,11 +105,12 @@ class Stage:
         env = self.make_env(cfg.seed, **env_extra)
         eval_env = self.make_env(cfg.seed + 10_000, num_envs=min(cfg.env.eval_num_envs, cfg.eval_episodes), **env_extra)
         hyper = group_hyperparameters(cfg.algo, self.group)
+        teacher = imitation_teacher(env, self.group, hyper)
         if resume:
-            model = self.algo.load(resume, env=env)
+            model = self.algo.load(resume, env=env, teacher=teacher)
             log.info("resuming %s from %s at %d frames", self.group, resume, model.num_timesteps)
         else:
-            model = self.algo(env, self.group, seed=cfg.seed, **hyper)
+            model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, **hyper)
         budget = stage_timesteps(cfg, self.group)
         remaining = max(int(budget) - model.num_timesteps, 0)
         metrics = MetricsLogger(self.out / f"metrics_{self.group}.csv", sinks=self.sinks, prefix=f"{self.group}/")
