@@ -428,11 +428,12 @@ class MADDPG(MultiAgentAlgorithm):
         out = self.loss(sample)
         losses = {"loss_actor": out["loss_actor"], "loss_value": out["loss_value"],
                   "pred_value": out["pred_value"].mean(), "target_value": out["target_value"].mean()}
-        if self.config.actor_param_penalty or self.imitation_weight():
+        penalty, imitating = self.config.actor_param_penalty, self.imitation_weight() > 0
+        if penalty or imitating:
             acted = self.actor(sample.select(self.key("observation")))
-        if self.config.actor_param_penalty:
-            losses["loss_actor_param_penalty"] = self.config.actor_param_penalty * acted[self.key("param")].pow(2).mean()
-        if self.imitation_weight():
+        if penalty:
+            losses["loss_actor_param_penalty"] = penalty * acted[self.key("param")].pow(2).mean()
+        if imitating:
             losses["loss_imitation"] = self._imitation_loss(acted[self.key("observation")], acted[self.key("action")])
         return losses
 
