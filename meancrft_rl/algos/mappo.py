@@ -404,8 +404,9 @@ class MAPPO(MultiAgentAlgorithm):
                     out = loss(sub)
                 total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
                 if self.imitation_weight():
-                    observation = sub.get(self.key("observation"))
-                    out["loss_imitation"] = self._imitation_loss(observation, self._mean_action(observation))
+                    # The deterministic policy (squashed mean action), here with its gradient.
+                    acted = self._deterministic(sub.select(self.key("observation")))
+                    out["loss_imitation"] = self._imitation_loss(acted[self.key("observation")], acted[self.key("action")])
                     total = total + out["loss_imitation"]
                 self.optimizer.zero_grad(set_to_none=True)
                 total.backward()
@@ -415,11 +416,6 @@ class MAPPO(MultiAgentAlgorithm):
                 losses["loss"] = float(total.detach())
                 losses["grad_norm"] = float(grad_norm)
                 yield losses
-
-    def _mean_action(self, observation: torch.Tensor) -> torch.Tensor:
-        """The deterministic (squashed mean) action, with its gradient."""
-        loc = self.actor_module.module[0](observation).chunk(2, -1)[0]
-        return self._deterministic[-1].module(loc)
 
     @torch.no_grad()
     def _sequence_advantages(self, batch: TensorDictBase) -> None:
