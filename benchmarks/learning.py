@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 import yaml
 
@@ -126,6 +127,27 @@ def scripted() -> None:
         print(json.dumps(result))
 
 
+PRESETS = {"maddpg": "MADDPG (maddpg)", "mappo": "MAPPO (mappo)"}
+CURVES = {"ugv": {**PRESETS, "maddpg+imitation_coef=10.0+imitation_coef_end=10.0": "MADDPG imitating (maddpg_imitation)",
+                  "mappo+imitation_coef=1.0": "MAPPO imitating first (mappo_imitation)"},
+          "uav": PRESETS}
+"""The methods of each task's training-curve figure: those of the train.py presets' stages (the
+other rows are ablations; the imitation presets train the UAV stage as the plain ones do)."""
+
+
+def mean_curve(runs: list[list[tuple[int, float]]], window: int = 25, points: int = 200) -> list[dict]:
+    """Each run's ``(frames, episode return)`` curve as a moving average over ``window`` iterations,
+    interpolated onto ``points`` frames up to the shortest run's end, then averaged over the runs."""
+    smoothed = []
+    for curve in runs:
+        frames, returns = np.array(curve, dtype=float).T
+        kernel = np.ones(min(window, len(returns))) / min(window, len(returns))
+        smoothed.append((frames[len(kernel) - 1:], np.convolve(returns, kernel, mode="valid")))
+    grid = np.linspace(max(f[0] for f, _ in smoothed), min(f[-1] for f, _ in smoothed), points)
+    mean = np.mean([np.interp(grid, f, y) for f, y in smoothed], axis=0)
+    return [{"frames": float(x), "episode_return": float(y)} for x, y in zip(grid, mean)]
+
+
 def table() -> None:
     torch.set_num_threads(1)  # as in the runs, so that the machine line says so
     results = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
@@ -134,13 +156,16 @@ def table() -> None:
     for r in sorted(results, key=lambda r: (r["task"], r["algo"], r["seed"])):
         rows.append(f"| {r['task']} | {r['algo']} | {r['seed']} | {r['frames']:,} | {r['wall_s']} | {r['frames_per_s']:,} | "
                     f"{r['success_rate']:.3f} | {r['collisions_per_1k']:.0f} |")
-    curves = {f"{r['algo']} {r['task']} seed {r['seed']}": [{"frames": f, "episode_return": y} for f, y in r["curve"]]
-              for r in results if r["curve"]}
     for task in ("ugv", "uav"):
+        curves = {}
+        for method, label in CURVES[task].items():
+            runs = [r["curve"] for r in results if r["algo"] == method and r["task"] == task and r["curve"]]
+            if runs:
+                curves[f"{label} ({len(runs)} seed{'s' * (len(runs) > 1)})"] = mean_curve(runs)
         training_curves(Path(__file__).resolve().parents[1] / "docs" / "figures" / f"training_curves_{task}.png",
-                        {k: v for k, v in curves.items() if f" {task} " in k}, title=f"{task.upper()} training (mean episode return)")
+                        curves, title=f"{task.upper()} training: mean episode return, mean over seeds")
     body = ("## Learning (MADDPG, MAPPO, scripted controller)\n\n"
-            "Commands: `python benchmarks/learning.py run --algo A --task T --seed S --minutes M [--set KEY=VALUE ...] "
+            "Commands: `python benchmarks/learning.py run --algo A --task T --seed S (--minutes M | --frames F) [--set KEY=VALUE ...] "
             "[--reward KEY=VALUE ...]` per row (the method column names the overrides), "
             "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
             f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
@@ -150,7 +175,9 @@ def table() -> None:
             "`train.py` presets (`env=fast`); changes from the paper's values and the reward defaults: "
             + "; ".join(f"{algo.upper()} {task.upper()} `{presets(algo, task)[0]}`, reward `{reward_changes(task)}`"
                         for algo in ("maddpg", "mappo") for task in ("ugv", "uav")) + ".\n\n"
-            + "\n".join(rows) + "\n\nCurves: `docs/figures/training_curves_ugv.png`, `docs/figures/training_curves_uav.png`.\n")
+            + "\n".join(rows) + "\n\nCurves: `docs/figures/training_curves_ugv.png`, `docs/figures/training_curves_uav.png` (the presets' "
+               "methods: each seed's return per iteration as a moving average over 25 iterations, then the mean over seeds "
+               "up to the shortest seed's frames).\n")
     update_section("learning", body)
     print("\n".join(rows))
 

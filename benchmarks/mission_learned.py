@@ -1,7 +1,7 @@
 """The mission with learned navigation: the models of ``python train.py algo=A seed=S`` (fast
 training preset) on 1,000 paper-preset missions per training seed, written into ``docs/results.md``.
 
-    python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A mappo | maddpg | mappo_imitation
+    python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A a preset of conf/algo/
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
         [--battery-margin 10] [--zone-radius 10] [--stall-takeover] [--methods meancrft,meancrft_k1,iadrl]   # the default
         [--recovery [ugv | ugv,uav]]
@@ -133,8 +133,8 @@ def table(rows: dict[int, tuple[dict, dict]]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--algo", choices=("mappo", "maddpg", "mappo_imitation"), default="mappo",
-                        help="the train.py algo preset of the runs")
+    parser.add_argument("--algo", choices=sorted(p.stem for p in (ROOT / "conf" / "algo").glob("*.yaml")),
+                        default="mappo", help="the train.py algo preset of the runs")
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated mission methods")

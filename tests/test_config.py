@@ -18,7 +18,7 @@ def _compose(*overrides):
         return compose(config_name="config", overrides=list(overrides))
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "mappo", "maddpg_paper", "mappo_paper"])
+@pytest.mark.parametrize("algo", sorted(p.stem for p in (Path(CONF) / "algo").glob("*.yaml")))
 @pytest.mark.parametrize("group", ["ugv", "uav", "all"])
 @pytest.mark.parametrize("env", ["fast", "paper"])
 @pytest.mark.parametrize("logger", ["csv", "wandb"])
@@ -70,6 +70,14 @@ def test_group_hyperparameters_change_one_stage_and_are_checked():
     bad = _compose("algo=mappo", "+algo.group_hyperparameters.uav.critc=shared")
     with pytest.raises(ValueError, match=r"group_hyperparameters.uav: unknown hyperparameter\(s\) \['critc'\]"):
         schema.group_hyperparameters(bad.algo, "ugv")
+
+
+@pytest.mark.parametrize("algo, ugv_changes", [("mappo_imitation", {"imitation_coef": 1.0}),
+                                               ("maddpg_imitation", {"imitation_coef": 10.0, "imitation_coef_end": 10.0})])
+def test_imitation_presets_change_the_ugv_stage_only(algo, ugv_changes):
+    chosen, base = _compose(f"algo={algo}").algo, _compose(f"algo={algo.split('_')[0]}").algo
+    assert schema.group_hyperparameters(chosen, "ugv") == dict(schema.group_hyperparameters(base, "ugv"), **ugv_changes)
+    assert schema.group_hyperparameters(chosen, "uav") == schema.group_hyperparameters(base, "uav")
 
 
 def test_reward_coefficients_are_config_values_per_group():
