@@ -46,9 +46,10 @@ ALGORITHMS = {"mappo": MAPPO, "maddpg": MADDPG}
 
 
 def presets(algo: str, task: str) -> tuple[dict, dict]:
-    """What ``train.py`` uses for the ``task`` stage with ``algo=<algo>`` on ``env=fast``: the
-    hyperparameters that differ from the class defaults (conf/algo/<algo>.yaml, with the
-    group's ``group_hyperparameters``) and the reward coefficients (conf/env/fast.yaml)."""
+    """What ``train.py`` uses for the ``task`` stage with ``algo=<algo>`` (any preset of
+    conf/algo/) on ``env=fast``: the hyperparameters that differ from the class defaults
+    (conf/algo/<algo>.yaml, with the group's ``group_hyperparameters``) and the reward
+    coefficients (conf/env/fast.yaml)."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
@@ -57,7 +58,7 @@ def presets(algo: str, task: str) -> tuple[dict, dict]:
     schema.register()
     with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
         cfg = compose(config_name="config", overrides=[f"algo={algo}", "env=fast"])
-    defaults = dataclasses.asdict(ALGORITHMS[algo].Config())
+    defaults = dataclasses.asdict(ALGORITHMS[cfg.algo.name].Config())
     chosen = {k: tuple(v) if isinstance(v, list) else v for k, v in schema.group_hyperparameters(cfg.algo, task).items()}
     return ({k: v for k, v in chosen.items() if v != defaults[k]},
             OmegaConf.to_container(cfg.env[task].reward, resolve=True))
@@ -127,12 +128,18 @@ def scripted() -> None:
         print(json.dumps(result))
 
 
-PRESETS = {"maddpg": "MADDPG (maddpg)", "mappo": "MAPPO (mappo)"}
-CURVES = {"ugv": {**PRESETS, "maddpg+imitation_coef=10.0+imitation_coef_end=10.0": "MADDPG imitating (maddpg_imitation)",
-                  "mappo+imitation_coef=1.0": "MAPPO imitating first (mappo_imitation)"},
-          "uav": PRESETS}
-"""The methods of each task's training-curve figure: those of the train.py presets' stages (the
-other rows are ablations; the imitation presets train the UAV stage as the plain ones do)."""
+CURVE_PRESETS = ("maddpg", "mappo", "maddpg_imitation", "mappo_imitation")
+"""The train.py presets whose stages the training-curve figures show (the other rows are ablations)."""
+
+
+def preset_method(preset: str, task: str) -> str:
+    """The method column of the runs that train ``task`` as the ``preset`` does: its algorithm
+    plus, as ``--set`` overrides, what the preset changes on top of the plain algorithm's preset
+    (``maddpg_imitation`` -> ``maddpg+imitation_coef=10.0+imitation_coef_end=10.0`` for the UGVs,
+    ``maddpg`` for the UAVs, whose stage it does not change)."""
+    algo = preset.split("_")[0]
+    plain, chosen = presets(algo, task)[0], presets(preset, task)[0]
+    return algo + "".join(f"+{k}={v}" for k, v in chosen.items() if plain.get(k) != v)
 
 
 def mean_curve(runs: list[list[tuple[int, float]]], window: int = 25, points: int = 200) -> list[dict]:
@@ -157,11 +164,15 @@ def table() -> None:
         rows.append(f"| {r['task']} | {r['algo']} | {r['seed']} | {r['frames']:,} | {r['wall_s']} | {r['frames_per_s']:,} | "
                     f"{r['success_rate']:.3f} | {r['collisions_per_1k']:.0f} |")
     for task in ("ugv", "uav"):
+        methods: dict[str, list[str]] = {}
+        for preset in CURVE_PRESETS:
+            methods.setdefault(preset_method(preset, task), []).append(preset)
         curves = {}
-        for method, label in CURVES[task].items():
+        for method, names in methods.items():
             runs = [r["curve"] for r in results if r["algo"] == method and r["task"] == task and r["curve"]]
             if runs:
-                curves[f"{label} ({len(runs)} seed{'s' * (len(runs) > 1)})"] = mean_curve(runs)
+                label = f"{method.split('+')[0].upper()}: algo={', '.join(names)} ({len(runs)} seed{'s' * (len(runs) > 1)})"
+                curves[label] = mean_curve(runs)
         training_curves(Path(__file__).resolve().parents[1] / "docs" / "figures" / f"training_curves_{task}.png",
                         curves, title=f"{task.upper()} training: mean episode return, mean over seeds")
     body = ("## Learning (MADDPG, MAPPO, scripted controller)\n\n"

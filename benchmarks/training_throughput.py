@@ -27,7 +27,7 @@ ONE_UPDATE_PER_100_FRAMES = dict(frames_per_batch=2560, gradient_steps=25, warmu
 CASES = {
     "MAPPO (algo=mappo preset: 4 epochs)": (MAPPO, presets("mappo", "ugv")[0], 300_000),
     "MAPPO (algo=mappo_imitation preset: 4 epochs, imitating the scripted controller)": (
-        MAPPO, dict(presets("mappo", "ugv")[0], imitation_coef=1.0), 300_000),
+        MAPPO, presets("mappo_imitation", "ugv")[0], 300_000),
     "MAPPO (paper: 10 epochs)": (MAPPO, {}, 200_000),
     "MADDPG (paper networks: 64-64, multi-head critic; 1 update of batch 1024 per 100 frames)": (
         MADDPG, dict(presets("maddpg", "ugv")[0], **PAPER_NETWORKS, **ONE_UPDATE_PER_100_FRAMES), 100_000),
