@@ -28,10 +28,16 @@ def machine() -> str:
             f"1-min load average {os.getloadavg()[0]:.1f} at the end (above 1, other jobs shared the cores)")
 
 
-def best_of(measure, repeats: int, key=max) -> float:
-    """The best of ``repeats`` calls of ``measure()`` (``key=max`` for rates, ``min`` for times),
-    as ``timeit`` reports its best: on a shared machine a slower run measures the neighbours."""
-    return key(measure() for _ in range(repeats))
+def best_of_interleaved(measures: dict, repeats: int, key=max) -> dict:
+    """The best of ``repeats`` calls of each of ``measures`` (name -> callable; ``key=max`` for rates,
+    ``min`` for times), as ``timeit`` reports its best: on a shared machine a slower run measures
+    the neighbours. The calls go in rounds that call every measure once, so a slow spell of the
+    machine hits all of them, not all the runs of one."""
+    runs = {name: [] for name in measures}
+    for _ in range(repeats):
+        for name, measure in measures.items():
+            runs[name].append(measure())
+    return {name: key(values) for name, values in runs.items()}
 
 
 def update_section(name: str, body: str, path: Path = BENCHMARKS_MD) -> None:

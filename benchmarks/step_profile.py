@@ -14,37 +14,50 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.report import best_of, machine, update_section  # noqa: E402
+from benchmarks.report import best_of_interleaved, machine, update_section  # noqa: E402
+from benchmarks.env_throughput import ReplayedTask  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
+from meancrft_rl.envs.base import MultiGroupEnv  # noqa: E402
 
 REPEATS = 40
 ROUNDS = 3
-"""Each row is the fastest of ``ROUNDS`` rounds of ``REPEATS`` calls (:func:`report.best_of`)."""
+"""Each row is the fastest of ``ROUNDS`` rounds of ``REPEATS`` calls; every round measures every
+row once (:func:`report.best_of_interleaved`), so a slow spell of the machine hits all rows."""
 
 
-def best_ms(run_round) -> float:
-    """Milliseconds per call in the fastest of ``ROUNDS`` calls of ``run_round()`` (each makes ``REPEATS`` calls)."""
-    def round_ms() -> float:
-        start = time.perf_counter()
-        run_round()
-        return (time.perf_counter() - start) / REPEATS * 1e3
-    return best_of(round_ms, ROUNDS, key=min)
-
-
-def per_call_ms(fn) -> float:
+def per_call_ms(fn):
+    """A measure: milliseconds per call over ``REPEATS`` calls of ``fn`` (called once before, to warm up)."""
     fn()
-    return best_ms(lambda: [fn() for _ in range(REPEATS)])
+
+    def measure() -> float:
+        start = time.perf_counter()
+        for _ in range(REPEATS):
+            fn()
+        return (time.perf_counter() - start) / REPEATS * 1e3
+    return measure
+
+
+def per_rollout_step_ms(env):
+    """A measure: milliseconds per step of ``env.rollout(REPEATS)`` (its reset and stacking included)."""
+    env.rollout(5, break_when_any_done=False)
+
+    def measure() -> float:
+        start = time.perf_counter()
+        env.rollout(REPEATS, break_when_any_done=False)
+        return (time.perf_counter() - start) / REPEATS * 1e3
+    return measure
 
 
 def main() -> None:
     torch.set_num_threads(1)
     env = UGVEnv(num_envs=1024, n_ugvs=8, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
     task = env.task
+    replayed = MultiGroupEnv(ReplayedTask(task))
     actions = np.random.default_rng(0).uniform(-1, 1, (1024, 8, 2))
     outcome = task.world.step(actions)
     td = env.reset()
     td["ugv", "action"] = torch.as_tensor(actions, dtype=torch.float32)
-    rows = {
+    rows = best_of_interleaved({
         "world physics and rules (`World.step`)": per_call_ms(lambda: task.world.step(actions)),
         "observations (`Task.observe`, fresh geometry)": per_call_ms(lambda: (task.world.refresh(), task.observe())),
         "rewards r1-r3 + progress": per_call_ms(lambda: task._reward(outcome)),
@@ -52,10 +65,10 @@ def main() -> None:
         "whole numpy task step": per_call_ms(lambda: task.step({"ugv": actions})),
         "TorchRL `env.step` (numpy step + conversion + TensorDicts)": per_call_ms(lambda: env.step(td.clone(False))),
         "full reset of the 1024 envs (`env.reset()`: scenarios + assignment; once per `env.rollout`)": per_call_ms(env.reset),
-    }
-    env.rollout(5, break_when_any_done=False)
-    rows["`env.rollout`, per step (includes stacking the rollout)"] = best_ms(
-        lambda: env.rollout(REPEATS, break_when_any_done=False))
+        "`env.rollout`, per step (includes stacking the rollout)": per_rollout_step_ms(env),
+        "the same `env.rollout` with no simulation (TorchRL's part: `ReplayedTask` returns one precomputed step)":
+            per_rollout_step_ms(replayed),
+    }, ROUNDS, key=min)
     table = "\n".join(["| part | ms per batched step |", "|---|---:|", *(f"| {k} | {v:.2f} |" for k, v in rows.items())])
     print(table)
     body = (

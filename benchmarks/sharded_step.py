@@ -1,0 +1,119 @@
+"""Does splitting the batch over the two cores speed up a step? (issue 2's throughput targets)
+
+One ``UGVTask`` of 1024 envs (8 UGVs, 8 targets, 3 obstacles, 1 terrain patch) against two tasks
+of 512 envs stepped on two threads, and in two processes that never communicate (the best case
+for any process-parallel scheme: no transfer, no synchronisation); and TorchRL's own answer,
+``ParallelEnv`` of two 512-env ``UGVEnv`` workers, against one 1024-env ``UGVEnv``, through
+``env.rollout``.
+
+Usage: ``python benchmarks/sharded_step.py`` (writes its section of docs/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.report import best_of_interleaved, machine, update_section  # noqa: E402
+from meancrft_rl.envs import UGVEnv  # noqa: E402
+
+NUM_ENVS, N_UGVS = 1024, 8
+STEPS, ROUNDS, ROLLOUT_STEPS = 40, 5, 60
+COMMAND = "python benchmarks/sharded_step.py"
+SIZES = dict(n_ugvs=N_UGVS, n_targets=8, n_obstacles=3, n_terrain=1)
+
+
+def make_task(num_envs: int, seed: int):
+    return UGVEnv(num_envs=num_envs, seed=seed, **SIZES).task
+
+
+def actions(num_envs: int) -> dict:
+    return {"ugv": np.random.default_rng(0).uniform(-1, 1, (num_envs, N_UGVS, 2))}
+
+
+def ms_per_step(step) -> float:
+    step()
+    start = time.perf_counter()
+    for _ in range(STEPS):
+        step()
+    return (time.perf_counter() - start) / STEPS * 1e3
+
+
+def _process_ms(seed: int, start, results) -> None:
+    task, act = make_task(NUM_ENVS // 2, seed), actions(NUM_ENVS // 2)
+    task.step(act)
+    start.wait()  # both processes time the same seconds
+    results.put(ms_per_step(lambda: task.step(act)))
+
+
+def two_processes_ms() -> float:
+    """ms per step of the slower of two processes stepping 512 envs each at the same time."""
+    ctx = mp.get_context("spawn")
+    start, results = ctx.Barrier(2), ctx.Queue()
+    workers = [ctx.Process(target=_process_ms, args=(seed, start, results)) for seed in (0, 1)]
+    for w in workers:
+        w.start()
+    times = [results.get() for _ in workers]
+    for w in workers:
+        w.join()
+    return max(times)
+
+
+def rollout_rate(env) -> float:
+    env.rollout(5, break_when_any_done=False)
+    start = time.perf_counter()
+    env.rollout(ROLLOUT_STEPS, break_when_any_done=False)
+    return env.batch_size.numel() * N_UGVS * ROLLOUT_STEPS / (time.perf_counter() - start)
+
+
+def main() -> None:
+    from torchrl.envs import ParallelEnv
+
+    torch.set_num_threads(1)
+    whole, halves = make_task(NUM_ENVS, 0), [make_task(NUM_ENVS // 2, seed) for seed in (0, 1)]
+    act, half_act = actions(NUM_ENVS), actions(NUM_ENVS // 2)
+    pool = ThreadPoolExecutor(2)
+    steps = best_of_interleaved({
+        "one task of 1024 envs": lambda: ms_per_step(lambda: whole.step(act)),
+        "two tasks of 512 envs, one after the other": lambda: ms_per_step(
+            lambda: [task.step(half_act) for task in halves]),
+        "two tasks of 512 envs on two threads": lambda: ms_per_step(
+            lambda: list(pool.map(lambda task: task.step(half_act), halves))),
+        "two tasks of 512 envs in two processes (no communication; the slower one)": two_processes_ms,
+    }, ROUNDS, key=min)
+    single = UGVEnv(num_envs=NUM_ENVS, seed=0, **SIZES)
+    parallel = ParallelEnv(2, [partial(UGVEnv, num_envs=NUM_ENVS // 2, seed=seed, **SIZES) for seed in (0, 1)],
+                           mp_start_method="spawn", num_threads=1)
+    rollouts = best_of_interleaved({
+        "`UGVEnv(num_envs=1024).rollout`": lambda: rollout_rate(single),
+        "`ParallelEnv(2, UGVEnv(num_envs=512)).rollout`": lambda: rollout_rate(parallel),
+    }, ROUNDS)
+    parallel.close()
+    torch.set_num_threads(1)  # ParallelEnv.close() raises it (it ran at 1), and machine() reports it
+    first = steps["one task of 1024 envs"]
+    table = "\n".join([
+        "| numpy task step, 1024 envs in all | ms per step | speed-up |", "|---|---:|---:|",
+        *(f"| {k} | {v:.2f} | {first / v:.2f}x |" for k, v in steps.items()), "",
+        "| TorchRL rollout, 1024 envs in all | agent-steps/s |", "|---|---:|",
+        *(f"| {k} | {v:,.0f} |" for k, v in rollouts.items())])
+    print(table)
+    body = (
+        "## Splitting the batch over the two cores\n\n"
+        f"Command: `{COMMAND}`. Machine: {machine()}.\n\n"
+        f"UGVEnv's task with 8 UGVs, 8 targets, 3 obstacles and 1 terrain patch, random actions. Each number is "
+        f"the best of {ROUNDS} rounds that measure every row once ({STEPS} steps per task step row, "
+        f"{ROLLOUT_STEPS}-step rollouts).\n\n{table}\n")
+    update_section("sharded_step", body)
+
+
+if __name__ == "__main__":
+    main()
