@@ -16,7 +16,6 @@ Usage::
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numba
@@ -25,7 +24,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.report import best_of_interleaved, machine, update_section  # noqa: E402
+from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 NUM_ENVS, N_UGVS = 1024, 8
@@ -145,14 +144,6 @@ def compiled_observe(task) -> np.ndarray:
                            sizes, slots, layout.dim, behind)
 
 
-def round_ms(fn) -> float:
-    """Milliseconds per call over ``REPEATS`` calls of ``fn``."""
-    start = time.perf_counter()
-    for _ in range(REPEATS):
-        fn()
-    return (time.perf_counter() - start) / REPEATS * 1e3
-
-
 def main() -> None:
     torch.set_num_threads(1)
     env = UGVEnv(num_envs=NUM_ENVS, n_ugvs=N_UGVS, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
@@ -168,7 +159,7 @@ def main() -> None:
         def measure() -> float:
             if threads:
                 numba.set_num_threads(threads)
-            return round_ms(lambda: (task.world.refresh(), observe()))
+            return ms_per_call(lambda: (task.world.refresh(), observe()), REPEATS)
         return measure
 
     rows = best_of_interleaved({

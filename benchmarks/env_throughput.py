@@ -83,7 +83,7 @@ def rollout_rate(env, n_agents: int, steps: int) -> float:
     env.rollout(5, break_when_any_done=False)
     start = time.perf_counter()
     env.rollout(steps, break_when_any_done=False)
-    return env.batch_size[0] * n_agents * steps / (time.perf_counter() - start)
+    return env.batch_size.numel() * n_agents * steps / (time.perf_counter() - start)
 
 
 def step_loop_rate(env, n_agents: int, steps: int) -> float:

@@ -1,4 +1,5 @@
-"""Write a benchmark's markdown table into its own section of ``docs/benchmarks.md``.
+"""Shared helpers of the benchmarks: timing, the machine line, and writing a markdown table into
+its own section of ``docs/benchmarks.md``.
 
 Each benchmark owns the text between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``; the
 rest of the file is left as it is. Writes are atomic.
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import platform
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -26,6 +28,15 @@ def machine() -> str:
     return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPU cores, Python {platform.python_version()}, "
             f"numpy {numpy.__version__}, torch {torch.__version__} ({torch.get_num_threads()} thread), "
             f"1-min load average {os.getloadavg()[0]:.1f} at the end (above 1, other jobs shared the cores)")
+
+
+def ms_per_call(fn, calls: int) -> float:
+    """Milliseconds per call of ``fn`` over ``calls`` timed calls, after one untimed warm-up call."""
+    fn()
+    start = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return (time.perf_counter() - start) / calls * 1e3
 
 
 def best_of_interleaved(measures: dict, repeats: int, key=max) -> dict:

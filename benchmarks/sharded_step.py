@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import sys
-import time
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from pathlib import Path
@@ -23,7 +22,8 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.report import best_of_interleaved, machine, update_section  # noqa: E402
+from benchmarks.env_throughput import rollout_rate  # noqa: E402
+from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 NUM_ENVS, N_UGVS = 1024, 8
@@ -40,19 +40,11 @@ def actions(num_envs: int) -> dict:
     return {"ugv": np.random.default_rng(0).uniform(-1, 1, (num_envs, N_UGVS, 2))}
 
 
-def ms_per_step(step) -> float:
-    step()
-    start = time.perf_counter()
-    for _ in range(STEPS):
-        step()
-    return (time.perf_counter() - start) / STEPS * 1e3
-
-
 def _process_ms(seed: int, start, results) -> None:
     task, act = make_task(NUM_ENVS // 2, seed), actions(NUM_ENVS // 2)
     task.step(act)
     start.wait()  # both processes time the same seconds
-    results.put(ms_per_step(lambda: task.step(act)))
+    results.put(ms_per_call(lambda: task.step(act), STEPS))
 
 
 def two_processes_ms() -> float:
@@ -68,13 +60,6 @@ def two_processes_ms() -> float:
     return max(times)
 
 
-def rollout_rate(env) -> float:
-    env.rollout(5, break_when_any_done=False)
-    start = time.perf_counter()
-    env.rollout(ROLLOUT_STEPS, break_when_any_done=False)
-    return env.batch_size.numel() * N_UGVS * ROLLOUT_STEPS / (time.perf_counter() - start)
-
-
 def main() -> None:
     from torchrl.envs import ParallelEnv
 
@@ -83,19 +68,19 @@ def main() -> None:
     act, half_act = actions(NUM_ENVS), actions(NUM_ENVS // 2)
     pool = ThreadPoolExecutor(2)
     steps = best_of_interleaved({
-        "one task of 1024 envs": lambda: ms_per_step(lambda: whole.step(act)),
-        "two tasks of 512 envs, one after the other": lambda: ms_per_step(
-            lambda: [task.step(half_act) for task in halves]),
-        "two tasks of 512 envs on two threads": lambda: ms_per_step(
-            lambda: list(pool.map(lambda task: task.step(half_act), halves))),
+        "one task of 1024 envs": lambda: ms_per_call(lambda: whole.step(act), STEPS),
+        "two tasks of 512 envs, one after the other": lambda: ms_per_call(
+            lambda: [task.step(half_act) for task in halves], STEPS),
+        "two tasks of 512 envs on two threads": lambda: ms_per_call(
+            lambda: list(pool.map(lambda task: task.step(half_act), halves)), STEPS),
         "two tasks of 512 envs in two processes (no communication; the slower one)": two_processes_ms,
     }, ROUNDS, key=min)
     single = UGVEnv(num_envs=NUM_ENVS, seed=0, **SIZES)
     parallel = ParallelEnv(2, [partial(UGVEnv, num_envs=NUM_ENVS // 2, seed=seed, **SIZES) for seed in (0, 1)],
                            mp_start_method="spawn", num_threads=1)
     rollouts = best_of_interleaved({
-        "`UGVEnv(num_envs=1024).rollout`": lambda: rollout_rate(single),
-        "`ParallelEnv(2, UGVEnv(num_envs=512)).rollout`": lambda: rollout_rate(parallel),
+        "`UGVEnv(num_envs=1024).rollout`": lambda: rollout_rate(single, N_UGVS, ROLLOUT_STEPS),
+        "`ParallelEnv(2, UGVEnv(num_envs=512)).rollout`": lambda: rollout_rate(parallel, N_UGVS, ROLLOUT_STEPS),
     }, ROUNDS)
     parallel.close()
     torch.set_num_threads(1)  # ParallelEnv.close() raises it (it ran at 1), and machine() reports it

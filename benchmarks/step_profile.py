@@ -14,7 +14,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.report import best_of_interleaved, machine, update_section  # noqa: E402
+from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
 from benchmarks.env_throughput import ReplayedTask  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 from meancrft_rl.envs.base import MultiGroupEnv  # noqa: E402
@@ -26,15 +26,8 @@ row once (:func:`report.best_of_interleaved`), so a slow spell of the machine hi
 
 
 def per_call_ms(fn):
-    """A measure: milliseconds per call over ``REPEATS`` calls of ``fn`` (called once before, to warm up)."""
-    fn()
-
-    def measure() -> float:
-        start = time.perf_counter()
-        for _ in range(REPEATS):
-            fn()
-        return (time.perf_counter() - start) / REPEATS * 1e3
-    return measure
+    """A measure: milliseconds per call of ``fn`` over ``REPEATS`` calls."""
+    return lambda: ms_per_call(fn, REPEATS)
 
 
 def per_rollout_step_ms(env):
