@@ -66,15 +66,15 @@ def main() -> None:
     torch.set_num_threads(1)
     whole, halves = make_task(NUM_ENVS, 0), [make_task(NUM_ENVS // 2, seed) for seed in (0, 1)]
     act, half_act = actions(NUM_ENVS), actions(NUM_ENVS // 2)
-    pool = ThreadPoolExecutor(2)
-    steps = best_of_interleaved({
-        "one task of 1024 envs": lambda: ms_per_call(lambda: whole.step(act), STEPS),
-        "two tasks of 512 envs, one after the other": lambda: ms_per_call(
-            lambda: [task.step(half_act) for task in halves], STEPS),
-        "two tasks of 512 envs on two threads": lambda: ms_per_call(
-            lambda: list(pool.map(lambda task: task.step(half_act), halves)), STEPS),
-        "two tasks of 512 envs in two processes (no communication; the slower one)": two_processes_ms,
-    }, ROUNDS, key=min)
+    with ThreadPoolExecutor(2) as pool:
+        steps = best_of_interleaved({
+            "one task of 1024 envs": lambda: ms_per_call(lambda: whole.step(act), STEPS),
+            "two tasks of 512 envs, one after the other": lambda: ms_per_call(
+                lambda: [task.step(half_act) for task in halves], STEPS),
+            "two tasks of 512 envs on two threads": lambda: ms_per_call(
+                lambda: list(pool.map(lambda task: task.step(half_act), halves)), STEPS),
+            "two tasks of 512 envs in two processes (no communication; the slower one)": two_processes_ms,
+        }, ROUNDS, key=min)
     single = UGVEnv(num_envs=NUM_ENVS, seed=0, **SIZES)
     parallel = ParallelEnv(2, [partial(UGVEnv, num_envs=NUM_ENVS // 2, seed=seed, **SIZES) for seed in (0, 1)],
                            mp_start_method="spawn", num_threads=1)
