@@ -80,7 +80,10 @@ class ReplayedTask:
 
 
 def rollout_rate(env, n_agents: int, steps: int) -> float:
-    env.rollout(5, break_when_any_done=False)
+    """Agent-steps per second of ``env.rollout(steps)``, after one untimed rollout of the same length:
+    the first rollout of a process also pays for growing the memory that holds every step until
+    the rollout is stacked (for our envs, numpy's observations), which later rollouts reuse."""
+    env.rollout(steps, break_when_any_done=False)
     start = time.perf_counter()
     env.rollout(steps, break_when_any_done=False)
     return env.batch_size.numel() * n_agents * steps / (time.perf_counter() - start)
@@ -118,7 +121,7 @@ def vmas_torchrl_rate(n_agents: int, num_envs: int, steps: int) -> float:
     env = VmasEnv("simple_spread", num_envs=num_envs, n_agents=n_agents, continuous_actions=True, max_steps=25,
                   device="cpu", seed=0)
     with torch.no_grad():
-        env.rollout(5, break_when_any_done=False)
+        env.rollout(steps, break_when_any_done=False)  # the warm-up of rollout_rate
         start = time.perf_counter()
         env.rollout(steps, break_when_any_done=False)
     return num_envs * n_agents * steps / (time.perf_counter() - start)
@@ -172,7 +175,9 @@ def main() -> None:
             f"Command: `{COMMAND}` (needs `pip install -e \".[bench]\"`). Machine: {machine()}.\n"
             "UGVEnv: n UGVs, n ground targets, 3 obstacles, 1 rough-terrain patch; UAVEnv: 2 UGVs on a scripted path, "
             "n UAVs, n aerial targets, 3 obstacles. Episodes of at most 100 steps (ours) and 25 steps (VMAS, MPE), "
-            f"reset inside the timed loop. Each rate is the best of {REPEATS} runs, in rounds that measure every "
+            "reset inside the timed loop. Each rollout is timed after an untimed rollout of the same length (the "
+            "first rollout of a process also grows the memory that holds its steps until they are stacked). "
+            f"Each rate is the best of {REPEATS} runs, in rounds that measure every "
             "column of the row once (a slow spell of the shared machine hits all columns). MPE is one env in a "
             "Python loop, measured again in each row. \"TorchRL rollout alone\" is `env.rollout` of a `MultiGroupEnv` "
             "with UGVEnv's specs over a task that returns one precomputed step (`ReplayedTask`): TorchRL's "

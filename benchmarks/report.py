@@ -26,8 +26,18 @@ def machine() -> str:
     import torch
 
     return (f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPU cores, Python {platform.python_version()}, "
-            f"numpy {numpy.__version__}, torch {torch.__version__} ({torch.get_num_threads()} thread), "
+            f"numpy {numpy.__version__}, torch {torch.__version__} ({torch.get_num_threads()} thread, "
+            f"THP_MEM_ALLOC_ENABLE={os.environ.get('THP_MEM_ALLOC_ENABLE', 'unset')}, kernel huge pages {_kernel_huge_pages()}), "
             f"1-min load average {os.getloadavg()[0]:.1f} at the end (above 1, other jobs shared the cores)")
+
+
+def _kernel_huge_pages() -> str:
+    """The kernel's transparent huge page mode (the bracketed word of its setting), or "unknown"."""
+    try:
+        setting = Path("/sys/kernel/mm/transparent_hugepage/enabled").read_text()
+    except OSError:
+        return "unknown"
+    return setting.split("[", 1)[1].split("]", 1)[0] if "[" in setting else "unknown"
 
 
 def ms_per_call(fn, calls: int) -> float:

@@ -1,10 +1,15 @@
 """Where the time of one batched step goes (UGVEnv, 1024 envs, 8 UGVs, random actions).
 
-Usage: ``python benchmarks/step_profile.py`` (writes its section of docs/benchmarks.md).
+Usage: ``python benchmarks/step_profile.py`` (writes its section of docs/benchmarks.md). It runs
+itself once more with PyTorch's transparent huge pages off (``THP_MEM_ALLOC_ENABLE=0``, which
+``import meancrft_rl`` otherwise sets to 1) for the rollout rows, to show what the pages buy.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -20,7 +25,7 @@ from meancrft_rl.envs import UGVEnv  # noqa: E402
 from meancrft_rl.envs.base import MultiGroupEnv  # noqa: E402
 
 REPEATS = 40
-ROUNDS = 3
+ROUNDS = 5
 """Each row is the fastest of ``ROUNDS`` rounds of ``REPEATS`` calls; every round measures every
 row once (:func:`report.best_of_interleaved`), so a slow spell of the machine hits all rows."""
 
@@ -32,7 +37,7 @@ def per_call_ms(fn):
 
 def per_rollout_step_ms(env):
     """A measure: milliseconds per step of ``env.rollout(REPEATS)`` (its reset and stacking included)."""
-    env.rollout(5, break_when_any_done=False)
+    env.rollout(REPEATS, break_when_any_done=False)  # see env_throughput.rollout_rate
 
     def measure() -> float:
         start = time.perf_counter()
@@ -41,11 +46,38 @@ def per_rollout_step_ms(env):
     return measure
 
 
+ROLLOUT_ROWS = {
+    "`env.rollout`, per step (includes stacking the rollout)": lambda env: env,
+    "the same `env.rollout` with no simulation (TorchRL's part: `ReplayedTask` returns one precomputed step)":
+        lambda env: MultiGroupEnv(ReplayedTask(env.task)),
+}
+"""Rows timed twice: in this process, and in a fresh one with PyTorch's huge pages off."""
+SMALL_PAGES = "THP_MEM_ALLOC_ENABLE=0"
+
+
+def make_env() -> UGVEnv:
+    return UGVEnv(num_envs=1024, n_ugvs=8, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
+
+
+def rollout_measures(env) -> dict:
+    return {name: per_rollout_step_ms(wrap(env)) for name, wrap in ROLLOUT_ROWS.items()}
+
+
+def rollouts_with_small_pages() -> dict[str, float]:
+    """The rollout rows measured by a fresh interpreter running this script with ``--rollouts-only``
+    and huge pages off (the setting only counts before PyTorch's first allocation)."""
+    done = subprocess.run([sys.executable, __file__, "--rollouts-only"], env={**os.environ, "THP_MEM_ALLOC_ENABLE": "0"},
+                          capture_output=True, text=True, check=True)
+    return json.loads(done.stdout)
+
+
 def main() -> None:
     torch.set_num_threads(1)
-    env = UGVEnv(num_envs=1024, n_ugvs=8, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
+    if sys.argv[1:] == ["--rollouts-only"]:
+        print(json.dumps(best_of_interleaved(rollout_measures(make_env()), ROUNDS, key=min)))
+        return
+    env = make_env()
     task = env.task
-    replayed = MultiGroupEnv(ReplayedTask(task))
     actions = np.random.default_rng(0).uniform(-1, 1, (1024, 8, 2))
     outcome = task.world.step(actions)
     td = env.reset()
@@ -58,11 +90,11 @@ def main() -> None:
         "whole numpy task step": per_call_ms(lambda: task.step({"ugv": actions})),
         "TorchRL `env.step` (numpy step + conversion + TensorDicts)": per_call_ms(lambda: env.step(td.clone(False))),
         "full reset of the 1024 envs (`env.reset()`: scenarios + assignment; once per `env.rollout`)": per_call_ms(env.reset),
-        "`env.rollout`, per step (includes stacking the rollout)": per_rollout_step_ms(env),
-        "the same `env.rollout` with no simulation (TorchRL's part: `ReplayedTask` returns one precomputed step)":
-            per_rollout_step_ms(replayed),
+        **rollout_measures(env),
     }, ROUNDS, key=min)
-    table = "\n".join(["| part | ms per batched step |", "|---|---:|", *(f"| {k} | {v:.2f} |" for k, v in rows.items())])
+    small = rollouts_with_small_pages()
+    table = "\n".join([f"| part | ms per batched step | with `{SMALL_PAGES}` |", "|---|---:|---:|",
+                       *(f"| {k} | {v:.2f} | {f'{small[k]:.2f}' if k in small else ''} |" for k, v in rows.items())])
     print(table)
     body = (
         "## Where a step's time goes (UGVEnv, 1024 envs, 8 UGVs, 8 targets, 3 obstacles, random actions)\n\n"
@@ -85,8 +117,11 @@ def main() -> None:
         "Since then the sorted blocks order their entries by sorting integers that pack each float32 key's bits "
         "with the entry's index (`observation.nearest_first`: the stable argsort's order, which numpy's "
         "vectorised sort gives only for unique keys). "
-        "What remains is mostly memory traffic of arrays of `1024 x 8 x M`, and, in `env.rollout`, TorchRL "
-        "stacking the rollout into freshly allocated memory.\n")
+        "Then `import meancrft_rl` began to ask PyTorch for transparent huge pages (`THP_MEM_ALLOC_ENABLE=1`, "
+        "unless the user set it): `env.rollout` stacks its steps into freshly allocated tensors of hundreds of "
+        "MB, and faulting those in 4 KB pages cost more than the copy itself (the last column: the rollout rows "
+        f"in a fresh interpreter with `{SMALL_PAGES}`). "
+        "What remains is mostly memory traffic of arrays of `1024 x 8 x M` in the numpy step.\n")
     update_section("step_profile", body)
 
 

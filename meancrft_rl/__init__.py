@@ -5,7 +5,14 @@ loaded on first use, so ``import meancrft_rl.world`` or ``meancrft_rl.zoning`` s
 torch.
 """
 
+import os
 from importlib import import_module
+
+# A rollout stacks its steps into fresh tensors of hundreds of MB; backed by 4 KB pages, faulting
+# them in costs more than the copy (docs/benchmarks.md, "Where a step's time goes"). PyTorch backs
+# CPU buffers of 2 MB and more with transparent huge pages when this variable is set before its
+# first allocation. Set it to 0 before importing meancrft_rl to opt out.
+os.environ.setdefault("THP_MEM_ALLOC_ENABLE", "1")
 
 __version__ = "0.1.0"
 

@@ -155,3 +155,20 @@ def test_layout_of_a_scenario_without_building_the_env(env_cls, group, kwargs):
     task_cls = {"ugv": UGVTask, "uav": UAVTask}[group]
     layout = task_cls.observation_layout(env_cls.scenario(**kwargs, num_envs=3, max_steps=7))
     assert layout == env_cls(num_envs=2, **kwargs).observation_layout(group)
+
+
+@pytest.mark.parametrize("chosen, seen", [(None, "1"), ("0", "0"), ("1", "1")])
+def test_import_asks_pytorch_for_huge_pages_unless_the_user_chose(chosen, seen):
+    """Rollouts stack hundreds of MB per call; PyTorch backs them with 2 MB pages only when
+    THP_MEM_ALLOC_ENABLE is set before its first allocation, so importing the package sets it,
+    and a value the user set wins."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "THP_MEM_ALLOC_ENABLE"}
+    if chosen is not None:
+        env["THP_MEM_ALLOC_ENABLE"] = chosen
+    code = "import os, torch, meancrft_rl; print(os.environ['THP_MEM_ALLOC_ENABLE'])"
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == seen
