@@ -17,7 +17,9 @@ from benchmarks.report import update_section  # noqa: E402
 from meancrft_rl.algos import MADDPG  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 
-PEAK_RSS_DEFAULT_RUN = "563 MB (6 min 58 s wall, measured 2026-12-13)"
+PEAK_RSS_DEFAULT_RUN = ("667 MB, 20 min 7 s wall (measured alone on 2026-12-18, with PyTorch's huge pages; "
+                        "an earlier, faster spell of the machine gave 1.16 GB and 13 min 1 s, before the mission "
+                        "stage had its recovery rows)")
 
 
 def main() -> None:
@@ -39,7 +41,8 @@ def main() -> None:
         "float32 observation, next observation, action and reward, bool done and terminated, and an int64 index "
         "(`MADDPG.transition_nbytes`); `LazyTensorStorage` reserves the whole buffer at the first write but pages "
         "fill as it fills, and `storage=\"memmap\"` keeps it on disk.\n\n" + table + "\n\n"
-        f"Peak RSS of the default run (`/usr/bin/time -v python train.py`: MAPPO, both stages, fast preset): "
+        f"Peak RSS of the default run (`/usr/bin/time -v python train.py`: MAPPO, both training stages, then the mission "
+        "stage, fast preset): "
         f"{PEAK_RSS_DEFAULT_RUN}.\n"))
 
 
