@@ -5,7 +5,8 @@ dependencies. The kernel computes, per env and UGV, everything ``UGVTask.observe
 position and velocity, assigned target, targets unreached-first then nearest-first, obstacles,
 terrain, other UGVs) in one pass, with the same float32/float64 arithmetic in the same order, and
 the script refuses to report a time unless the kernel's observations equal the library's bit for
-bit on a batch that has been stepped with random actions.
+bit on a batch that has been stepped with random actions. It then times ``env.rollout`` of a
+``UGVEnv`` that observes through the kernel, beside the numpy env and VMAS ``simple_spread``.
 
 Usage::
 
@@ -24,11 +25,13 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.env_throughput import rollout_rate, vmas_torchrl_rate  # noqa: E402
 from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 NUM_ENVS, N_UGVS = 1024, 8
 REPEATS, ROUNDS = 40, 5
+ROLLOUT_STEPS, ROLLOUT_ROUNDS = 60, 3
 COMMAND = "python benchmarks/compiled_observation.py"
 F32 = np.float32
 ABSENT = F32(1e30)
@@ -144,9 +147,42 @@ def compiled_observe(task) -> np.ndarray:
                            sizes, slots, layout.dim, behind)
 
 
+def make_env() -> UGVEnv:
+    return UGVEnv(num_envs=NUM_ENVS, n_ugvs=N_UGVS, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
+
+
+def compiled_env() -> UGVEnv:
+    """A ``UGVEnv`` whose task observes through the kernel; the rest of its step stays numpy."""
+    env = make_env()
+    env.task.observe = lambda: {"ugv": compiled_observe(env.task)}
+    return env
+
+
+def rollout_rows() -> dict[str, float]:
+    """Agent-steps/s of ``env.rollout`` with numpy's and the kernel's observation, and VMAS's
+    ``simple_spread`` through TorchRL (the target's yardstick), in interleaved rounds."""
+    numpy_env, kernel_env = make_env(), compiled_env()
+
+    def kernel_rollout(threads: int):
+        def measure() -> float:
+            numba.set_num_threads(threads)
+            rate = rollout_rate(kernel_env, N_UGVS, ROLLOUT_STEPS)
+            numba.set_num_threads(1)
+            torch.set_num_threads(1)  # the other rows run on one thread (see the end of main)
+            return rate
+        return measure
+
+    return best_of_interleaved({
+        "`UGVEnv.rollout` (numpy)": lambda: rollout_rate(numpy_env, N_UGVS, ROLLOUT_STEPS),
+        "`UGVEnv.rollout`, observation by the kernel, 1 thread": kernel_rollout(1),
+        "`UGVEnv.rollout`, observation by the kernel, 2 threads": kernel_rollout(2),
+        "VMAS `simple_spread`, TorchRL rollout": lambda: vmas_torchrl_rate(N_UGVS, NUM_ENVS, ROLLOUT_STEPS),
+    }, ROLLOUT_ROUNDS)
+
+
 def main() -> None:
     torch.set_num_threads(1)
-    env = UGVEnv(num_envs=NUM_ENVS, n_ugvs=N_UGVS, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
+    env = make_env()
     task, rng = env.task, np.random.default_rng(0)
     task.reset()
     for _ in range(40):  # some targets reached, some contacts, velocities of every size
@@ -167,12 +203,17 @@ def main() -> None:
         "numba kernel, 1 thread": timed(lambda: compiled_observe(task), threads=1),
         "numba kernel, 2 threads": timed(lambda: compiled_observe(task), threads=2),
     }, ROUNDS, key=min)
+    rates = rollout_rows()
     numba.set_num_threads(1)
     torch.set_num_threads(1)  # numba's OpenMP threads change the count torch reports in machine()
     numpy_ms = rows["numpy (`UGVTask.observe`)"]
     table = "\n".join(["| observation of 1024 envs x 8 UGVs | ms | speed-up |", "|---|---:|---:|",
                        *(f"| {k} | {v:.2f} | {numpy_ms / v:.1f}x |" for k, v in rows.items())])
-    print(table)
+    vmas = rates["VMAS `simple_spread`, TorchRL rollout"]
+    rollout_table = "\n".join([
+        f"| {ROLLOUT_STEPS}-step rollout, 1024 envs x 8 agents | agent-steps/s | x VMAS |", "|---|---:|---:|",
+        *(f"| {k} | {v:,.0f} | {v / vmas:.2f}x |" for k, v in rates.items())])
+    print(table, rollout_table, sep="\n\n")
     body = (
         "## A compiled observation kernel (prototype for the throughput targets)\n\n"
         f"Command: `{COMMAND}` (numba {numba.__version__}, in the `bench` extra; the library does not use it). "
@@ -181,7 +222,11 @@ def main() -> None:
         "envs and UGVs, checked equal bit for bit to `UGVTask.observe` after 40 random steps before it is timed. "
         f"Each time is the best of {ROUNDS} interleaved rounds of {REPEATS} calls, each call with fresh geometry "
         "(`World.refresh`; the kernel's wrapper computes the UGV-target distances for its sort keys with numpy).\n\n"
-        f"{table}\n")
+        f"{table}\n\n"
+        "The same kernel end to end: `env.rollout` of a `UGVEnv` whose task observes through it (physics and "
+        "rewards stay numpy), beside the numpy env and VMAS, each rate the best of "
+        f"{ROLLOUT_ROUNDS} interleaved rounds, each rollout timed after an untimed one of the same length.\n\n"
+        f"{rollout_table}\n")
     update_section("compiled_observation", body)
 
 
