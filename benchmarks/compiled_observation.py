@@ -172,12 +172,16 @@ def rollout_rows() -> dict[str, float]:
             return rate
         return measure
 
-    return best_of_interleaved({
+    rates = best_of_interleaved({
         "`UGVEnv.rollout` (numpy)": lambda: rollout_rate(numpy_env, N_UGVS, ROLLOUT_STEPS),
         "`UGVEnv.rollout`, observation by the kernel, 1 thread": kernel_rollout(1),
         "`UGVEnv.rollout`, observation by the kernel, 2 threads": kernel_rollout(2),
         "VMAS `simple_spread`, TorchRL rollout": lambda: vmas_torchrl_rate(N_UGVS, NUM_ENVS, ROLLOUT_STEPS),
     }, ROLLOUT_ROUNDS)
+    task = kernel_env.task
+    if not np.array_equal(compiled_observe(task), type(task).observe(task)["ugv"]):
+        raise SystemExit("after the rollouts the kernel differs from UGVTask.observe; no rollout rates")
+    return rates
 
 
 def main() -> None:
