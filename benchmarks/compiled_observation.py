@@ -25,7 +25,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.env_throughput import rollout_rate, vmas_torchrl_rate  # noqa: E402
+from benchmarks.env_throughput import make_env, rollout_rate, vmas_torchrl_rate  # noqa: E402
 from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
@@ -147,13 +147,9 @@ def compiled_observe(task) -> np.ndarray:
                            sizes, slots, layout.dim, behind)
 
 
-def make_env() -> UGVEnv:
-    return UGVEnv(num_envs=NUM_ENVS, n_ugvs=N_UGVS, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
-
-
 def compiled_env() -> UGVEnv:
     """A ``UGVEnv`` whose task observes through the kernel; the rest of its step stays numpy."""
-    env = make_env()
+    env = make_env("UGVEnv", NUM_ENVS, N_UGVS)
     env.task.observe = lambda: {"ugv": compiled_observe(env.task)}
     return env
 
@@ -161,7 +157,7 @@ def compiled_env() -> UGVEnv:
 def rollout_rows() -> dict[str, float]:
     """Agent-steps/s of ``env.rollout`` with numpy's and the kernel's observation, and VMAS's
     ``simple_spread`` through TorchRL (the target's yardstick), in interleaved rounds."""
-    numpy_env, kernel_env = make_env(), compiled_env()
+    numpy_env, kernel_env = make_env("UGVEnv", NUM_ENVS, N_UGVS), compiled_env()
 
     def kernel_rollout(threads: int):
         def measure() -> float:
@@ -186,7 +182,7 @@ def rollout_rows() -> dict[str, float]:
 
 def main() -> None:
     torch.set_num_threads(1)
-    env = make_env()
+    env = make_env("UGVEnv", NUM_ENVS, N_UGVS)
     task, rng = env.task, np.random.default_rng(0)
     task.reset()
     for _ in range(40):  # some targets reached, some contacts, velocities of every size

@@ -48,7 +48,8 @@ def _steps(num_envs: int, quick: bool) -> int:
     return max(steps // 5, 20) if quick else steps
 
 
-def _make(kind: str, num_envs: int, n_agents: int):
+def make_env(kind: str, num_envs: int, n_agents: int):
+    """The env of a row: ``kind`` ("UGVEnv" or "UAVEnv") with ``n_agents`` learners (the profiles use 1024 x 8 UGVs)."""
     if kind == "UGVEnv":
         return UGVEnv(num_envs=num_envs, n_ugvs=n_agents, n_targets=n_agents, n_obstacles=3, n_terrain=1, seed=0)
     return UAVEnv(num_envs=num_envs, n_ugvs=2, n_uavs=n_agents, n_targets=n_agents, n_obstacles=3, seed=0)
@@ -121,10 +122,7 @@ def vmas_torchrl_rate(n_agents: int, num_envs: int, steps: int) -> float:
     env = VmasEnv("simple_spread", num_envs=num_envs, n_agents=n_agents, continuous_actions=True, max_steps=25,
                   device="cpu", seed=0)
     with torch.no_grad():
-        env.rollout(steps, break_when_any_done=False)  # the warm-up of rollout_rate
-        start = time.perf_counter()
-        env.rollout(steps, break_when_any_done=False)
-    return num_envs * n_agents * steps / (time.perf_counter() - start)
+        return rollout_rate(env, n_agents, steps)
 
 
 def main() -> None:
@@ -139,12 +137,12 @@ def main() -> None:
         for num_envs in NUM_ENVS:
             steps = _steps(num_envs, args.quick)
             measures = {
-                "UGVEnv.rollout": lambda: rollout_rate(_make("UGVEnv", num_envs, n), n, steps),
-                "UAVEnv.rollout": lambda: rollout_rate(_make("UAVEnv", num_envs, n), n, steps),
-                "UGVEnv step loop": lambda: step_loop_rate(_make("UGVEnv", num_envs, n), n, steps),
+                "UGVEnv.rollout": lambda: rollout_rate(make_env("UGVEnv", num_envs, n), n, steps),
+                "UAVEnv.rollout": lambda: rollout_rate(make_env("UAVEnv", num_envs, n), n, steps),
+                "UGVEnv step loop": lambda: step_loop_rate(make_env("UGVEnv", num_envs, n), n, steps),
                 "TorchRL rollout alone": lambda: rollout_rate(
-                    MultiGroupEnv(ReplayedTask(_make("UGVEnv", num_envs, n).task)), n, steps),
-                "UGV numpy step": lambda: raw_rate(_make("UGVEnv", num_envs, n), n, steps),
+                    MultiGroupEnv(ReplayedTask(make_env("UGVEnv", num_envs, n).task)), n, steps),
+                "UGV numpy step": lambda: raw_rate(make_env("UGVEnv", num_envs, n), n, steps),
                 "VMAS native": lambda: baselines.vmas_simple_spread_agent_steps_per_second(n, num_envs, steps),
                 "VMAS TorchRL rollout": lambda: vmas_torchrl_rate(n, num_envs, steps),
             }

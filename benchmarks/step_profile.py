@@ -20,10 +20,10 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
-from benchmarks.env_throughput import ReplayedTask  # noqa: E402
-from meancrft_rl.envs import UGVEnv  # noqa: E402
+from benchmarks.env_throughput import ReplayedTask, make_env  # noqa: E402
 from meancrft_rl.envs.base import MultiGroupEnv  # noqa: E402
 
+NUM_ENVS, N_UGVS = 1024, 8
 REPEATS = 40
 ROUNDS = 5
 """Each row is the fastest of ``ROUNDS`` rounds of ``REPEATS`` calls; every round measures every
@@ -55,10 +55,6 @@ ROLLOUT_ROWS = {
 SMALL_PAGES = "THP_MEM_ALLOC_ENABLE=0"
 
 
-def make_env() -> UGVEnv:
-    return UGVEnv(num_envs=1024, n_ugvs=8, n_targets=8, n_obstacles=3, n_terrain=1, seed=0)
-
-
 def rollout_measures(env) -> dict:
     return {name: per_rollout_step_ms(wrap(env)) for name, wrap in ROLLOUT_ROWS.items()}
 
@@ -74,11 +70,11 @@ def rollouts_with_small_pages() -> dict[str, float]:
 def main() -> None:
     torch.set_num_threads(1)
     if sys.argv[1:] == ["--rollouts-only"]:
-        print(json.dumps(best_of_interleaved(rollout_measures(make_env()), ROUNDS, key=min)))
+        print(json.dumps(best_of_interleaved(rollout_measures(make_env("UGVEnv", NUM_ENVS, N_UGVS)), ROUNDS, key=min)))
         return
-    env = make_env()
+    env = make_env("UGVEnv", NUM_ENVS, N_UGVS)
     task = env.task
-    actions = np.random.default_rng(0).uniform(-1, 1, (1024, 8, 2))
+    actions = np.random.default_rng(0).uniform(-1, 1, (NUM_ENVS, N_UGVS, 2))
     outcome = task.world.step(actions)
     td = env.reset()
     td["ugv", "action"] = torch.as_tensor(actions, dtype=torch.float32)
