@@ -47,6 +47,14 @@ def test_evaluate_a_run_directory(trained_run, tmp_path):
     assert (tmp_path / "report.md").exists() and (tmp_path / "config.yaml").exists()
 
 
+def test_models_without_their_run_are_checked_against_the_env_layouts(trained_run, tmp_path):
+    models = [f"ugv_model={trained_run / 'ugv_model.pt'}", f"uav_model={trained_run / 'uav_model.pt'}"]
+    assert evaluate.run(_cfg("evaluate", *models, *QUICK), tmp_path / "same")  # the layouts it was trained on
+    # Two obstacles and two terrain patches give as many columns as three and one, but other meanings.
+    with pytest.raises(ValueError, match=r"ugv model was trained on another observation layout .*'obstacles' \(3 x"):
+        evaluate.run(_cfg("evaluate", *models, *QUICK, "env.ugv.n_obstacles=2", "env.ugv.n_terrain=2"), tmp_path / "other")
+
+
 def test_the_recovering_controller_runs_without_the_learned_one(trained_run, tmp_path):
     results = evaluate.run(_cfg("evaluate", f"run={trained_run}", "mission.controllers=[recovering]",
                                 "mission.recovered_groups=[uav]", "mission.methods=[meancrft]", *QUICK), tmp_path)
@@ -85,7 +93,7 @@ def test_media_are_written(tmp_path):
     (["mission.controllers=[telepathy]"], "unknown controller 'telepathy'"),
     (["run=/nonexistent/run"], "not a train.py run directory"),
     (["coalition.zone_radius=-5", "mission.controllers=[scripted]"], "zone_radius must be a positive"),
-    (["mission.launch_reach=-3", "mission.controllers=[scripted]"], "launch_reach must be None or a positive"),
+    (["mission.launch_reach=-3", "mission.controllers=[scripted]"], "launch_reach must be a positive finite number, got -3"),
     (["coalition.n_uavs=12", "coalition.n_ugvs=2", "mission.controllers=[scripted]"], "more than the UGVs can carry"),
 ])
 def test_bad_input_is_a_clear_error(tmp_path, overrides, message):

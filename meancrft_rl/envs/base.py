@@ -119,12 +119,32 @@ class MultiGroupEnv(EnvBase):
         return self._output(observation, none, none, self.task.info())
 
     def _step(self, tensordict: TensorDictBase) -> TensorDict:
+        # EnvBase.step checks only the batch size; a missing action would be None here and an
+        # action of a group this env does not have would be dropped without a word.
+        for key in tensordict.keys():
+            if key not in self.groups and _has_action(tensordict.get(key)):
+                raise ValueError(f"{(key, 'action')!r}: this env has no group {key!r}; its groups are {list(self.groups)}")
         actions = {}
         for g in self.groups:
-            action = tensordict.get((g, "action"))
+            action = tensordict.get((g, "action"), None)
+            if action is None:
+                raise ValueError(f"step() needs the action {(g, 'action')!r}, one per agent of group {g!r}")
             actions[g] = action.detach().cpu().numpy()
         result = self.task.step(actions)
         return self._output(result.observation, result.terminated, result.truncated, result.info, result.reward)
 
     def _set_seed(self, seed: Optional[int]) -> None:
-        self.task.seed(0 if seed is None else int(seed))
+        # TorchRL's set_seed() defaults to None (and batched envs pass it on): seed 0, reproducible.
+        self.task.seed(0 if seed is None else seed)
+
+    def random_state(self) -> dict:
+        """The scenario generator's state, as plain data. Checkpoints save it and restore it
+        with :meth:`set_random_state`, so a resumed training run draws the same episodes."""
+        return self.task.world.rng.bit_generator.state
+
+    def set_random_state(self, state: dict) -> None:
+        self.task.world.rng.bit_generator.state = state
+
+
+def _has_action(entry) -> bool:
+    return isinstance(entry, TensorDictBase) and "action" in entry.keys()

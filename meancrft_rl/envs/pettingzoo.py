@@ -96,7 +96,7 @@ class MeancrftParallelEnv(ParallelEnv):
     def reset(self, seed: Optional[int] = None, options: Optional[dict[str, Any]] = None):
         """Start an episode; ``seed`` re-seeds the task's generator first (``options`` is unused)."""
         if seed is not None:
-            self.task.seed(int(seed))
+            self.task.seed(seed)
         self._observation = self.task.reset()
         self.agents = list(self.possible_agents)
         if self._recorder is not None:

@@ -23,7 +23,7 @@ class UGVEnv(MultiGroupEnv):
     n_obstacles, n_terrain: obstacles and rough-terrain patches, int or range.
     zone_radius: radius of the arena (one zone), metres.
     max_steps: step limit of an episode.
-    seed: seed of the scenario generator (also settable with ``set_seed``).
+    seed: seed of the scenario generator, an integer >= 0 (also settable with ``set_seed``; ``set_seed(None)`` seeds 0).
     physics, reward: world constants and reward coefficients.
     """
 

@@ -3,10 +3,10 @@ orchestrates them (MEANCRFT or a baseline). Plain frozen dataclasses, built by H
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from typing import Optional
 
+from ..world.config import check_number
 from ..world.mission_scenario import MissionScenarioConfig
 
 ZONINGS = ("cover", "meanshift", "exact", "per_target", "none")
@@ -63,17 +63,14 @@ class MethodConfig:
 
         if self.zone_order not in ORDERS:
             raise ValueError(f"unknown zone_order {self.zone_order!r}; choose one of {list(ORDERS)}")
-        if self.launch_reach is not None and not (isinstance(self.launch_reach, (int, float))
-                                                  and math.isfinite(self.launch_reach) and self.launch_reach > 0):
-            raise ValueError(f"launch_reach must be None or a positive number, got {self.launch_reach!r}")
+        if self.launch_reach is not None:
+            check_number("launch_reach", self.launch_reach, positive=True)
         if not isinstance(self.stall_takeover, bool):
             raise ValueError(f"stall_takeover must be True or False, got {self.stall_takeover!r}")
-        if not (math.isfinite(self.arrival_distance) and self.arrival_distance > 0):
-            raise ValueError(f"arrival_distance must be a positive number, got {self.arrival_distance!r}")
+        check_number("arrival_distance", self.arrival_distance, positive=True)
         for name in ("n_ugvs", "n_uavs", "coalitions_per_zone"):
-            value = getattr(self, name)
-            if value is not None and (not isinstance(value, int) or value < (0 if name == "n_uavs" else 1)):
-                raise ValueError(f"{name} must be None or an integer >= {0 if name == 'n_uavs' else 1}, got {value!r}")
+            if getattr(self, name) is not None:
+                check_number(name, getattr(self, name), integer=True, minimum=0 if name == "n_uavs" else 1)
         return self
 
 
@@ -123,11 +120,8 @@ class MissionConfig:
 
     def validate(self) -> "MissionConfig":
         self.scenario.validate()
-        if not (isinstance(self.zone_radius, (int, float)) and math.isfinite(self.zone_radius) and self.zone_radius > 0):
-            raise ValueError(f"zone_radius must be a positive finite number, got {self.zone_radius!r}")
-        k = self.coalitions_per_zone
-        if k is not None and (not isinstance(k, int) or k < 1):
-            raise ValueError(f"coalitions_per_zone (K) must be None or an integer >= 1, got {k!r}")
-        if not isinstance(self.max_steps, int) or self.max_steps < 1:
-            raise ValueError(f"max_steps must be a positive integer, got {self.max_steps!r}")
+        check_number("zone_radius", self.zone_radius, positive=True)
+        if self.coalitions_per_zone is not None:
+            check_number("coalitions_per_zone (K)", self.coalitions_per_zone, integer=True, minimum=1)
+        check_number("max_steps", self.max_steps, integer=True, positive=True)
         return self

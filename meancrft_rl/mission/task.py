@@ -45,6 +45,8 @@ class MissionTask(Task):
     def __init__(self, config: MissionConfig = MissionConfig(), method: Union[str, MethodConfig] = "meancrft",
                  num_envs: int = 1, seed: int = 0, reward: Optional[RewardConfig] = None,
                  layouts: Optional[dict[str, ObservationLayout]] = None):
+        if not isinstance(config, MissionConfig):
+            raise ValueError(f"config must be a MissionConfig, got {config!r}")
         self.config = config.validate()
         self.method = resolve_method(method)
         scenario = config.scenario

@@ -2,13 +2,15 @@
 
 Everything here is a plain frozen dataclass so that a Hydra config (or a test) can
 build it from keywords; `validate()` turns a bad value into a `ValueError` that names
-the field, before any array is allocated.
+the field, before any array is allocated (`PhysicsConfig` and `RewardConfig` run it when
+built). :func:`check_number` is the one check of a numeric value.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from numbers import Integral, Real
 from typing import Tuple, Union
 
 CountSpec = Union[int, Tuple[int, int]]
@@ -32,11 +34,30 @@ def count_range(name: str, value: CountSpec, low: int, high: int) -> Tuple[int, 
     return int(lo), int(hi)
 
 
+def is_real(value) -> bool:
+    """A real number (numpy scalars included), not a bool: ``True`` as a count or a length is a mistake."""
+    return isinstance(value, Real) and not isinstance(value, bool)
+
+
+def check_number(name: str, value, *, integer: bool = False, positive: bool = False, minimum=None):
+    """Return ``value`` if it is a finite real number (an integer with ``integer``), ``> 0`` with
+    ``positive`` and ``>= minimum`` with ``minimum``; else raise a ``ValueError`` naming ``name``."""
+    kind = "integer" if integer else "finite number"
+    if positive:
+        need = f"a positive {kind}"
+    else:
+        need = ("an " if integer else "a ") + kind + ("" if minimum is None else f" >= {minimum}")
+    ok = is_real(value) and (isinstance(value, Integral) or (not integer and math.isfinite(value)))
+    if not (ok and (value > 0 or not positive) and (minimum is None or value >= minimum)):
+        raise ValueError(f"{name} must be {need}, got {value!r}")
+    return value
+
+
 def _check_positive(obj) -> None:
+    """Every field declared ``float`` of the dataclass ``obj`` must be a positive finite number."""
     for f in fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, float) and not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{type(obj).__name__}.{f.name} must be a positive finite number, got {value!r}")
+        if f.type in (float, "float"):
+            check_number(f"{type(obj).__name__}.{f.name}", getattr(obj, f.name), positive=True)
 
 
 @dataclass(frozen=True)
@@ -72,10 +93,12 @@ class PhysicsConfig:
         """UAVs ride on pads spaced around their UGV, far enough apart that neighbours do not touch."""
         return max(self.landing_distance, 1.05 * self.uav_radius / math.sin(math.pi / max(self.ugv_capacity, 2)))
 
+    def __post_init__(self):
+        self.validate()  # dt=0 alone would give NaN observations after one step
+
     def validate(self) -> "PhysicsConfig":
         _check_positive(self)
-        if not isinstance(self.ugv_capacity, int) or self.ugv_capacity < 1:
-            raise ValueError(f"PhysicsConfig.ugv_capacity must be an integer >= 1, got {self.ugv_capacity!r}")
+        check_number("PhysicsConfig.ugv_capacity", self.ugv_capacity, integer=True, minimum=1)
         if self.battery_margin + self.landing_distance >= self.uav_battery:
             raise ValueError(f"PhysicsConfig.battery_margin={self.battery_margin!r} leaves no flight: it plus "
                              f"landing_distance={self.landing_distance!r} must stay below uav_battery={self.uav_battery!r}")
@@ -114,17 +137,19 @@ class RewardConfig:
         """Only the paper's terms: no progress shaping."""
         return cls(progress_coef=0.0)
 
+    def __post_init__(self):
+        self.validate()
+
     def validate(self) -> "RewardConfig":
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(f.default, bool):  # a switch
                 if not isinstance(value, bool):
                     raise ValueError(f"RewardConfig.{f.name} must be True or False, got {value!r}")
-            elif not math.isfinite(value) or value < 0:
-                raise ValueError(f"RewardConfig.{f.name} must be a finite number >= 0, got {value!r}")
+            else:
+                check_number(f"RewardConfig.{f.name}", value, minimum=0)
         for name in ("vehicle_danger_width", "obstacle_danger_width"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"RewardConfig.{name} must be positive, got {getattr(self, name)!r}")
+            check_number(f"RewardConfig.{name}", getattr(self, name), positive=True)
         return self
 
 
@@ -154,15 +179,18 @@ class ScenarioConfig:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
 
     def validate(self) -> "ScenarioConfig":
+        if not isinstance(self.physics, PhysicsConfig):
+            raise ValueError(f"physics must be a PhysicsConfig, got {self.physics!r}")
         self.physics.validate()
+        for name in ("n_ugvs", "n_uavs"):  # the sizes of the agent groups: fixed, never a range
+            check_number(name, getattr(self, name), integer=True)
         count_range("n_ugvs", self.n_ugvs, 1, MAX_UGVS)
         count_range("n_uavs", self.n_uavs, 0, MAX_UAVS)
         count_range("n_ground_targets", self.n_ground_targets, 0, MAX_TARGETS)
         count_range("n_aerial_targets", self.n_aerial_targets, 0, MAX_TARGETS)
         count_range("n_obstacles", self.n_obstacles, 0, MAX_OBSTACLES)
         count_range("n_terrain", self.n_terrain, 0, MAX_TERRAIN)
-        if not (isinstance(self.zone_radius, (int, float)) and math.isfinite(self.zone_radius) and self.zone_radius > 0):
-            raise ValueError(f"zone_radius must be a positive finite number, got {self.zone_radius!r}")
+        check_number("zone_radius", self.zone_radius, positive=True)
         capacity = self.n_ugvs * self.physics.ugv_capacity
         if self.n_uavs > capacity:
             raise ValueError(

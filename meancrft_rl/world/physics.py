@@ -17,6 +17,11 @@ CONTACT_TOLERANCE = 1e-6
 
 def velocity_from_action(action: np.ndarray, max_speed: float) -> np.ndarray:
     """Desired velocity in metres per second from an action in ``[-1, 1]^2`` (clipped to the unit disk)."""
+    # Bring long actions into [-2, 2]^2 by a power of two first: the result is the same bit for
+    # bit, and the norm of a huge finite action (1e200) no longer overflows to inf, which divided
+    # the action down to a standstill.
+    exponent = np.frexp(np.abs(action).max(axis=-1, keepdims=True))[1]
+    action = np.ldexp(action, -np.maximum(exponent - 1, 0))
     return clip_to_unit_disk(action) * max_speed
 
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import physics
 from .assignment import assign_targets
-from .config import PhysicsConfig
+from .config import PhysicsConfig, check_number
 from .geometry import nearest, norm, pairwise, path_around_discs
 from .relations import Relations
 from .state import CARRIED, FLYING, LOST, NO_TEAM, WorldState, count_per_ugv
@@ -74,23 +74,23 @@ class World:
     batch_size:
         Number of parallel environments ``B``.
     seed:
-        Seed of the world's ``numpy.random.Generator``.
+        Seed of the world's ``numpy.random.Generator``, an integer >= 0 (numpy would take ``None``
+        for fresh OS entropy, which no run could reproduce).
     """
 
     def __init__(self, physics: PhysicsConfig, half_size: float, scenario: ScenarioFn, batch_size: int, seed: int = 0):
-        if not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
-            raise ValueError(f"batch_size (num_envs) must be a positive integer, got {batch_size!r}")
+        check_number("batch_size (num_envs)", batch_size, integer=True, positive=True)
         self.physics = physics.validate()
         self.half_size = float(half_size)
         self.scenario = scenario
         self.batch_size = int(batch_size)
-        self.rng = np.random.default_rng(seed)
+        self.seed(seed)
         self.state = scenario(self.rng, self.batch_size)
         self.refresh()
         self.reassign(np.ones(self.batch_size, dtype=bool))
 
     def seed(self, seed: int) -> None:
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(check_number("seed", seed, integer=True, minimum=0))
 
     def reset(self, rows: Optional[np.ndarray] = None, fresh: Optional[WorldState] = None) -> None:
         """Start new episodes in the envs selected by ``rows`` (bool ``[B]``; all when ``None``).

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import observation as obs
 from . import rewards
-from .config import RewardConfig, ScenarioConfig, count_range
+from .config import RewardConfig, ScenarioConfig, check_number, count_range, is_real
 from .geometry import norm
 from .scenario import generate, uniform_in_disk
 from .simulator import StepOutcome, World, distance_to
@@ -46,8 +46,9 @@ class Task:
     groups: tuple[str, ...] = ()
 
     def __init__(self, world: World, reward: RewardConfig, max_steps: int):
-        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        check_number("max_steps", max_steps, integer=True, positive=True)
+        if not isinstance(reward, RewardConfig):
+            raise ValueError(f"reward must be a RewardConfig, got {reward!r}")
         self.world = world
         self.physics = world.physics
         self.reward_config = reward.validate()
@@ -268,10 +269,10 @@ class UGVTask(Task):
     groups = ("ugv",)
 
     def __init__(self, scenario: ScenarioConfig, reward: RewardConfig, num_envs: int = 1, max_steps: int = 100, seed: int = 0):
+        self.scenario = scenario.validate()  # first: the checks below compare its values
         _min_count("n_ground_targets", scenario.n_ground_targets, 1, "UGVTask")
         if scenario.n_uavs:
             raise ValueError(f"UGVTask has no UAVs, got n_uavs={scenario.n_uavs}")
-        self.scenario = scenario.validate()
         super().__init__(_training_world(scenario, num_envs, seed), reward, max_steps)
         self.layouts["ugv"] = self.observation_layout(scenario)
 
@@ -316,16 +317,16 @@ class UAVTask(Task):
     def __init__(self, scenario: ScenarioConfig, reward: RewardConfig, num_envs: int = 1, max_steps: int = 100, seed: int = 0,
                  ugv_demos: Optional[np.ndarray] = None, start_radius: Optional[float] = None,
                  target_reach: Optional[float] = None):
+        self.scenario = scenario.validate()  # first: the checks below compare its values
         _min_count("n_aerial_targets", scenario.n_aerial_targets, 1, "UAVTask")
         if scenario.n_uavs < 1:
             raise ValueError(f"UAVTask needs n_uavs >= 1, got {scenario.n_uavs}")
-        if target_reach is not None and not target_reach > 0:
+        if target_reach is not None and not (is_real(target_reach) and target_reach > 0):
             raise ValueError(f"target_reach must be > 0 metres (math.inf: anywhere in the zone), got {target_reach!r}")
         self.start_radius = 0.3 * scenario.zone_radius if start_radius is None else start_radius
         self.demos = None if ugv_demos is None else check_demos(ugv_demos, scenario)
         if self.demos is None:
             log.info("UAVTask: no UGV demos given; UGVs drive a scripted straight-line path")
-        self.scenario = scenario.validate()
         super().__init__(_training_world(scenario, num_envs, seed), reward, max_steps)
         self.target_reach = self.world.launch_reach if target_reach is None else float(target_reach)
         self.routes = np.zeros((num_envs, self.max_steps + 1, scenario.n_ugvs, 2))
