@@ -12,7 +12,7 @@ seed: 0
 total_timesteps: null   # when set, bounds the training of each stage (env frames)
 threads: 1              # torch threads; 1 is fastest on 2 shared cores (docs/benchmarks.md)
 ugv_model: null         # group=uav: a trained UGV checkpoint to record demos with
-resume: null            # a checkpoint to continue training from (its group's stage)
+resume: null            # a checkpoint to continue training from (its group's stage), in its run folder
 demo_episodes: 512      # UGV demo episodes recorded for the UAV stage
 eval_episodes: 500      # fresh episodes of the final evaluation of each stage
 eval_freq: 250000        # frames between evaluations during training (best model kept)
@@ -29,7 +29,7 @@ mission:                # stage "mission" of group=all (see evaluate.yaml)
 
 hydra:
   run:
-    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${run_folder:${resume},runs/${now:%Y-%m-%d}/${now:%H-%M-%S}}  # resume= continues in its checkpoint's run folder
   sweep:
     dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}

@@ -46,7 +46,8 @@ def test_callback_counters_and_order():
 def test_returning_false_stops_training():
     model = _model()
     model.learn(10_000, callback=LambdaCallback(on_batch=lambda m, batch: m.num_timesteps < 1024))
-    assert model.num_timesteps == 1024 and model.num_updates == 4, "stopped before training on the second batch"
+    # Stopped before training on the second batch: it is dropped, and counts for nothing.
+    assert model.num_timesteps == 512 and model.num_updates == 4
     model = _model()
     model.learn(10_000, callback=LambdaCallback(on_update=lambda m, losses: m.num_updates < 3))
     assert model.num_updates == 3 and model.num_timesteps == 512

@@ -95,8 +95,7 @@ def test_save_load_round_trip_and_exact_resume(tmp_path):
     assert loaded.num_timesteps == m.num_timesteps and loaded.num_updates == m.num_updates
     assert loaded.noise_frames == m.noise_frames and loaded.sigma == pytest.approx(m.sigma)
     assert len(loaded.replay_buffer) == len(m.replay_buffer)
-    assert torch.equal(loaded.replay_buffer.storage[:len(m.replay_buffer)][("next", "ugv", "reward")],
-                       m.replay_buffer.storage[:len(m.replay_buffer)][("next", "ugv", "reward")])
+    assert_same(loaded.replay_buffer.transitions().to_dict(), m.replay_buffer.transitions().to_dict())
     # targets differ from the online networks after training, and are restored exactly
     target = m.get_parameters()["module/target_critic"]
     online = m.critic.state_dict()
@@ -134,7 +133,7 @@ def test_replay_buffer_file_checks(tmp_path):
     other = model(env=small_env(n_ugvs=3))
     with pytest.raises(ValueError, match="other specs"):
         other.load_replay_buffer(path)
-    with pytest.raises(ValueError, match="more than buffer_size"):
+    with pytest.raises(ValueError, match="recorded with buffer_size=2000, this model has buffer_size=100"):
         model(buffer_size=100).load_replay_buffer(path)
     (tmp_path / "junk.pt").write_bytes(b"not a buffer")
     with pytest.raises(ValueError, match="cannot read"):
@@ -144,24 +143,29 @@ def test_replay_buffer_file_checks(tmp_path):
 def test_replay_buffer_wraps_and_round_trips(tmp_path):
     m = model(buffer_size=100, batch_size=32, frames_per_batch=48, warmup_frames=10**6)
     m.learn(48 * 3)  # 144 transitions into 100 slots: wrapped, cursor at 44
-    assert len(m.replay_buffer) == 100 and m.replay_buffer._writer._cursor == 44
+    assert len(m.replay_buffer) == 100 and m.replay_buffer.state_dict()["cursor"] == 44
     m.save_replay_buffer(tmp_path / "rb.pt")
     fresh = model(buffer_size=100, batch_size=32, frames_per_batch=48)
     fresh.load_replay_buffer(tmp_path / "rb.pt")
-    assert fresh.replay_buffer._writer._cursor == 44
-    assert_same(fresh.replay_buffer.storage[:100].to_dict(), m.replay_buffer.storage[:100].to_dict())
+    assert fresh.replay_buffer.state_dict()["cursor"] == 44
+    assert_same(fresh.replay_buffer.transitions().to_dict(), m.replay_buffer.transitions().to_dict())
 
 
 def test_memmap_storage_and_transition_size(tmp_path):
     m = model(storage="memmap", memmap_dir=str(tmp_path / "rb"))
-    predicted = m.transition_nbytes()
+    predicted = m.replay_buffer_nbytes()
     m.learn(128)
     assert len(m.replay_buffer) == 128 and m.num_updates > 0
-    assert m.transition_nbytes() == predicted  # formula == measured storage
+    assert m.replay_buffer.nbytes() == predicted  # formula == what the storages allocated
     n, d = m.spec.n_agents, m.spec.observation_dim
-    assert predicted == 4 * (2 * n * d + 2 * n + n) + 2 * n + 8
-    assert m.replay_buffer_nbytes(10**6) == predicted * 10**6
-    assert any((tmp_path / "rb").rglob("*.memmap"))
+    cells = 2000 + 2000 // 8 + 64 + 16  # one per transition, spare ones for episode ends and batch seams
+    per_transition = 4 * n * (2 + 1) + 2 * n + 16  # action, reward, done, terminated, two cell numbers
+    assert predicted == 2000 * per_transition + cells * 4 * n * d + 16 * (4 * n * d + 8)
+    plain = 4 * (2 * n * d + 2 * n + n) + 2 * n + 8  # a TensorDictReplayBuffer: observation stored twice
+    assert 0.5 * plain < m.transition_nbytes() < 0.65 * plain
+    assert {p.parent.name for p in (tmp_path / "rb").rglob("*.memmap")} == {"transitions", "observations"}
+    half = model(replay_observation_dtype="float16")
+    assert half.replay_buffer_nbytes() == predicted - cells * 2 * n * d
 
 
 # ----------------------------------------------------------------------------- predict
@@ -364,19 +368,19 @@ def test_trains_on_pettingzoo_adapter():
 
 def test_transitions_fall_back_to_root_done_and_reward():
     """Envs with done/terminated (or a shared reward) only at the root still give the loss
-    group-level entries shaped [frames, n_agents, 1]."""
+    group-level entries shaped [envs, steps, n_agents, 1]."""
     env = small_env(num_envs=4)
     m = model(env)
     batch = env.rollout(5, break_when_any_done=False)  # [4, 5]
     full = m._transitions(batch)
-    assert full.batch_size == (20,) and full["next", "ugv", "done"].shape == (20, 2, 1)
+    assert full.batch_size == (4, 5) and full["next", "ugv", "done"].shape == (4, 5, 2, 1)
     stripped = batch.exclude(("next", "ugv", "done"), ("next", "ugv", "terminated"))
     rebuilt = m._transitions(stripped)
     for key in (("next", "ugv", "done"), ("next", "ugv", "terminated")):
         assert torch.equal(rebuilt[key], full[key])
     shared = batch.exclude(("next", "ugv", "reward"))
     shared.set(("next", "reward"), batch["next", "ugv", "reward"].mean(-2))
-    assert m._transitions(shared)["next", "ugv", "reward"].shape == (20, 2, 1)
+    assert m._transitions(shared)["next", "ugv", "reward"].shape == (4, 5, 2, 1)
     with pytest.raises(ValueError, match="reward"):
         m._transitions(batch.exclude(("next", "ugv", "reward")))
 

@@ -164,3 +164,108 @@ def test_stage_envs_get_their_groups_reward(tmp_path):
     cfg = _cfg("env.ugv.reward.collision_penalty=7")
     assert train.Stage(cfg, tmp_path, "ugv", []).make_env(0).task.reward_config.collision_penalty == 7.0
     assert train.Stage(cfg, tmp_path, "uav", []).make_env(0).task.reward_config.collision_penalty == 20.0
+
+
+# ----------------------------------------------------------------------------- budgets and counts
+@pytest.mark.parametrize("override, name", [("total_timesteps=-5", "total_timesteps=-5"),
+                                            ("total_timesteps=0", "total_timesteps=0"),
+                                            ("+algo.group_total_timesteps.ugv=0", "algo.group_total_timesteps.ugv=0")])  # with total_timesteps=null
+def test_a_budget_that_is_not_positive_is_refused_before_any_work(tmp_path, override, name):
+    with pytest.raises(ValueError, match=name):
+        train.run(_cfg("group=ugv", override, *(["total_timesteps=null"] if "group_total" in override else [])), tmp_path)
+    assert not (tmp_path / "ugv_model.pt").exists()
+
+
+def test_train_py_exits_non_zero_on_a_zero_budget(tmp_path):
+    proc = subprocess.run([sys.executable, "train.py", *TINY, "group=ugv", "total_timesteps=0", f"hydra.run.dir={tmp_path}"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0 and "total_timesteps=0" in proc.stderr + proc.stdout
+    assert not (tmp_path / "ugv_model.pt").exists()
+
+
+def test_group_ugv_does_not_need_the_uav_env_to_agree(tmp_path):
+    train.run(_cfg("group=ugv", "env.uav.n_ugvs=3"), tmp_path)
+    assert (tmp_path / "ugv_model.pt").exists()
+
+
+# ------------------------------------------------------------------------------------- resume
+class StopAfter(train.Interrupt):
+    """Ctrl-C as the CLI sees it, after ``batches`` collected batches."""
+
+    def __init__(self, batches):
+        super().__init__()
+        self.batches = batches
+
+    def callback(self):
+        def on_batch(model, batch):
+            self.batches -= 1
+            if self.batches < 0:
+                self.signal = "SIGINT"
+            return self.signal is None
+
+        return train.LambdaCallback(on_batch=on_batch)
+
+
+def _metrics(path):
+    with open(path) as f:
+        return [int(row["frames"]) for row in csv.DictReader(f)]
+
+
+def test_resume_continues_in_the_checkpoints_run_folder():
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        fresh = compose(config_name="config", overrides=TINY, return_hydra_config=True)
+        assert fresh.hydra.run.dir.startswith("runs/")
+        run = ROOT / "runs" / "resume-folder-test"
+        run.mkdir(parents=True, exist_ok=True)
+        try:
+            (run / "config.yaml").write_text("{}")
+            for checkpoint in (run / "ugv_interrupted.pt", run / "ugv" / "checkpoint_512.pt"):
+                cfg = compose(config_name="config", overrides=[*TINY, f"resume={checkpoint}"], return_hydra_config=True)
+                assert cfg.hydra.run.dir == str(run.resolve())
+            elsewhere = compose(config_name="config", overrides=[*TINY, "resume=/tmp/model.pt"], return_hydra_config=True)
+            assert elsewhere.hydra.run.dir.startswith("runs/")  # not a run folder: a new one
+        finally:
+            for p in sorted(run.rglob("*"), reverse=True):
+                p.unlink() if p.is_file() else p.rmdir()
+            run.rmdir()
+
+
+@pytest.mark.parametrize("algo", ["mappo", "maddpg"])
+def test_an_interrupted_stage_resumes_in_place_with_its_metrics_appended(tmp_path, algo):
+    overrides = ["group=ugv", "total_timesteps=2048"]
+    if algo == "maddpg":
+        overrides = [*overrides, "algo=maddpg", "algo.hyperparameters.frames_per_batch=512",
+                     "algo.hyperparameters.warmup_frames=512", "algo.hyperparameters.batch_size=128",
+                     "algo.hyperparameters.gradient_steps=1", "algo.hyperparameters.buffer_size=4096"]
+    cfg = _cfg(*overrides, base=TINY if algo == "mappo" else SMALL_RUN)
+    with pytest.raises(KeyboardInterrupt):
+        train._run(cfg, tmp_path, StopAfter(batches=2))
+    checkpoint = tmp_path / "ugv_interrupted.pt"
+    assert _metrics(tmp_path / "metrics_ugv.csv") == [512, 1024]
+    model = train.load_model(checkpoint)
+    assert model.num_timesteps == 1024  # the third batch was dropped untrained
+    if algo == "maddpg":
+        assert (tmp_path / "ugv_interrupted_replay_buffer.pt").is_file()
+
+    cfg = _cfg(*overrides, f"resume={checkpoint}", base=TINY if algo == "mappo" else SMALL_RUN)
+    train.run(cfg, tmp_path)
+    assert _metrics(tmp_path / "metrics_ugv.csv") == [512, 1024, 1536, 2048]  # one continuous curve
+    final = train.load_model(tmp_path / "ugv_model.pt")
+    assert final.num_timesteps == 2048
+
+
+def test_resume_restores_the_replay_buffer_saved_beside_the_checkpoint(tmp_path):
+    cfg = _cfg("group=ugv", "total_timesteps=4096", "algo=maddpg", "algo.hyperparameters.frames_per_batch=512",
+               "algo.hyperparameters.warmup_frames=4096", base=SMALL_RUN)
+    with pytest.raises(KeyboardInterrupt):
+        train._run(cfg, tmp_path, StopAfter(batches=2))
+    stage = train.Stage(cfg, tmp_path, "ugv", [])
+    resumed = stage._resumed(str(tmp_path / "ugv_interrupted.pt"), stage.make_env(cfg.seed), None)
+    assert len(resumed.replay_buffer) == 1024
+
+
+def test_a_finished_stage_releases_its_replay_buffer(tmp_path):
+    cfg = _cfg("group=ugv", "algo=maddpg", "algo.hyperparameters.frames_per_batch=512",
+               "algo.hyperparameters.warmup_frames=0", "algo.hyperparameters.batch_size=128", base=SMALL_RUN)
+    model, _, _ = train.Stage(cfg, tmp_path, "ugv", []).run()
+    assert model.num_timesteps == 1024 and len(model.replay_buffer) == 0

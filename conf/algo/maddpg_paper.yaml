@@ -5,3 +5,5 @@ defaults:
   - _self_
 
 total_timesteps: 1000000
+hyperparameters:
+  replay_observation_dtype: float16  # storage, not learning: the 10^6-transition buffer of 8 UAVs in under 3 GB (docs/benchmarks.md)

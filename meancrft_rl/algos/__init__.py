@@ -4,7 +4,8 @@ The algorithms know TorchRL specs and keys, nothing of UAVs or UGVs: they train 
 one group of any TorchRL multi-agent environment (or PettingZoo ``ParallelEnv``).
 """
 
-from .base import FrozenPolicy, GroupSpec, MultiAgentAlgorithm, as_torchrl_env, group_names, load_model
+from .base import FrozenPolicy, MultiAgentAlgorithm, load_model
+from .groups import GroupSpec, as_torchrl_env, group_names
 from .callbacks import (BaseCallback, CallbackList, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger,
                         ProgressBarCallback, StopTrainingOnSuccessRate)
 from .evaluation import evaluate_policy

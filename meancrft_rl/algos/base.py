@@ -25,57 +25,12 @@ from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from ..evaluation import group_names
 from ..io import PathType, atomic_path
 from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callback
+from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, layout_signature, read_checkpoint,
+                         set_env_random_state)
 from .episode_stats import EpisodeStats
-
-FORMAT_VERSION = 1
-
-
-@dataclasses.dataclass(frozen=True)
-class GroupSpec:
-    """What a trained model depends on in its environment."""
-
-    group: str
-    n_agents: int
-    observation_dim: int
-    action_dim: int
-    action_low: float
-    action_high: float
-
-    @classmethod
-    def of(cls, env: EnvBase, group: str) -> "GroupSpec":
-        groups = group_names(env)
-        if group not in groups:
-            raise ValueError(f"unknown group {group!r}; the environment's groups are {groups}")
-        obs = env.full_observation_spec[group, "observation"]
-        act = env.full_action_spec[group, "action"]
-        if obs.ndim < 2 or act.ndim < 2:
-            raise ValueError(f"group {group!r} needs observations and actions shaped [..., n_agents, dim]")
-        low, high = getattr(act.space, "low", None), getattr(act.space, "high", None)
-        if low is None or high is None:
-            raise ValueError(f"group {group!r}: the algorithms need a bounded continuous action spec, got {type(act).__name__}")
-        return cls(group, int(obs.shape[-2]), int(obs.shape[-1]), int(act.shape[-1]),
-                   float(low.min()), float(high.max()))
-
-    def differences(self, other: "GroupSpec") -> list[str]:
-        return [f"{f.name}: model has {getattr(self, f.name)!r}, environment has {getattr(other, f.name)!r}"
-                for f in dataclasses.fields(self) if getattr(self, f.name) != getattr(other, f.name)]
-
-
-def as_torchrl_env(env) -> EnvBase:
-    """Our envs and any TorchRL env pass through; a PettingZoo ``ParallelEnv`` is wrapped with
-    TorchRL's ``PettingZooWrapper`` (agents grouped by name prefix, ``ugv_0`` -> ``"ugv"``)."""
-    if isinstance(env, EnvBase):
-        return env
-    from pettingzoo.utils.env import ParallelEnv
-
-    if isinstance(env, ParallelEnv):
-        from torchrl.envs.libs.pettingzoo import PettingZooWrapper
-
-        return PettingZooWrapper(env, use_mask=False, categorical_actions=False)
-    raise TypeError(f"expected a TorchRL EnvBase or a pettingzoo ParallelEnv, got {type(env).__name__}")
+from .groups import GroupSpec, as_torchrl_env, group_names
 
 
 class FrozenPolicy(TensorDictModuleBase):
@@ -149,6 +104,7 @@ class MultiAgentAlgorithm:
         if self.env is None and _spec is None:
             raise ValueError("an environment is needed to build a new model")
         self.spec = GroupSpec.of(self.env, group) if self.env is not None else _spec
+        self.observation_layout = layout_signature(self.env, group)
         self.other_policies = {g: _frozen(p) for g, p in (other_policies or {}).items()}
         self.teacher = None if teacher is None else _frozen(teacher)
         if self.teacher is not None and self.key("action") not in self.teacher.out_keys:
@@ -189,6 +145,10 @@ class MultiAgentAlgorithm:
 
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
         raise NotImplementedError
+
+    def release_training_memory(self) -> None:
+        """Free what only training holds (MADDPG: its replay buffer). The model still predicts,
+        saves and can learn again (refilling what was freed)."""
 
     # -------------------------------------------------------------------------- keys
     def key(self, name: str) -> tuple[str, str]:
@@ -268,13 +228,16 @@ class MultiAgentAlgorithm:
         return self
 
     def _iterate(self, collector: Collector, callback: BaseCallback, start: float) -> None:
-        stop = False
         for batch in collector:
-            self.num_timesteps += batch.numel()
+            frames = batch.numel()
+            self.num_timesteps += frames
             self.last_batch_stats = self.episode_stats.update(batch)
-            self._after_batch(batch)
             if callback.on_batch(batch) is False:
+                # The batch is dropped untrained: it counts for nothing (frames, noise schedule).
+                self.num_timesteps -= frames
                 break
+            self._after_batch(batch)
+            stop = False
             for losses in self._train(batch):
                 self.num_updates += 1
                 self.last_losses = losses
@@ -346,29 +309,44 @@ class MultiAgentAlgorithm:
         return params
 
     def set_parameters(self, parameters: Mapping[str, Mapping[str, Any]], exact_match: bool = True) -> None:
+        """Load state dicts given by :meth:`get_parameters`; names, shapes and finiteness are checked."""
         expected = set(self.get_parameters())
+        if not isinstance(parameters, Mapping) or not parameters:
+            raise ValueError("the parameters are empty")
         if exact_match and set(parameters) != expected:
             raise ValueError(f"parameters do not match this model: missing {sorted(expected - set(parameters))}, "
                              f"unexpected {sorted(set(parameters) - expected)}")
         modules, optimizers = self._modules(), self._optimizers()
         for name, state in parameters.items():
             kind, key = name.split("/", 1)
-            (modules if kind == "module" else optimizers)[key].load_state_dict(state)
+            if kind == "module":
+                bad = [k for k, v in state.items() if torch.is_tensor(v) and v.is_floating_point() and not torch.isfinite(v).all()]
+                if bad:
+                    raise ValueError(f"parameters {name}: non-finite values in {bad}")
+            try:
+                (modules if kind == "module" else optimizers)[key].load_state_dict(state)
+            except (RuntimeError, KeyError, ValueError) as error:  # shapes or entries that do not fit
+                raise ValueError(f"parameters {name} do not fit this model: {error}") from error
 
     def save(self, path: PathType) -> Path:
-        """Write one file with the hyperparameters, the spec signature, every network, target
-        network and optimizer state, and the counters (atomically)."""
+        """Write one file (atomically; ``torch.load(weights_only=True)`` reads it) with the
+        hyperparameters, the spec signature and observation layout, every network, target
+        network and optimizer state, the counters, this model's torch random state and the
+        training environment's random state. MADDPG's replay buffer is saved beside it with
+        :meth:`~meancrft_rl.algos.MADDPG.save_replay_buffer`."""
         payload = {
             "format_version": FORMAT_VERSION,
             "algorithm": type(self).__name__,
             "config": dataclasses.asdict(self.config),
             "group": self.group,
             "spec": dataclasses.asdict(self.spec),
+            "observation_layout": self.observation_layout,
             "seed": self.seed,
             "num_timesteps": self.num_timesteps,
             "num_updates": self.num_updates,
             "parameters": self.get_parameters(),
             "torch_rng_state": self._rng_state.clone(),
+            "env_random_state": env_random_state(self.env),
             "extra": self._extra_state(),
         }
         path = Path(path)
@@ -385,41 +363,31 @@ class MultiAgentAlgorithm:
     @classmethod
     def load(cls, path: PathType, env=None, *, other_policies: Optional[Mapping[str, Any]] = None,
              teacher: Optional[Any] = None, device: Union[str, torch.device] = "cpu", verbose: int = 1) -> "MultiAgentAlgorithm":
-        """Restore a model saved with :meth:`save`; with ``env``, check that its specs match."""
-        if not Path(path).is_file():
-            raise ValueError(f"no checkpoint at {path}")
-        try:
-            payload = torch.load(path, map_location=device, weights_only=False)
-        except Exception as error:  # a truncated or foreign file: pickle, zip and torch errors alike
-            raise ValueError(f"cannot read a checkpoint from {path}: {type(error).__name__}: {error}") from error
-        if not isinstance(payload, dict) or "algorithm" not in payload:
-            raise ValueError(f"{path} is not a meancrft_rl checkpoint")
+        """Restore a model saved with :meth:`save`. With ``env``, check that its specs and
+        observation layout match, and restore the environment's random state, so that training
+        continues exactly as a further :meth:`learn` call of the saved model would have."""
+        payload = read_checkpoint(path, device)
         if payload["algorithm"] != cls.__name__:
             raise ValueError(f"{path} holds a {payload['algorithm']} model; load it with {payload['algorithm']}.load")
         spec = GroupSpec(**payload["spec"])
         if env is not None:
             env = as_torchrl_env(env)
-            differences = spec.differences(GroupSpec.of(env, spec.group))
-            if differences:
-                raise ValueError(f"the checkpoint {path} was trained on other specs than this environment's: "
-                                 + "; ".join(differences))
+            check_compatible(path, spec, payload["observation_layout"], env)
         model = cls(env, spec.group, other_policies=other_policies, teacher=teacher, seed=payload["seed"], device=device,
                     verbose=verbose, _spec=spec, **payload["config"])
+        model.observation_layout = payload["observation_layout"]
         model.set_parameters(payload["parameters"])
         model.num_timesteps, model.num_updates = payload["num_timesteps"], payload["num_updates"]
         model._rng_state = payload["torch_rng_state"].cpu()
         model._load_extra_state(payload["extra"])
+        if model.env is not None and payload["env_random_state"] is not None:
+            set_env_random_state(model.env, payload["env_random_state"])
         return model
 
 
 def load_model(path: PathType, env=None, **kwargs) -> MultiAgentAlgorithm:
     """Load a checkpoint with the algorithm class that saved it (``MADDPG``, ``MAPPO``, ...)."""
-    if not Path(path).is_file():
-        raise ValueError(f"no checkpoint at {path}")
-    try:
-        name = torch.load(path, map_location="cpu", weights_only=False)["algorithm"]
-    except Exception as error:
-        raise ValueError(f"{path} is not a meancrft_rl checkpoint: {type(error).__name__}: {error}") from error
+    name = read_checkpoint(path)["algorithm"]
     if name not in MultiAgentAlgorithm.registry:
         raise ValueError(f"{path} holds an unknown algorithm {name!r}; known: {sorted(MultiAgentAlgorithm.registry)}")
     return MultiAgentAlgorithm.registry[name].load(path, env=env, **kwargs)

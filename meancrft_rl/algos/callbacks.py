@@ -1,8 +1,12 @@
 """Callbacks in Stable-Baselines3's shape.
 
-Hooks: ``on_training_start``, ``on_batch`` (after each collected batch), ``on_update`` (after
-each gradient update), ``on_iteration_end`` (after the updates of a batch), ``on_training_end``.
-``on_batch``, ``on_update`` and ``on_iteration_end`` returning ``False`` stop training.
+Hooks: ``on_training_start``, ``on_batch`` (after each collected batch, before any update on
+it), ``on_update`` (after each gradient update), ``on_iteration_end`` (after the updates of a
+batch), ``on_training_end``. ``on_batch``, ``on_update`` and ``on_iteration_end`` returning
+``False`` stop training. ``num_timesteps`` counts the frames trained on: ``on_batch`` sees the
+new batch counted, and a stop there drops the batch (and takes it off the count again); a stop
+in ``on_update`` or ``on_iteration_end`` keeps it. Evaluations and checkpoints run at
+``on_iteration_end``, so a saved model has trained on exactly the frames it counts.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from typing import Any, Callable, Optional, Sequence, Union
 from tensordict import TensorDictBase
 
 from ..io import PathType
+from .evaluation import evaluate_policy
 
 
 class BaseCallback:
@@ -141,14 +146,14 @@ class EvalCallback(BaseCallback):
             self.callback_after_eval.init_callback(self.model)
         self._next_eval = self.model.num_timesteps + self.eval_freq
 
-    def _on_batch(self, batch) -> bool:
+    def _on_iteration_end(self) -> bool:
         if self.num_timesteps < self._next_eval:
             return True
         self._next_eval += self.eval_freq * max(1, (self.num_timesteps - self._next_eval) // self.eval_freq + 1)
         self._evaluate()
         if self.callback_after_eval is not None:
             self.callback_after_eval.parent = self
-            return self.callback_after_eval.on_batch(batch)
+            return self.callback_after_eval.on_iteration_end()
         return True
 
     def _on_training_end(self) -> None:
@@ -157,8 +162,6 @@ class EvalCallback(BaseCallback):
             self._evaluate()
 
     def _evaluate(self) -> None:
-        from .evaluation import evaluate_policy
-
         result = evaluate_policy(self.model, self.eval_env, self.n_eval_episodes, self.deterministic)
         self.last_result = result
         self.evaluations.append((self.num_timesteps, result))
@@ -184,7 +187,7 @@ class StopTrainingOnSuccessRate(BaseCallback):
         self.threshold = threshold
         self.parent: Optional[EvalCallback] = None
 
-    def _on_batch(self, batch) -> bool:
+    def _on_iteration_end(self) -> bool:
         if self.parent is None:
             raise ValueError("StopTrainingOnSuccessRate must be used as EvalCallback(callback_after_eval=...)")
         reached = self.parent.last_result.get("success_rate", -1.0) >= self.threshold
@@ -206,7 +209,7 @@ class CheckpointCallback(BaseCallback):
     def _init_callback(self) -> None:
         self._next = self.model.num_timesteps + self.save_freq
 
-    def _on_batch(self, batch) -> bool:
+    def _on_iteration_end(self) -> bool:
         if self.num_timesteps >= self._next:
             self._next += self.save_freq
             path = self.model.save(self.save_path / f"{self.name_prefix}_{self.num_timesteps}.pt")
@@ -256,15 +259,24 @@ class MetricsLogger(BaseCallback):
 
     Rows are kept in ``rows``, rewritten atomically to ``csv_path`` after every iteration, and
     sent to ``sinks`` (callables ``sink(row: dict, step: int)``, e.g. a wandb run's ``log``).
+    With ``append=True`` the rows already in ``csv_path`` up to the model's frame count are kept
+    in front of the new ones (a resumed run continues its curve; rows of frames after the
+    checkpoint are dropped, since training from the checkpoint replaces them).
     """
 
     def __init__(self, csv_path: Optional[PathType] = None, sinks: Sequence[Callable[[dict, int], None]] = (),
-                 prefix: str = ""):
+                 prefix: str = "", append: bool = False):
         super().__init__()
+        if append and csv_path is None:
+            raise ValueError("append=True needs a csv_path to append to")
         self.csv_path = None if csv_path is None else Path(csv_path)
-        self.sinks, self.prefix = list(sinks), prefix
+        self.sinks, self.prefix, self.append = list(sinks), prefix, append
         self.rows: list[dict[str, float]] = []
         self._losses: dict[str, list[float]] = {}
+
+    def _init_callback(self) -> None:
+        if self.append and self.csv_path.is_file() and not self.rows:
+            self.rows = [row for row in read_csv(self.csv_path) if row["frames"] <= self.num_timesteps]
 
     def _on_update(self, losses) -> bool:
         for k, v in losses.items():
@@ -297,3 +309,17 @@ def write_csv(path: Path, rows: list[dict]) -> None:
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(path, buffer.getvalue())
+
+
+def read_csv(path: Path) -> list[dict]:
+    """The rows of a file written by :func:`write_csv`, numbers as floats (``frames`` and
+    ``updates`` as ints); empty cells are left out of their row."""
+    import csv
+
+    with open(path, newline="") as f:
+        rows = [{k: float(v) for k, v in row.items() if v != ""} for row in csv.DictReader(f)]
+    for row in rows:
+        for key in ("frames", "updates"):
+            if key in row:
+                row[key] = int(row[key])
+    return rows

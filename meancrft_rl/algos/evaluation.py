@@ -8,7 +8,7 @@ import numpy as np
 from tensordict.nn import TensorDictSequential
 
 from ..evaluation import collect_episodes
-from .base import as_torchrl_env
+from .groups import as_torchrl_env
 
 
 def evaluate_policy(model, env, n_eval_episodes: int = 100, deterministic: bool = True) -> dict[str, Any]:

@@ -35,20 +35,24 @@ Wiring (TorchRL 0.14)
   them use actions uniform in the action bounds (``warmup_actions="random"``) or the noisy
   policy's (``"policy"``); gradient updates start after the batch that brings the count to
   ``warmup_frames`` (and once the buffer holds ``batch_size`` transitions).
-- Replay: ``TensorDictReplayBuffer`` over ``LazyTensorStorage`` (``storage="memory"``) or
-  ``LazyMemmapStorage`` (``"memmap"``, files in ``memmap_dir`` or a temporary folder) with a
-  ``RandomSampler``. Only what the loss reads is stored: the group's observation and action and
-  ``("next", group, observation | reward | done | terminated)``. :meth:`MADDPG.transition_nbytes`
-  gives the bytes per transition (3-UGV ``UGVEnv``: 1,058 bytes, 1.06 GB for 10^6).
+- Replay: :class:`~meancrft_rl.algos.replay.CompactReplayBuffer`, which stores each observation
+  once (the next observation of step t is the observation of step t + 1) in TorchRL's
+  ``LazyTensorStorage`` (``storage="memory"``) or ``LazyMemmapStorage`` (``"memmap"``, files in
+  ``memmap_dir`` or a temporary folder), and samples uniformly as a ``RandomSampler`` does: the
+  same transitions as a plain ``TensorDictReplayBuffer``, in about half the memory.
+  ``replay_observation_dtype="float16"`` halves the observations again (error <= 5e-4 on the
+  unit-scaled observations). :meth:`MADDPG.transition_nbytes` gives the bytes per transition.
 
 Checkpoints (:meth:`save`) hold the actor, critic, both target networks, both optimizers and
 the noise annealing state. The replay buffer is not in them: save it with
-:meth:`MADDPG.save_replay_buffer` and restore it with :meth:`MADDPG.load_replay_buffer`.
+:meth:`MADDPG.save_replay_buffer` and restore it with :meth:`MADDPG.load_replay_buffer` (both
+together make a resumed run continue exactly; ``docs/algorithms.md``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import tempfile
 from pathlib import Path
@@ -58,21 +62,24 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import nn
-from torchrl.data import Bounded, Composite, Unbounded, LazyMemmapStorage, LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.data.replay_buffers.samplers import RandomSampler
+from torchrl.data import Bounded, Composite, LazyMemmapStorage, Unbounded
 from torchrl.envs import Compose, InitTracker, TensorDictPrimer, TransformedEnv
 from torchrl.envs.utils import ExplorationType, exploration_type
-from torchrl.modules import MLP, AdditiveGaussianModule, MultiAgentMLP, OrnsteinUhlenbeckProcessModule, TanhModule
+from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule, TanhModule
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
 from ..io import PathType, atomic_path
 from .base import MultiAgentAlgorithm
+from .checkpoint import read_torch_file
+from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic
+from .replay import CompactReplayBuffer
 
 __all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic"]
 
 _ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 _OU_IS_INIT = "is_init"
-BUFFER_FORMAT_VERSION = 1
+_OBSERVATION_DTYPES = {"float32": torch.float32, "float16": torch.float16}
+BUFFER_FORMAT_VERSION = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,7 +96,8 @@ class MADDPGConfig:
     ``annealing_frames``, ``ou_theta``; ``warmup_actions`` ("random" | "policy").
     Networks: ``share_actor_params``, ``actor_agent_id``, ``critic`` ("multi_head" |
     "agent_centric"), ``policy_gradient`` ("own" | "all").
-    Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``.
+    Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``, ``replay_observation_dtype``
+    ("float32" | "float16": how observations are stored; they are sampled as float32).
     Imitation: ``imitation_coef`` weighs the squared distance between the actor's action and a
     teacher's (``MADDPG(..., teacher=...)``) on replayed observations, added to the actor loss and
     annealed linearly to ``imitation_coef_end`` over ``imitation_frames`` collected frames; 0:
@@ -121,6 +129,7 @@ class MADDPGConfig:
     policy_gradient: str = "own"
     storage: str = "memory"
     memmap_dir: Optional[str] = None
+    replay_observation_dtype: str = "float32"
     imitation_coef: float = 0.0
     imitation_coef_end: float = 0.0
     imitation_frames: int = 1_000_000
@@ -183,93 +192,17 @@ class MADDPGConfig:
         for name in ("share_actor_params", "actor_agent_id"):
             if not isinstance(getattr(self, name), bool):
                 fail(name, "must be True or False")
-        if self.critic not in _CRITICS:
-            fail("critic", f"must be one of {sorted(_CRITICS)}")
+        if self.critic not in CRITICS:
+            fail("critic", f"must be one of {sorted(CRITICS)}")
         if self.policy_gradient not in ("own", "all"):
             fail("policy_gradient", "must be 'own' (paper: grad of Q_i w.r.t. a_i) or 'all'")
         if self.storage not in ("memory", "memmap"):
             fail("storage", "must be 'memory' or 'memmap'")
         if self.memmap_dir is not None and not isinstance(self.memmap_dir, str):
             fail("memmap_dir", "must be a path string or None")
+        if self.replay_observation_dtype not in _OBSERVATION_DTYPES:
+            fail("replay_observation_dtype", f"must be one of {sorted(_OBSERVATION_DTYPES)}")
         return self
-
-
-class CentralisedCritic(nn.Module):
-    """``Q_i(x, a_1..a_N)`` for every agent i: one trunk over all observations and actions
-    (flattened over the agents), one output per agent; returns ``[..., n_agents, 1]``.
-
-    With ``own_action_grad`` and actions that require a gradient (the actor loss), output i is
-    computed from a joint action where only ``a_i`` carries the gradient, so agent i's actor is
-    trained on ``grad_{a_i} Q_i`` alone (paper eq. 3). The values are unchanged.
-    """
-
-    def __init__(self, n_agents: int, observation_dim: int, action_dim: int, hidden, activation: type[nn.Module],
-                 own_action_grad: bool = True):
-        super().__init__()
-        self.n_agents = n_agents
-        self.own_action_grad = own_action_grad
-        self.net = MLP(in_features=n_agents * (observation_dim + action_dim), out_features=n_agents,
-                       num_cells=list(hidden), activation_class=activation)
-
-    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        n = self.n_agents
-        obs = observation.flatten(-2)
-        if self.own_action_grad and n > 1 and action.requires_grad:
-            own = torch.eye(n, dtype=torch.bool, device=action.device).unsqueeze(-1)  # [copy, agent, 1]
-            joint = torch.where(own, action.unsqueeze(-3), action.detach().unsqueeze(-3))  # [..., copy, agent, A]
-            x = torch.cat([obs.unsqueeze(-2).expand(*obs.shape[:-1], n, obs.shape[-1]), joint.flatten(-2)], -1)
-            q = self.net(x).diagonal(dim1=-2, dim2=-1)  # copy i, head i
-        else:
-            q = self.net(torch.cat([obs, action.flatten(-2)], -1))
-        return q.unsqueeze(-1)
-
-
-class AgentCentricCritic(nn.Module):
-    """``Q_i`` for every agent i from one network shared by the agents: its input is agent i's
-    observation and action first, then the other agents' in cyclic order (i+1, ..., i-1); one
-    output. Returns ``[..., n_agents, 1]``.
-
-    With ``own_action_grad`` and actions that require a gradient, ``Q_i`` sees only ``a_i`` with
-    its gradient (paper eq. 3). Cyclically relabelling the agents relabels the values the same way.
-    """
-
-    def __init__(self, n_agents: int, observation_dim: int, action_dim: int, hidden, activation: type[nn.Module],
-                 own_action_grad: bool = True):
-        super().__init__()
-        self.own_action_grad = own_action_grad
-        self.register_buffer("order", (torch.arange(n_agents)[:, None] + torch.arange(n_agents)) % n_agents,
-                             persistent=False)  # row i: i, i+1, ..., i-1
-        self.net = MLP(in_features=n_agents * (observation_dim + action_dim), out_features=1,
-                       num_cells=list(hidden), activation_class=activation)
-
-    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        obs = observation[..., self.order, :]  # [..., agent i, i's view of the agents, D]
-        joint = action[..., self.order, :]
-        if self.own_action_grad and action.requires_grad:
-            joint = torch.cat([joint[..., :1, :], joint[..., 1:, :].detach()], -2)
-        return self.net(torch.cat([obs.flatten(-2), joint.flatten(-2)], -1))
-
-
-_CRITICS = {"multi_head": CentralisedCritic, "agent_centric": AgentCentricCritic}
-
-
-class _Actor(nn.Module):
-    """Per-agent (or shared) MLP; with ``agent_id`` a one-hot agent index joins the input."""
-
-    def __init__(self, n_agents: int, observation_dim: int, action_dim: int, hidden, activation, share: bool,
-                 agent_id: bool):
-        super().__init__()
-        self.n_agents = n_agents
-        self.agent_id = share and agent_id
-        self.mlp = MultiAgentMLP(observation_dim + (n_agents if self.agent_id else 0), action_dim, n_agents,
-                                 centralized=False, share_params=share, depth=len(hidden), num_cells=list(hidden),
-                                 activation_class=activation)
-
-    def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        if self.agent_id:
-            eye = torch.eye(self.n_agents, dtype=observation.dtype, device=observation.device)
-            observation = torch.cat([observation, eye.expand(*observation.shape[:-1], self.n_agents)], -1)
-        return self.mlp(observation)
 
 
 class _WarmupActions(TensorDictModuleBase):
@@ -313,12 +246,12 @@ class MADDPG(MultiAgentAlgorithm):
         activation = _ACTIVATIONS[c.activation]
         obs_key, act_key = self.key("observation"), self.key("action")
         self.actor = TensorDictSequential(
-            TensorDictModule(_Actor(n, obs_dim, act_dim, c.hidden, activation, c.share_actor_params, c.actor_agent_id),
+            TensorDictModule(Actor(n, obs_dim, act_dim, c.hidden, activation, c.share_actor_params, c.actor_agent_id),
                              in_keys=[obs_key], out_keys=[self.key("param")]),
             TanhModule(in_keys=[self.key("param")], out_keys=[act_key], low=s.action_low, high=s.action_high),
         ).to(self.device)
         self.critic = TensorDictModule(
-            _CRITICS[c.critic](n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own"),
+            CRITICS[c.critic](n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own"),
             in_keys=[obs_key, act_key], out_keys=[self.key("state_action_value")]).to(self.device)
 
         action_spec = Composite(
@@ -359,18 +292,29 @@ class MADDPG(MultiAgentAlgorithm):
             expand_specs=True, reset_key="_reset")
         return TransformedEnv(env, Compose(InitTracker(init_key=_OU_IS_INIT), primer))
 
-    def _make_replay_buffer(self) -> TensorDictReplayBuffer:
+    def _make_replay_buffer(self) -> CompactReplayBuffer:
         c = self.config
-        if c.storage == "memory":
-            storage = LazyTensorStorage(c.buffer_size, device=self.device)
-        else:
+        storage = None
+        if c.storage == "memmap":
             if c.memmap_dir is None:
                 self._memmap_tmp = tempfile.TemporaryDirectory(prefix="maddpg_replay_")
-                scratch = self._memmap_tmp.name
-            else:
-                scratch = c.memmap_dir
-            storage = LazyMemmapStorage(c.buffer_size, scratch_dir=scratch, device=self.device)
-        return TensorDictReplayBuffer(storage=storage, sampler=RandomSampler(), batch_size=c.batch_size)
+            scratch = Path(c.memmap_dir if c.memmap_dir is not None else self._memmap_tmp.name)
+            folders = itertools.cycle(("transitions", "observations"))  # its two storages, in the order it makes them
+
+            def storage(size):
+                return LazyMemmapStorage(size, scratch_dir=scratch / next(folders), device=self.device)
+
+        return CompactReplayBuffer(c.buffer_size, c.batch_size, self.group, num_envs=self._num_envs(),
+                                   observation_dtype=_OBSERVATION_DTYPES[c.replay_observation_dtype],
+                                   device=self.device, spare_cells=self._spare_cells(c.buffer_size), storage=storage)
+
+    def _num_envs(self) -> int:
+        return self.env.batch_size.numel() if self.env is not None else 1
+
+    def _spare_cells(self, capacity: int) -> int:
+        # Room for one terminal observation per 8 transitions (episodes of 8+ steps on average) and
+        # for the cells a batch shares with the one before: then no transition loses its cells.
+        return capacity // 8 + self.config.frames_per_batch + self._num_envs()
 
     # ------------------------------------------------------------------- policies
     def deterministic_policy(self) -> TensorDictModuleBase:
@@ -399,7 +343,7 @@ class MADDPG(MultiAgentAlgorithm):
 
     # -------------------------------------------------------------------- training
     def _transitions(self, batch: TensorDictBase) -> TensorDictBase:
-        """What the loss needs from a collected batch, flattened to ``[frames]``. Group-level
+        """What the loss needs from a collected batch (``[envs, T]``). Group-level
         reward/done/terminated are made from the root entries when the env has none there."""
         g = self.group
         out = batch.select(self.key("observation"), self.key("action"), ("next", g, "observation"),
@@ -413,7 +357,7 @@ class MADDPG(MultiAgentAlgorithm):
             if source is None:
                 raise ValueError(f"the environment gives no ('{g}', '{name}') nor a root '{name}' entry")
             out.set(("next", g, name), source.unsqueeze(-2).expand(shape) if source.shape != shape else source)
-        return out.reshape(-1)
+        return out
 
     def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
         c = self.config
@@ -469,26 +413,26 @@ class MADDPG(MultiAgentAlgorithm):
 
     # --------------------------------------------------------------- replay buffer
     def transition_nbytes(self) -> int:
-        """Bytes one stored transition takes (all agents of one env frame): float32 observation,
-        next observation, action and reward, bool done and terminated, and the int64 ``index``
-        the replay buffer adds. Measured on the storage once it holds data."""
-        storage = self.replay_buffer.storage
-        if len(storage):
-            return sum(v.element_size() * v[0].numel() for v in storage._storage.values(True, True))
-        spec, n = self.spec, self.spec.n_agents
-        floats = 2 * n * spec.observation_dim + n * spec.action_dim + n
-        return 4 * floats + 2 * n + 8
+        """Bytes one stored transition takes in a full buffer (all agents of one env frame): its
+        share of the observation store, the float32 action and reward, bool done and terminated,
+        and two int64 cell numbers."""
+        return math.ceil(self.replay_buffer_nbytes() / self.config.buffer_size)
 
     def replay_buffer_nbytes(self, transitions: Optional[int] = None) -> int:
-        """Bytes of a full buffer (``buffer_size`` transitions, or ``transitions``)."""
-        return self.transition_nbytes() * (self.config.buffer_size if transitions is None else transitions)
+        """Bytes of a full buffer of ``buffer_size`` transitions (or ``transitions``), as allocated."""
+        s, rb = self.spec, self.replay_buffer
+        capacity = self.config.buffer_size if transitions is None else transitions
+        return rb.bytes_for(capacity, s.n_agents, s.observation_dim, s.action_dim, num_envs=rb.num_envs,
+                            observation_dtype=rb.observation_dtype, spare_cells=self._spare_cells(capacity))
+
+    def release_training_memory(self) -> None:
+        self.replay_buffer.empty()
 
     def save_replay_buffer(self, path: PathType) -> Path:
-        """Write the filled part of the replay buffer and its write cursor to one file (atomically)."""
-        n = len(self.replay_buffer)
-        data = self.replay_buffer.storage[:n].clone() if n else None
+        """Write the replay buffer's content to one file (atomically; ``torch.load(weights_only=True)``
+        reads it)."""
         payload = {"format_version": BUFFER_FORMAT_VERSION, "group": self.group, "spec": dataclasses.asdict(self.spec),
-                   "data": data, "cursor": int(self.replay_buffer._writer._cursor), "len": n}
+                   "num_timesteps": self.num_timesteps, "state": self.replay_buffer.state_dict()}
         path = Path(path)
         with atomic_path(path, suffix=path.suffix) as tmp:
             torch.save(payload, tmp)
@@ -496,19 +440,14 @@ class MADDPG(MultiAgentAlgorithm):
 
     def load_replay_buffer(self, path: PathType) -> None:
         """Replace the replay buffer's content with one written by :meth:`save_replay_buffer`."""
-        try:
-            payload = torch.load(path, map_location=self.device, weights_only=False)
-        except Exception as error:  # a missing file, or not a torch file (UnpicklingError, ...)
-            raise ValueError(f"cannot read a replay buffer from {path}: {error}") from error
+        payload = read_torch_file(path, "replay buffer", self.device)
         if not isinstance(payload, dict) or payload.get("format_version") != BUFFER_FORMAT_VERSION:
-            raise ValueError(f"{path} is not a MADDPG replay buffer file")
+            raise ValueError(f"{path} is not a MADDPG replay buffer file of format_version {BUFFER_FORMAT_VERSION}")
         if payload["spec"] != dataclasses.asdict(self.spec):
             raise ValueError(f"the replay buffer {path} was recorded with other specs ({payload['spec']}) "
                              f"than this model's ({dataclasses.asdict(self.spec)})")
-        if payload["len"] > self.config.buffer_size:
-            raise ValueError(f"the replay buffer {path} holds {payload['len']} transitions, more than "
+        capacity = payload["state"].get("capacity")
+        if capacity != self.config.buffer_size:
+            raise ValueError(f"the replay buffer {path} was recorded with buffer_size={capacity}, this model has "
                              f"buffer_size={self.config.buffer_size}")
-        self.replay_buffer = self._make_replay_buffer()
-        if payload["len"]:
-            self.replay_buffer.extend(payload["data"])
-        self.replay_buffer._writer._cursor = payload["cursor"] % self.config.buffer_size
+        self.replay_buffer.load_state_dict(payload["state"])

@@ -24,6 +24,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ..algos import load_model
+from ..algos.checkpoint import layout_blocks, layout_difference
 from ..envs import UAVEnv, UGVEnv
 from ..envs.render import EpisodeRecorder, ZoneCircles, save_png
 from ..io import atomic_write_text
@@ -106,6 +107,11 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
     mission = mission_config(cfg)
     compared = methods(cfg)
     layouts = training_layouts(env_cfg if env_cfg is not None else cfg.env)
+    for group, model in (models or {}).items():
+        difference = layout_difference(model.observation_layout, layout_blocks(layouts[group]))
+        if difference:
+            raise ValueError(f"the {group} model was trained on another observation layout than env.{group} gives "
+                             f"({difference}): pass run=<its train.py run> or the env= it was trained with")
     recovered_groups = tuple(cfg.mission.recovered_groups)
     if "recovering" in cfg.mission.controllers and not recovered_groups:
         raise ValueError("controller 'recovering' needs mission.recovered_groups: the groups it takes over "

@@ -166,8 +166,14 @@ def stage_timesteps(cfg, group: str) -> int:
     if unknown:
         raise ValueError(f"algo.group_total_timesteps: unknown stage(s) {unknown}; the stages are ugv and uav")
     if cfg.total_timesteps is not None:
-        return int(cfg.total_timesteps)
-    return int(cfg.algo.group_total_timesteps.get(group, cfg.algo.total_timesteps))
+        name, value = "total_timesteps", cfg.total_timesteps
+    elif group in cfg.algo.group_total_timesteps:
+        name, value = f"algo.group_total_timesteps.{group}", cfg.algo.group_total_timesteps[group]
+    else:
+        name, value = "algo.total_timesteps", cfg.algo.total_timesteps
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name}={value!r}: a stage trains for a positive number of env frames")
+    return value
 
 
 def group_hyperparameters(algo_cfg, group: str) -> dict[str, Any]:
@@ -196,6 +202,11 @@ def kwargs_of(node) -> dict[str, Any]:
 
 
 def register() -> None:
+    from omegaconf import OmegaConf
+
+    from .train import run_folder
+
+    OmegaConf.register_new_resolver("run_folder", run_folder, replace=True)  # conf/config.yaml's hydra.run.dir
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainSchema)
     cs.store(name="evaluate_schema", node=EvaluateSchema)

@@ -107,13 +107,13 @@ class Stage:
         hyper = group_hyperparameters(cfg.algo, self.group)
         teacher = imitation_teacher(env, self.group, hyper)
         if resume:
-            model = self.algo.load(resume, env=env, teacher=teacher)
-            log.info("resuming %s from %s at %d frames", self.group, resume, model.num_timesteps)
+            model = self._resumed(resume, env, teacher)
         else:
             model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, **hyper)
         budget = stage_timesteps(cfg, self.group)
-        remaining = max(int(budget) - model.num_timesteps, 0)
-        metrics = MetricsLogger(self.out / f"metrics_{self.group}.csv", sinks=self.sinks, prefix=f"{self.group}/")
+        remaining = max(budget - model.num_timesteps, 0)
+        metrics = MetricsLogger(self.out / f"metrics_{self.group}.csv", sinks=self.sinks, prefix=f"{self.group}/",
+                                append=bool(resume))
         evaluation = EvalCallback(eval_env, n_eval_episodes=min(cfg.eval_episodes, 100), eval_freq=cfg.eval_freq,
                                   best_model_save_path=self.out / self.group, verbose=1)
         checkpoints = CheckpointCallback(max(cfg.eval_freq, model.frames_per_batch), self.out / self.group, name_prefix="checkpoint")
@@ -125,8 +125,11 @@ class Stage:
         training_curves(self.out / f"training_curve_{self.group}.png", {cfg.algo.name: metrics.rows},
                         title=f"{cfg.algo.name.upper()} {self.group.upper()} training")
         if interrupted:
+            if hasattr(model, "save_replay_buffer"):  # what an exact resume needs besides the model
+                model.save_replay_buffer(replay_buffer_path(path))
             log.warning("interrupted: saved %s; continue with resume=%s", path, path)
             raise KeyboardInterrupt
+        model.release_training_memory()  # the final model only predicts from here on
         # The saved final model is the one evaluated, reported, replayed for the UAV stage's demos
         # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
         # Its episodes have a seed of their own: the number depends on the model alone, not on how
@@ -134,6 +137,37 @@ class Stage:
         result = evaluate_policy(model, self.final_evaluation_env(**env_extra), cfg.eval_episodes)
         log.info("%s %s: %s", cfg.algo.name, self.group, json.dumps(result))
         return model, result, path
+
+    def _resumed(self, checkpoint: str, env, teacher):
+        model = self.algo.load(checkpoint, env=env, teacher=teacher)
+        buffer = replay_buffer_path(checkpoint)
+        if hasattr(model, "load_replay_buffer"):
+            if buffer.is_file():
+                model.load_replay_buffer(buffer)
+            else:
+                log.warning("no replay buffer beside %s (%s): the resumed %s stage starts with an empty one, so it "
+                            "does not continue exactly", checkpoint, buffer.name, self.group)
+        log.info("resuming %s from %s at %d frames", self.group, checkpoint, model.num_timesteps)
+        return model
+
+
+def replay_buffer_path(checkpoint) -> Path:
+    """Where the CLI keeps the replay buffer that goes with a checkpoint: ``<stem>_replay_buffer.pt`` beside it."""
+    checkpoint = Path(checkpoint)
+    return checkpoint.with_name(f"{checkpoint.stem}_replay_buffer.pt")
+
+
+def run_folder(checkpoint: Optional[str], default: str) -> str:
+    """The run folder a ``resume=`` continues in: the one holding the checkpoint's ``config.yaml``
+    (``<run>/ugv_interrupted.pt``, ``<run>/ugv/checkpoint_N.pt``); ``default`` without ``resume``
+    or for a checkpoint outside a run folder."""
+    if not checkpoint:
+        return default
+    parent = Path(checkpoint).resolve().parent
+    for folder in (parent, parent.parent):
+        if (folder / "config.yaml").is_file():
+            return str(folder)
+    return default
 
 
 def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
@@ -144,42 +178,53 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
 
 def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     torch.set_num_threads(int(cfg.threads))
-    algorithm_class(cfg.algo.name)  # fail on an unknown algorithm or hyperparameter before any work
-    group_hyperparameters(cfg.algo, "ugv")
-    stage_timesteps(cfg, "ugv")
-    if cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
+    algorithm_class(cfg.algo.name)  # fail on an unknown algorithm, hyperparameter or budget before any work
+    stages = list(cfg.group.stages)
+    if "uav" in stages and "ugv" not in stages and cfg.ugv_model is None:
+        log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")
+        stages = ["ugv", *stages]
+    for group in (g for g in stages if g in ENVS):
+        group_hyperparameters(cfg.algo, group)
+        stage_timesteps(cfg, group)
+    if {"ugv", "uav"} <= set(stages) and cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
         raise ValueError(f"env.ugv.n_ugvs={cfg.env.ugv.n_ugvs} and env.uav.n_ugvs={cfg.env.uav.n_ugvs} must match: "
                          "the UAV stage replays the UGV model's trajectories")
+    resume_group = _checkpoint_group(cfg.resume) if cfg.resume else None
+    # Resumed in its own run folder, a run keeps the stages it finished before the resumed one.
+    finished = _finished_stages(out, stages[:stages.index(resume_group)]) if resume_group in stages else {}
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     sinks, wandb_run = start_wandb(cfg, out)
     results: dict[str, Any] = {}
     ugv_checkpoint: Optional[str] = cfg.ugv_model
-    resume_group = _checkpoint_group(cfg.resume) if cfg.resume else None
     try:
-        stages = list(cfg.group.stages)
-        if "uav" in stages and "ugv" not in stages and ugv_checkpoint is None:
-            log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")
-            stages = ["ugv", *stages]
         models = {}
         for group in stages:
             if group == "mission":
                 results["mission"] = evaluate_mission(cfg, out, models, cfg.env, cfg.algo.name, sinks)
-                continue
-            stage = Stage(cfg, out, group, sinks, interrupt)
-            resume = cfg.resume if resume_group == group else None
-            if group == "ugv":
-                models["ugv"], results["ugv"], path = stage.run(resume)
-                ugv_checkpoint = str(path)
+            elif group in finished:
+                models[group], results[group] = finished[group]
+                log.info("%s stage finished before the resume: keeping %s", group, out / f"{group}_model.pt")
             else:
-                demos = _record_demos(cfg, out, ugv_checkpoint)
-                models["uav"], results["uav"], _ = stage.run(resume, ugv_demos=demos)
+                stage = Stage(cfg, out, group, sinks, interrupt)
+                resume = cfg.resume if resume_group == group else None
+                extra = {"ugv_demos": _record_demos(cfg, out, ugv_checkpoint)} if group == "uav" else {}
+                models[group], results[group], _ = stage.run(resume, **extra)
+            if group == "ugv":
+                ugv_checkpoint = str(out / "ugv_model.pt")
             atomic_write_text(out / "results.json", json.dumps(results, indent=2))
-        atomic_write_text(out / "results.json", json.dumps(results, indent=2))
     finally:
         if wandb_run is not None:
             wandb_run.finish()
     return results
+
+
+def _finished_stages(out: Path, groups: list[str]) -> dict[str, tuple]:
+    """``{group: (model, result)}`` of the training stages a run folder already finished."""
+    path = out / "results.json"
+    previous = json.loads(path.read_text()) if path.is_file() else {}
+    return {g: (load_model(out / f"{g}_model.pt"), previous[g]) for g in groups
+            if g in previous and (out / f"{g}_model.pt").is_file()}
 
 
 def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str):
