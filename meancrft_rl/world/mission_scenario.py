@@ -11,13 +11,13 @@ zone").
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import PhysicsConfig, CountSpec, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
-from .scenario import START_GAP, Placer, fresh_state, sample_counts
+from .config import PhysicsConfig, CountSpec, check_number, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
+from .scenario import (PLACEMENT_TRIES, RETRY_TRIES, START_GAP, Placer, check_room, draw_placed, fresh_state,
+                       place_ugvs, sample_counts, ugv_footprint)
 from .state import WorldState
 
 MAX_CLUSTERS = 20
@@ -44,11 +44,15 @@ class MissionScenarioConfig:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
 
     def validate(self) -> "MissionScenarioConfig":
+        # Types first: comparing None, a string or a range below would raise an unrelated TypeError.
+        if not isinstance(self.physics, PhysicsConfig):
+            raise ValueError(f"physics must be a PhysicsConfig, got {self.physics!r}")
         self.physics.validate()
         for name in ("world_size", "cluster_radius", "depot_radius"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+            check_number(name, getattr(self, name), positive=True)
+        check_number("aerial_fraction", self.aerial_fraction)
+        for name in ("n_ugvs", "n_uavs"):  # the fleet: fixed sizes, never a range
+            check_number(name, getattr(self, name), integer=True)
         count_range("n_ugvs", self.n_ugvs, 1, MAX_UGVS)
         count_range("n_uavs", self.n_uavs, 0, MAX_UAVS)
         count_range("n_targets", self.n_targets, 1, MAX_TARGETS)
@@ -61,6 +65,8 @@ class MissionScenarioConfig:
         if self.n_uavs > capacity:
             raise ValueError(f"n_uavs={self.n_uavs} is more than the UGVs can carry: {self.n_ugvs} UGVs x capacity "
                              f"{self.physics.ugv_capacity} = {capacity}")
+        check_room(self.physics, self.n_ugvs, self.n_uavs, self.depot_radius, "the world's centre",
+                   "use fewer UGVs or a larger depot_radius")
         if self.world_size < 2 * (self.cluster_margin + self.depot_radius):
             raise ValueError(f"world_size={self.world_size} is too small for clusters of radius {self.cluster_radius}: "
                              f"it must be at least {2 * (self.cluster_margin + self.depot_radius)}")
@@ -88,14 +94,26 @@ class MissionScenarioConfig:
 
 
 def generate_mission(config: MissionScenarioConfig, rng: np.random.Generator, batch: int) -> WorldState:
-    """Draw ``batch`` fresh mission episodes (UAVs carried round-robin, every target in team 0)."""
+    """Draw ``batch`` fresh mission episodes (UAVs carried round-robin, every target in team 0).
+
+    Episodes where a UGV start or a target found no place are drawn again (``draw_placed``);
+    :meth:`MissionScenarioConfig.validate` refuses UGVs that cannot fit in the depot at all.
+    """
+    targets = "use fewer targets, more clusters (n_clusters) or a larger cluster_radius"
+    advice = {"UGV starts": f"use fewer UGVs (n_ugvs={config.n_ugvs}) or a larger depot_radius",
+              "ground targets": targets, "aerial targets": targets}
+    return draw_placed(lambda gen, rows, retry: _draw_mission(config, gen, len(rows), retry), rng, batch, advice)
+
+
+def _draw_mission(config: MissionScenarioConfig, rng: np.random.Generator, batch: int, retry: bool
+                  ) -> tuple[WorldState, dict[str, np.ndarray]]:
+    """One round of :func:`generate_mission`: the episodes and, per required kind, where a placement failed."""
     phys = config.physics
     B, G, A = batch, config.n_ugvs, config.n_uavs
     vehicle = max(phys.ugv_radius, phys.uav_radius)
     placer = Placer(rng, B)
 
-    footprint = phys.ugv_radius if A == 0 else phys.launch_pad_radius + phys.uav_radius
-    ugv_pos, _ = placer.place(G, footprint, config.depot_radius, "ugv", lambda kind: START_GAP if kind == "ugv" else None)
+    ugv_pos, ugv_ok = place_ugvs(placer, G, ugv_footprint(phys, A), config.depot_radius, retry)
 
     n_clusters = sample_counts(rng, B, config.n_clusters, "n_clusters", 1, MAX_CLUSTERS)
     max_clusters = count_range("n_clusters", config.n_clusters, 1, MAX_CLUSTERS)[1]
@@ -114,20 +132,22 @@ def generate_mission(config: MissionScenarioConfig, rng: np.random.Generator, ba
         nonlocal slots
         cluster = (rng.random((B, max_count)) * n_clusters[:, None]).astype(int)
         around = np.take_along_axis(centres, cluster[..., None], axis=1)
-        pos, _ = placer.place(max_count, phys.target_radius, config.cluster_radius, kind, gap_target, centre=around)
+        pos, ok = placer.place(max_count, phys.target_radius, config.cluster_radius, kind, gap_target, centre=around,
+                               tries=RETRY_TRIES if retry else PLACEMENT_TRIES)
         valid = np.arange(max_count) < counts[:, None]
         placer.mark_invalid(valid, slots)
         slots += max_count
-        return pos, valid
+        return pos, valid, (valid & ~ok).any(axis=1)
 
     slots = G
-    ground_pos, ground_valid = place_targets("ground", n_targets - n_aerial, config.max_ground_targets)
-    aerial_pos, aerial_valid = place_targets("aerial", n_aerial, config.max_aerial_targets)
+    ground_pos, ground_valid, ground_failed = place_targets("ground", n_targets - n_aerial, config.max_ground_targets)
+    aerial_pos, aerial_valid, aerial_failed = place_targets("aerial", n_aerial, config.max_aerial_targets)
 
     def gap_static(kind):
         return {"ugv": START_GAP, "ground": 2 * vehicle, "aerial": 2 * vehicle}.get(kind, 2 * vehicle + START_GAP)
 
     def place_static(kind, spec, name, radius):
+        # Obstacles and terrain that find no place are left out of the episode (masked out).
         nonlocal slots
         lo, hi = count_range(name, spec, 0, 10)
         per_cluster = rng.integers(lo, hi + 1, size=(B, max_clusters))
@@ -146,5 +166,6 @@ def generate_mission(config: MissionScenarioConfig, rng: np.random.Generator, ba
     terrain_pos, terrain_valid = place_static("terrain", config.terrain_per_cluster, "terrain_per_cluster",
                                               phys.terrain_radius)
 
-    return fresh_state(A, phys.uav_battery, ugv_pos, (ground_pos, ground_valid), (aerial_pos, aerial_valid),
-                       (obstacle_pos, obstacle_valid), (terrain_pos, terrain_valid))
+    state = fresh_state(A, phys.uav_battery, ugv_pos, (ground_pos, ground_valid), (aerial_pos, aerial_valid),
+                        (obstacle_pos, obstacle_valid), (terrain_pos, terrain_valid))
+    return state, {"UGV starts": ~ugv_ok, "ground targets": ground_failed, "aerial targets": aerial_failed}

@@ -3,20 +3,39 @@
 Placement is rejection sampling vectorised over the batch (a Python loop runs over entity
 slots and tries, never over environments). Minimum gaps guarantee that nothing starts in
 contact, that every target can be touched without touching an obstacle, and that no vehicle
-can touch two static discs at once (so push-out from obstacles is exact).
+can touch two static discs at once (so push-out from obstacles is exact). Episodes where a
+UGV start or a target found no place are drawn again, all of them at once, and configurations
+too crowded to draw reliably are refused; obstacles and terrain that find no place are left out.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .config import ScenarioConfig, count_range
-from .geometry import norm, offsets
+from .config import PhysicsConfig, ScenarioConfig, count_range
+from .geometry import EPS, norm, offsets, pairwise
 from .state import WorldState
 
 PLACEMENT_TRIES = 40
+RETRY_TRIES = 400
+"""Tries per target when redrawing episodes that failed: they are crowded, and few."""
 START_GAP = 1.0
 """Extra clearance (metres) between entities at the start of an episode."""
+MAX_REDRAWS = 30
+"""Rounds of redrawing the episodes where a UGV start or a target found no place; a configuration
+with failures left after them is too crowded to draw reliably and is refused."""
+MAX_FILL = 0.45
+"""Largest share of a training zone that the targets and the UGVs' footprints (with their gaps) may
+cover: rejection sampling places them reliably up to about this share (it jams near 0.55)."""
+SPREAD_STEPS = 100
+"""Rounds of pushing apart in :func:`spread_apart`; a few dozen are enough down to :data:`ROOM_MARGIN`."""
+ROOM_MARGIN = 1.1
+"""Start discs must be this much wider than the densest arrangement of the UGVs: nearer to it,
+even pushing them apart (:func:`spread_apart`) rarely finds room."""
+MIN_SPREAD = (0.0, 0.0, 0.5, 0.5774, 0.7071, 0.8507, 1.0, 1.0, 1.1524, 1.3066, 1.4065, 1.4619, 1.5148, 1.6180,
+              1.6642, 1.7607, 1.8077)
+"""``MIN_SPREAD[n]``: radius of the smallest disc that holds ``n <= 16`` points at least 1 apart (the
+best known packings of ``n`` equal circles in a circle, packomania.com, radius ratio ``2 * MIN_SPREAD + 1``)."""
 
 
 def sample_counts(rng: np.random.Generator, batch: int, spec, name: str, low: int, high: int) -> np.ndarray:
@@ -65,10 +84,10 @@ class Placer:
             self._append(pos[:, slot], np.ones(self.batch, dtype=bool), radius, kind)
 
     def place(self, count: int, radius: float, disk: float, kind: str, gap_to, centre=None,
-              within: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+              within: float | None = None, tries: int = PLACEMENT_TRIES) -> tuple[np.ndarray, np.ndarray]:
         """Place ``count`` slots of discs of ``radius`` uniformly in a disc of radius ``disk``
         around ``centre`` (``[B, count, 2]``; default the origin), and within ``within`` of the
-        origin when given.
+        origin when given, in at most ``tries`` tries per slot.
 
         ``gap_to(kind)`` is the clearance required between this disc's edge and an already
         placed disc of ``kind`` (``None``: no constraint). Returns positions ``[B, count, 2]``
@@ -81,7 +100,7 @@ class Placer:
             constrained = np.array([g is not None for g in gaps], dtype=bool)
             need = (radius + self._radius + np.array([g or 0.0 for g in gaps]))[constrained]
             others, others_valid = self._pos[:, constrained], self._valid[:, constrained]
-            for _ in range(PLACEMENT_TRIES):
+            for _ in range(tries):
                 todo = np.flatnonzero(~ok[:, slot])
                 if todo.size == 0:
                     break
@@ -102,6 +121,99 @@ class Placer:
         self._valid[:, first_slot:first_slot + valid.shape[1]] &= valid
 
 
+def ugv_footprint(physics: PhysicsConfig, n_uavs: int) -> float:
+    """Radius a UGV keeps clear at the start: with UAVs aboard, its take-off pads and the UAVs on them."""
+    return physics.ugv_radius if n_uavs == 0 else physics.launch_pad_radius + physics.uav_radius
+
+
+def check_room(physics: PhysicsConfig, n_ugvs: int, n_uavs: int, disk: float, where: str, advice: str) -> None:
+    """Refuse UGV starts that cannot be placed reliably: ``n_ugvs`` footprints (:func:`ugv_footprint`)
+    ``START_GAP`` apart with their centres within ``disk`` of ``where``."""
+    footprint = ugv_footprint(physics, n_uavs)
+    need = ROOM_MARGIN * MIN_SPREAD[n_ugvs] * (2 * footprint + START_GAP)
+    if disk < need:
+        pads = " with the take-off pads of their UAVs" if n_uavs else ""
+        raise ValueError(f"{n_ugvs} UGVs{pads} (radius {footprint:g} m, {START_GAP:g} m apart) do not fit with their "
+                         f"centres within {disk:g} m of {where}: that needs at least {need:.2f} m; {advice}")
+
+
+def spread_apart(rng: np.random.Generator, batch: int, count: int, radius: float, disk: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` discs of ``radius`` with centres in a disc of radius ``disk`` (``[batch, count, 2]``),
+    ``START_GAP`` apart where ``ok [batch]``: drawn uniformly, then pushed apart until clear.
+
+    Rejection sampling jams far below the density a start disc can hold; pushing every overlapping
+    pair apart by half its overlap (aiming a little beyond, so the pushes do not creep) and back
+    into the disc finds room in all but a few episodes down to :data:`ROOM_MARGIN`.
+    """
+    pos = uniform_in_disk(rng, (batch, count), disk)
+    need = 2 * radius + START_GAP
+    others = ~np.eye(count, dtype=bool)
+    todo = np.arange(batch)
+    for _ in range(SPREAD_STEPS):
+        offset, dist = pairwise(pos[todo], pos[todo])  # offset[b, i, j] points from i to j
+        crowded = ~(dist >= need).all(axis=(1, 2), where=others)
+        todo, offset, dist = todo[crowded], offset[crowded], dist[crowded]
+        if todo.size == 0:
+            break
+        overlap = np.where(others, np.maximum(1.03 * need - dist, 0.0), 0.0)  # 3% beyond: no creeping
+        moved = pos[todo] - (offset / np.maximum(dist, EPS)[..., None] * (0.5 * overlap)[..., None]).sum(axis=2)
+        pos[todo] = moved * np.minimum(1.0, disk / np.maximum(norm(moved), EPS))[..., None]
+    return pos, (pairwise(pos, pos)[1] >= need).all(axis=(1, 2), where=others)
+
+
+def place_ugvs(placer: Placer, count: int, footprint: float, disk: float, retry: bool) -> tuple[np.ndarray, np.ndarray]:
+    """UGV starts, the first discs of ``placer``: positions ``[B, count, 2]`` and ``ok [B]``.
+
+    A first draw is rejection sampling; redraws (``retry``), of episodes where something failed,
+    spread the UGVs apart instead, which also fits them where sampling jammed.
+    """
+    if not retry:
+        pos, ok = placer.place(count, footprint, disk, "ugv", lambda kind: START_GAP if kind == "ugv" else None)
+        return pos, ok.all(axis=1)
+    pos, ok = spread_apart(placer.rng, placer.batch, count, footprint, disk)
+    placer.add(pos, footprint, "ugv")
+    return pos, ok
+
+
+def check_fill(config: ScenarioConfig) -> None:
+    """Refuse a training zone whose targets and UGV footprints (with their gaps) cover more than
+    :data:`MAX_FILL` of it."""
+    phys, G, R = config.physics, config.n_ugvs, config.zone_radius
+    n_targets = config.max_ground_targets + config.max_aerial_targets
+    fill = (n_targets * phys.target_radius**2 + G * (ugv_footprint(phys, config.n_uavs) + START_GAP)**2) / R**2
+    if fill > MAX_FILL:
+        raise ValueError(f"the zone is too crowded: {n_targets} targets and {G} UGVs with their gaps would cover "
+                         f"{fill:.0%} of it, more than the {MAX_FILL:.0%} that can be placed reliably; use fewer targets "
+                         f"or UGVs or a larger zone_radius (now {R:g} m)")
+
+
+def draw_placed(draw, rng: np.random.Generator, batch: int, advice: dict[str, str]) -> WorldState:
+    """``batch`` episodes of ``draw(rng, rows, retry) -> (state, failed)``, drawn again where a required
+    placement failed. ``failed`` maps what was placed (a key of ``advice``: what to change when it
+    keeps failing) to ``[len(rows)]`` bool; the failed episodes (``rows``: their indices) are redrawn
+    together (``retry``), round after round, at most :data:`MAX_REDRAWS` rounds.
+
+    The first round uses ``rng`` as a single draw would; redraws use a generator spawned from it
+    (spawning draws nothing), so the episodes placed at the first try, and everything drawn from
+    ``rng`` afterwards, do not depend on how many redraws were needed.
+    """
+    state, failed = draw(rng, np.arange(batch), False)
+    rows, redraw_rng = np.flatnonzero(np.any(list(failed.values()), axis=0)), rng.spawn(1)[0]
+    for _ in range(MAX_REDRAWS):
+        if rows.size == 0:
+            break
+        fresh, failed = draw(redraw_rng, rows, True)
+        state.replace_rows(np.isin(np.arange(batch), rows), fresh)
+        rows = rows[np.any(list(failed.values()), axis=0)]
+    if rows.size:
+        what = [name for name, f in failed.items() if f.any()]
+        raise ValueError(f"the configuration is too crowded: after {MAX_REDRAWS} redraws, {rows.size} of {batch} "
+                         f"episodes still found no place for their {' and '.join(what)}; "
+                         + "; ".join(dict.fromkeys(advice[name] for name in what)))
+    return state
+
+
 def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start_radius: float | None = None,
              ugv_start: np.ndarray | None = None, aerial_reach: float | None = None) -> WorldState:
     """Draw ``batch`` fresh training-arena episodes.
@@ -112,26 +224,59 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     carried, shared out round-robin within capacity. With ``aerial_reach``, aerial target ``j``
     lies within that gap (edge to edge) of the start of UAV ``j mod n_uavs``: every UAV starts
     with a target the mission would launch it to (see ``World.launch_reach``).
+
+    Episodes where a UGV start or a target found no place are drawn again (:func:`draw_placed`);
+    UGVs or targets too many for the start disc or the zone are refused with a ``ValueError``.
     """
+    phys, G = config.physics, config.n_ugvs
+    start_disk = config.zone_radius - phys.ugv_radius
+    if start_radius is not None:
+        start_disk = min(start_radius, start_disk)
+    wider = "a larger zone_radius" + ("" if start_radius is None else
+                                      f" (start_radius={start_radius:g} m: UAVTask starts UGVs within 0.3 zone_radius)")
+    if ugv_start is None:
+        check_room(phys, G, config.n_uavs, start_disk, "the zone's centre", f"use fewer UGVs or {wider}")
+    else:
+        ugv_start = np.array(ugv_start, dtype=np.float64)
+        if ugv_start.shape != (batch, G, 2):
+            raise ValueError(f"ugv_start must have shape {(batch, G, 2)}, got {ugv_start.shape}")
+    check_fill(config)
+    # An aerial target keeps START_GAP off the footprint of the UGV its UAV rides, whatever the reach.
+    shortest = ugv_footprint(phys, config.n_uavs) + START_GAP - phys.uav_radius
+    if aerial_reach is not None and config.max_aerial_targets and aerial_reach < shortest:
+        raise ValueError(f"target_reach={aerial_reach:g} m leaves no room for aerial targets: they start at least "
+                         f"{shortest:g} m (edge to edge) from their UAV, clear of its UGV's take-off pads")
+    reach = "" if aerial_reach is None else f" or a longer target_reach (now {aerial_reach:g} m)"
+    advice = {
+        "UGV starts": f"use fewer UGVs (n_ugvs={G}) or {wider}",
+        "ground targets": f"use fewer ground targets (at most {config.max_ground_targets} now) or a larger zone_radius",
+        "aerial targets": f"use fewer aerial targets (at most {config.max_aerial_targets} now) or a larger zone_radius"
+                          + reach,
+    }
+
+    def draw(gen, rows, retry):
+        start = None if ugv_start is None else ugv_start[rows]
+        return _draw_arena(config, gen, len(rows), retry, start_disk, start, aerial_reach)
+
+    return draw_placed(draw, rng, batch, advice)
+
+
+def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, retry: bool, start_disk: float,
+                ugv_start: np.ndarray | None, aerial_reach: float | None) -> tuple[WorldState, dict[str, np.ndarray]]:
+    """One round of :func:`generate`: the episodes and, per required kind, where a placement failed."""
     phys = config.physics
     B, G, A = batch, config.n_ugvs, config.n_uavs
     R = config.zone_radius
     vehicle = max(phys.ugv_radius, phys.uav_radius)
-    start_disk = R - phys.ugv_radius if start_radius is None else min(start_radius, R - phys.ugv_radius)
     placer = Placer(rng, B)
+    tries = RETRY_TRIES if retry else PLACEMENT_TRIES
     slots = 0
 
-    def gap_vehicle(kind):  # UGV starts: clear of each other
-        return START_GAP if kind == "ugv" else None
-
-    # With UAVs aboard, a UGV's footprint includes the take-off pads around it.
-    footprint = phys.ugv_radius if A == 0 else phys.launch_pad_radius + phys.uav_radius
+    footprint = ugv_footprint(phys, A)
     if ugv_start is None:
-        ugv_pos, _ = placer.place(G, footprint, start_disk, "ugv", gap_vehicle)
-    else:
-        ugv_pos = np.array(ugv_start, dtype=np.float64)
-        if ugv_pos.shape != (B, G, 2):
-            raise ValueError(f"ugv_start must have shape {(B, G, 2)}, got {ugv_pos.shape}")
+        ugv_pos, ugv_ok = place_ugvs(placer, G, footprint, start_disk, retry)
+    else:  # given starts (demos) are kept as they are
+        ugv_pos, ugv_ok = ugv_start, np.ones(B, dtype=bool)
         placer.add(ugv_pos, footprint, "ugv")
     slots += G
 
@@ -145,17 +290,21 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
         if kind == "aerial" and aerial_reach is not None and A and max_count:
             launch_points = ugv_pos[:, np.arange(max_count) % A % G]  # UAV j rides UGV j mod G
             reach = min(aerial_reach + phys.uav_radius + phys.target_radius, 2 * R)
-            pos, _ = placer.place(max_count, phys.target_radius, reach, kind, gap_target, centre=launch_points, within=inside)
-            pos *= np.minimum(1.0, inside / np.maximum(np.linalg.norm(pos, axis=-1, keepdims=True), 1e-9))  # a failed slot's last try
+            pos, ok = placer.place(max_count, phys.target_radius, reach, kind, gap_target, centre=launch_points,
+                                   within=inside, tries=tries)
+            # A masked-out slot that found no place keeps its last try: pull it into the zone too.
+            pos *= np.minimum(1.0, inside / np.maximum(np.linalg.norm(pos, axis=-1, keepdims=True), 1e-9))
         else:
-            pos, _ = placer.place(max_count, phys.target_radius, inside, kind, gap_target)
+            pos, ok = placer.place(max_count, phys.target_radius, inside, kind, gap_target, tries=tries)
         valid = np.arange(max_count) < counts[:, None]
         placer.mark_invalid(valid, slots)
         slots += max_count
-        return pos, valid
+        return pos, valid, (valid & ~ok).any(axis=1)
 
-    ground_pos, ground_valid = place_targets("ground", config.n_ground_targets, config.max_ground_targets)
-    aerial_pos, aerial_valid = place_targets("aerial", config.n_aerial_targets, config.max_aerial_targets)
+    ground_pos, ground_valid, ground_failed = place_targets("ground", config.n_ground_targets,
+                                                            config.max_ground_targets)
+    aerial_pos, aerial_valid, aerial_failed = place_targets("aerial", config.n_aerial_targets,
+                                                            config.max_aerial_targets)
 
     def gap_static(kind):
         # Room for a vehicle between a static disc and anything else; static discs are far
@@ -163,6 +312,7 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
         return {"ugv": START_GAP, "ground": 2 * vehicle, "aerial": 2 * vehicle}.get(kind, 2 * vehicle + START_GAP)
 
     def place_static(kind, spec, max_count, radius, name):
+        # Obstacles and terrain that find no place are left out of the episode (masked out).
         nonlocal slots
         counts = sample_counts(rng, B, spec, name, 0, max_count)
         pos, ok = placer.place(max_count, radius, R - radius - 2 * vehicle, kind, gap_static)
@@ -174,8 +324,9 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     obstacle_pos, obstacle_valid = place_static("obstacle", config.n_obstacles, config.max_obstacles, phys.obstacle_radius, "n_obstacles")
     terrain_pos, terrain_valid = place_static("terrain", config.n_terrain, config.max_terrain, phys.terrain_radius, "n_terrain")
 
-    return fresh_state(A, phys.uav_battery, ugv_pos, (ground_pos, ground_valid), (aerial_pos, aerial_valid),
-                       (obstacle_pos, obstacle_valid), (terrain_pos, terrain_valid))
+    state = fresh_state(A, phys.uav_battery, ugv_pos, (ground_pos, ground_valid), (aerial_pos, aerial_valid),
+                        (obstacle_pos, obstacle_valid), (terrain_pos, terrain_valid))
+    return state, {"UGV starts": ~ugv_ok, "ground targets": ground_failed, "aerial targets": aerial_failed}
 
 
 def fresh_state(n_uavs: int, battery: float, ugv_pos: np.ndarray, ground, aerial, obstacles, terrain) -> WorldState:

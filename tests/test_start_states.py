@@ -1,0 +1,192 @@
+"""Start states: nothing starts in contact in any env (hypothesis and the cases of the issue),
+configurations too crowded to draw are refused with a clear error, and redrawn episodes stay seeded."""
+
+import re
+from dataclasses import fields
+
+import numpy as np
+import pytest
+from hypothesis import event, given, settings, strategies as st
+
+from meancrft_rl.envs import MissionEnv, UAVEnv, UGVEnv
+from meancrft_rl.mission import MissionConfig
+from meancrft_rl.world import COLLISION_KINDS, ScenarioConfig
+from meancrft_rl.world.geometry import pairwise
+from meancrft_rl.world.mission_scenario import MissionScenarioConfig
+from meancrft_rl.world.scenario import generate
+
+REFUSALS = re.compile("too crowded|do not fit|too small to hold|no room")
+"""The errors of a configuration that cannot be drawn (the property test accepts them)."""
+
+
+def start_overlaps(env) -> dict[str, np.ndarray]:
+    """Per env ``[B]``, the overlaps a fresh episode must not have. With UAVs aboard a UGV's
+    footprint includes its take-off pads; the UAVs it carries sit on it by design."""
+    s, p = env.task.state, env.task.physics
+    footprint = p.launch_pad_radius + p.uav_radius if s.n_uavs else p.ugv_radius
+
+    def touching(a, a_valid, b, b_valid, touch):
+        dist = pairwise(a, b)[1]
+        return (a_valid[:, :, None] & b_valid[:, None, :] & (dist <= touch + 1e-6)).any(axis=(1, 2))
+
+    ugvs = np.ones(s.ugv_pos.shape[:2], dtype=bool)
+    others = ugvs[:, :, None] & ~np.eye(s.n_ugvs, dtype=bool)
+    targets = np.concatenate([s.ground_pos, s.aerial_pos], axis=1)
+    targets_valid = np.concatenate([s.ground_valid, s.aerial_valid], axis=1)
+    return {
+        "ugv_ugv": (others & (pairwise(s.ugv_pos, s.ugv_pos)[1] <= 2 * footprint + 1e-6)).any(axis=(1, 2)),
+        "ugv_obstacle": touching(s.ugv_pos, ugvs, s.obstacle_pos, s.obstacle_valid, footprint + p.obstacle_radius),
+        "ugv_terrain": touching(s.ugv_pos, ugvs, s.terrain_pos, s.terrain_valid, p.ugv_radius + p.terrain_radius),
+        "vehicle_target": touching(s.ugv_pos, ugvs, targets, targets_valid, footprint + p.target_radius),
+        "target_obstacle": touching(targets, targets_valid, s.obstacle_pos, s.obstacle_valid,
+                                    p.target_radius + p.obstacle_radius),
+    }
+
+
+def assert_nothing_in_contact(env) -> None:
+    """At fresh episodes (a reset) and after one step with zero actions."""
+    env.reset()
+    for kind, hit in start_overlaps(env).items():
+        assert not hit.any(), f"{kind} overlap at the start in {hit.sum()} of {hit.size} envs"
+    info = env.step(env.full_action_spec.zero())["next", "info"]
+    for kind in COLLISION_KINDS:
+        assert not info[f"collisions_{kind}"].any(), f"a {kind} collision in the first step"
+    s = env.task.state
+    for name in ("ugv_ugv", "ugv_obstacle", "ugv_terrain", "uav_uav", "uav_obstacle"):
+        assert not getattr(s, f"contact_{name}").any(), f"{name} contact after the first step"
+
+
+@settings(max_examples=50, deadline=None)
+@given(data=st.data(), kind=st.sampled_from(["ugv", "uav", "mission"]), n_ugvs=st.integers(1, 4),
+       n_targets=st.integers(1, 20), n_obstacles=st.integers(0, 6), zone_radius=st.floats(10.0, 25.0),
+       seed=st.integers(0, 2**16))
+def test_nothing_starts_in_contact(data, kind, n_ugvs, n_targets, n_obstacles, zone_radius, seed):
+    n_uavs = data.draw(st.integers(1, min(16, 4 * n_ugvs)), label="n_uavs")  # within the UGVs' capacity
+    counts = dict(n_ugvs=n_ugvs, n_targets=n_targets)
+    make = {
+        "ugv": lambda: UGVEnv(num_envs=16, **counts, n_obstacles=n_obstacles, n_terrain=(0, 2), zone_radius=zone_radius,
+                              seed=seed),
+        "uav": lambda: UAVEnv(num_envs=16, **counts, n_uavs=n_uavs, n_obstacles=n_obstacles, zone_radius=zone_radius,
+                              seed=seed),
+        "mission": lambda: MissionEnv(MissionConfig(MissionScenarioConfig(**counts, n_uavs=n_uavs,
+                                                                          obstacles_per_cluster=(0, n_obstacles)),
+                                                    zone_radius=zone_radius), num_envs=16, seed=seed),
+    }[kind]
+    try:
+        env = make()
+    except ValueError as error:  # a crowded configuration is refused, with a message that says why
+        assert REFUSALS.search(str(error)), error
+        event(f"{kind}: refused")
+        return
+    event(f"{kind}: drawn")
+    assert_nothing_in_contact(env)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: UGVEnv(num_envs=16, n_ugvs=2, n_targets=(1, 6), n_obstacles=(1, 6), n_terrain=(0, 2)),  # env=paper
+    lambda: UAVEnv(num_envs=16, n_ugvs=2, n_uavs=8, n_targets=(2, 10), n_obstacles=(1, 6)),
+    lambda: UAVEnv(num_envs=16, n_ugvs=4, n_uavs=16, n_targets=20, n_obstacles=6),
+    lambda: MissionEnv(MissionConfig(MissionScenarioConfig(world_size=2000.0, n_ugvs=4, n_uavs=8, n_targets=12,
+                                                           n_clusters=(2, 4), cluster_radius=40.0)), num_envs=16),
+], ids=["ugv-paper", "uav-paper", "uav-maxima", "mission-paper-4x8"])
+def test_the_papers_settings_are_drawn_without_contact(make):
+    assert_nothing_in_contact(make())
+
+
+# -------------------------------------------------------------- the measured cases of the issue
+@pytest.mark.parametrize("n_ugvs", [6, 8])
+def test_a_full_depot_starts_no_ugvs_in_contact(n_ugvs):
+    """Before: a UGV-UGV collision after one zero-action step in 7 (6 UGVs) and 22 (8 UGVs) of 64 envs."""
+    env = MissionEnv(MissionConfig(MissionScenarioConfig(n_ugvs=n_ugvs, n_uavs=16)), num_envs=64)
+    assert_nothing_in_contact(env)
+
+
+def test_sixteen_ugvs_with_uavs_are_refused_by_the_depot():
+    """Before: 62 of 64 envs collided; 16 UGVs with pads cannot fit within depot_radius=10 at all."""
+    with pytest.raises(ValueError, match=r"16 UGVs with the take-off pads .* within 10 m of the world's centre.* "
+                                         r"larger depot_radius"):
+        MissionEnv(MissionConfig(MissionScenarioConfig(n_ugvs=16, n_uavs=16)), num_envs=4)
+    assert_nothing_in_contact(MissionEnv(MissionConfig(MissionScenarioConfig(n_ugvs=16, n_uavs=16, depot_radius=16.0)),
+                                         num_envs=16))
+
+
+@pytest.mark.parametrize("n_uavs", [8, 16])
+def test_four_ugvs_with_uavs_start_apart(n_uavs):
+    """Before: UGV bodies touched in 6-7 of 64 envs at the start, their take-off pads overlapped in 23."""
+    env = UAVEnv(num_envs=64, n_ugvs=4, n_uavs=n_uavs)
+    for _ in range(3):
+        assert_nothing_in_contact(env)
+
+
+def test_ugvs_too_many_for_the_start_disc_are_refused_and_never_start_in_an_obstacle():
+    """Before: a UGV started inside an obstacle (up to 1.7 m deep) in about 45 of 640 episodes."""
+    with pytest.raises(ValueError, match=r"3 UGVs with the take-off pads .* within 3.6 m of the zone's centre: that "
+                                         r"needs at least 4.45 m; use fewer UGVs or a larger zone_radius"):
+        UAVEnv(num_envs=64, n_ugvs=3, n_uavs=2, n_obstacles=4, zone_radius=12)
+    env = UAVEnv(num_envs=64, n_ugvs=3, n_uavs=2, n_obstacles=4, zone_radius=15)  # a start disc just wide enough
+    for _ in range(10):
+        assert_nothing_in_contact(env)
+
+
+# -------------------------------------------------------------------- refusals and seeding
+@pytest.mark.parametrize("make, message", [
+    (lambda: UGVEnv(n_ugvs=4, n_targets=20, zone_radius=14), r"the zone is too crowded: 20 targets and 4 UGVs .* "
+                                                            r"larger zone_radius \(now 14 m\)"),
+    (lambda: UAVEnv(n_ugvs=2, n_uavs=4, zone_radius=12), r"2 UGVs with the take-off pads .* use fewer UGVs"),
+    (lambda: UAVEnv(n_ugvs=2, n_uavs=4, target_reach=1.0), r"target_reach=1 m leaves no room for aerial targets"),
+    (lambda: MissionScenarioConfig(n_ugvs=9, n_uavs=9).validate(), r"9 UGVs .* larger depot_radius"),
+    # Both targets in one cluster of 1 m: they do not fit side by side, so every redraw fails too.
+    (lambda: MissionEnv(MissionConfig(MissionScenarioConfig(n_targets=2, n_clusters=1, cluster_radius=1.0)),
+                        num_envs=2),
+     r"too crowded: after 30 redraws, 2 of 2 episodes still found no place for their aerial targets; "
+     r"use fewer targets, more clusters \(n_clusters\) or a larger cluster_radius"),
+], ids=["crowded-zone", "crowded-start-disc", "short-reach", "crowded-depot", "crowded-cluster"])
+def test_a_configuration_that_cannot_be_drawn_is_refused(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def _states_equal(a, b) -> bool:
+    return all(np.array_equal(getattr(a, f.name), getattr(b, f.name)) for f in fields(a))
+
+
+def test_the_same_seed_draws_the_same_start_states():
+    """Half the envs of this configuration need a redraw at the first try."""
+    def make(seed):
+        return UAVEnv(num_envs=32, n_ugvs=4, n_uavs=8, seed=seed)
+
+    a, b = make(3), make(3)
+    assert _states_equal(a.task.state, b.task.state)
+    a.reset()
+    b.reset()
+    assert _states_equal(a.task.state, b.task.state)
+    assert not np.array_equal(make(4).task.state.ugv_pos, a.task.state.ugv_pos)
+    mission = MissionConfig(MissionScenarioConfig(n_ugvs=8, n_uavs=16))  # nearly every env needs a redraw
+    first, second = (MissionEnv(mission, num_envs=16, seed=1).task.state for _ in range(2))
+    assert _states_equal(first, second)
+
+
+def test_redraws_leave_the_first_draw_and_the_random_stream_alone():
+    from meancrft_rl.world.scenario import _draw_arena  # one round of generate, without the redraws
+
+    scenario = ScenarioConfig(n_ugvs=4, n_uavs=8, n_ground_targets=0, n_aerial_targets=(2, 8), n_obstacles=(1, 6),
+                              n_terrain=0)
+    first_rng, rng = np.random.default_rng(7), np.random.default_rng(7)
+    first, failed = _draw_arena(scenario, first_rng, 64, False, 7.5, None, 19.5)
+    state = generate(scenario, rng, 64, start_radius=7.5, aerial_reach=19.5)
+    placed = ~np.any(list(failed.values()), axis=0)
+    assert placed.any() and not placed.all(), "some episodes need a redraw"
+    assert _states_equal(state.take(placed), first.take(placed)), "episodes placed at the first try are kept"
+    assert rng.random() == first_rng.random(), "what is drawn next does not depend on the redraws"
+
+
+@pytest.mark.parametrize("name, value, need", [
+    ("aerial_fraction", None, "a finite number"), ("aerial_fraction", "0.5", "a finite number"),
+    ("aerial_fraction", True, "a finite number"), ("aerial_fraction", float("nan"), "a finite number"),
+    ("world_size", None, "a positive finite number"), ("cluster_radius", "30", "a positive finite number"),
+    ("depot_radius", False, "a positive finite number"), ("n_ugvs", (1, 2), "an integer"), ("n_uavs", None, "an integer"),
+])
+def test_mission_scenario_fields_are_checked_before_use(name, value, need):
+    """Before: ``aerial_fraction=None`` raised an unrelated TypeError from a comparison."""
+    with pytest.raises(ValueError, match=rf"^{name} must be {need}, got {re.escape(repr(value))}$"):
+        MissionScenarioConfig(**{name: value}).validate()
