@@ -1,27 +1,9 @@
 """Train UGVs, then UAVs on recorded UGV demos (Hydra): ``python train.py algo=mappo group=uav``.
 
-See docs/configuration.md for every config group and override.
+The same program as the ``meancrft-train`` console script; see docs/configuration.md.
 """
 
-import sys
-from pathlib import Path
-
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
-
-from meancrft_rl.cli import schema, train
-
-schema.register()
-
-
-@hydra.main(version_base="1.3", config_path="conf", config_name="config")
-def main(cfg: DictConfig) -> None:
-    try:
-        train.run(cfg, Path(HydraConfig.get().runtime.output_dir))
-    except KeyboardInterrupt:
-        sys.exit(130)  # the checkpoint is saved and the resume= override logged
-
+from meancrft_rl.cli.train import main
 
 if __name__ == "__main__":
     main()

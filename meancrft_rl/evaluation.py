@@ -1,4 +1,4 @@
-"""Run whole episodes of a batched TorchRL environment and summarise them.
+"""Run whole episodes of a batched TorchRL environment (:mod:`meancrft_rl.metrics` summarises them).
 
 Episodes are collected in rounds: every env of the batch starts one episode together and the
 round ends when all have finished, so short episodes are not over-represented (stopping at the
@@ -71,22 +71,3 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
             results.setdefault(f"return_{g}", []).append(returns[g].numpy())
         collected += B
     return {k: np.concatenate(v)[:n_episodes] for k, v in results.items()}
-
-
-def summarise(episodes: dict[str, np.ndarray]) -> dict[str, float]:
-    """Success rate, collisions per 1,000 episodes, mean steps and returns of collected episodes."""
-    n = len(episodes["steps"])
-    summary = {
-        "episodes": n,
-        "success_rate": float(episodes["success"].mean()),
-        "collisions_per_1k": float(1000 * (episodes["collisions_agent_agent"] + episodes["collisions_agent_obstacle"]).mean()),
-        "agent_agent_per_1k": float(1000 * episodes["collisions_agent_agent"].mean()),
-        "agent_obstacle_per_1k": float(1000 * episodes["collisions_agent_obstacle"].mean()),
-        "mean_steps": float(episodes["steps"].mean()),
-        "targets_reached_rate": float(episodes["targets_reached"].sum() / max(episodes["targets_total"].sum(), 1)),
-        "uavs_lost_per_episode": float(episodes["uavs_lost"].mean()),
-    }
-    for key, value in episodes.items():
-        if key.startswith("return_"):
-            summary[f"mean_{key}"] = float(value.mean())
-    return summary

@@ -7,7 +7,7 @@ import pytest
 from meancrft_rl.mission import MissionConfig, MissionTask
 from meancrft_rl.mission.controllers import StallRecovery
 from meancrft_rl.mission.evaluate import make_controllers, rollout
-from meancrft_rl.mission.metrics import completion_rate
+from meancrft_rl.metrics import completion_rate
 from meancrft_rl.world import ScenarioConfig, UGVTask
 from meancrft_rl.world.mission_scenario import MissionScenarioConfig
 

@@ -11,7 +11,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from meancrft_rl.cli import evaluate, schema, train
-from meancrft_rl.mission.metrics import METRIC_KEYS
+from meancrft_rl.metrics import METRIC_KEYS
 from conftest import offline_wandb_record
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -137,7 +137,7 @@ def test_radius_sweep_with_two_joblib_jobs(tmp_path):
 
 
 def test_gif_frames_carry_the_coalitions_phases():
-    from meancrft_rl.envs.render import EpisodeRecorder
+    from meancrft_rl.viz import EpisodeRecorder
     from meancrft_rl.mission import MissionConfig, MissionTask
 
     task = MissionTask(MissionConfig(coalitions_per_zone=1), num_envs=1, seed=0)

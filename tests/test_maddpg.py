@@ -366,23 +366,23 @@ def test_trains_on_pettingzoo_adapter():
     assert len(m.replay_buffer) == 128
 
 
-def test_transitions_fall_back_to_root_done_and_reward():
+def test_team_shared_signals_are_expanded_over_the_group():
     """Envs with done/terminated (or a shared reward) only at the root still give the loss
     group-level entries shaped [envs, steps, n_agents, 1]."""
+    from meancrft_rl.algos.groups import with_group_signals
+
     env = small_env(num_envs=4)
-    m = model(env)
     batch = env.rollout(5, break_when_any_done=False)  # [4, 5]
-    full = m._transitions(batch)
+    full = model(env)._transitions(batch)
     assert full.batch_size == (4, 5) and full["next", "ugv", "done"].shape == (4, 5, 2, 1)
-    stripped = batch.exclude(("next", "ugv", "done"), ("next", "ugv", "terminated"))
-    rebuilt = m._transitions(stripped)
+    stripped = with_group_signals(batch.exclude(("next", "ugv", "done"), ("next", "ugv", "terminated")), "ugv")
     for key in (("next", "ugv", "done"), ("next", "ugv", "terminated")):
-        assert torch.equal(rebuilt[key], full[key])
+        assert torch.equal(stripped[key], full[key])
     shared = batch.exclude(("next", "ugv", "reward"))
     shared.set(("next", "reward"), batch["next", "ugv", "reward"].mean(-2))
-    assert m._transitions(shared)["next", "ugv", "reward"].shape == (4, 5, 2, 1)
+    assert with_group_signals(shared, "ugv")["next", "ugv", "reward"].shape == (4, 5, 2, 1)
     with pytest.raises(ValueError, match="reward"):
-        m._transitions(batch.exclude(("next", "ugv", "reward")))
+        with_group_signals(batch.exclude(("next", "ugv", "reward")), "ugv")
 
 
 class TwoGroupEnv(EnvBase):

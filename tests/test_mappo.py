@@ -284,7 +284,9 @@ def test_other_policies_act_for_the_other_group():
     batches = []
     keep = LambdaCallback(on_batch=lambda m, batch: batches.append(batch.clone()))
     ugv = MAPPO(env, group="ugv", other_policies={"uav": still}, verbose=0, **TINY).learn(256, callback=keep)
-    assert ugv.loss.tensor_keys.done == "done" and ugv.loss.tensor_keys.reward == ("ugv", "reward")
+    assert ugv.loss.tensor_keys.done == ("ugv", "done") and ugv.loss.tensor_keys.reward == ("ugv", "reward")
+    done = batches[-1]["next", "ugv", "done"]  # the env's root done, expanded over the group's agents
+    assert done.shape == (8, 16, 2, 1) and torch.equal(done, batches[-1]["next", "done"].unsqueeze(-2).expand_as(done))
     assert ugv.num_updates == 8 and np.isfinite(ugv.last_losses["loss"])
     assert batches[-1]["uav", "action"].shape == (8, 16, 1, 2)
     assert (batches[-1]["uav", "action"] == 0).all()  # the frozen module's actions

@@ -15,8 +15,8 @@ from meancrft_rl.envs.mission import MissionEnv
 from meancrft_rl.mission import METHODS, MethodConfig, MissionConfig, MissionTask
 from meancrft_rl.mission.config import method as resolve_method
 from meancrft_rl.mission.evaluate import evaluate_methods, make_controllers, rollout
-from meancrft_rl.mission.metrics import (METRIC_KEYS, EpisodeRecords, accuracy, collisions_per_1k, completion_rate,
-                                         completion_time, mission_metrics, steps_per_episode, uavs_lost)
+from meancrft_rl.metrics import (METRIC_KEYS, EpisodeRecords, accuracy, collisions_per_1k, completion_rate,
+                                 completion_time, mission_metrics, steps_per_episode, uavs_lost)
 from meancrft_rl.mission.orchestrator import (CLEAR, DONE, GOAL_NONE, GOAL_TARGET, NO_ZONE, OPEN, STALL_STEPS, TAKEN,
                                              TRAVEL, WORK)
 from meancrft_rl.world import CARRIED, FLYING, LOST, PhysicsConfig

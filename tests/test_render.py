@@ -1,6 +1,8 @@
 """Rendering: PNG and GIF files, artist counts per entity kind, colours, trails, zones, atomic writes."""
 
 import inspect
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import numpy as np
@@ -13,9 +15,10 @@ from matplotlib.colors import to_rgb  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 from PIL import Image  # noqa: E402
 
+from meancrft_rl import viz  # noqa: E402
 from meancrft_rl.envs import UAVEnv  # noqa: E402
-from meancrft_rl.envs import render  # noqa: E402
-from meancrft_rl.envs.render import (  # noqa: E402
+from meancrft_rl.viz import scene  # noqa: E402
+from meancrft_rl.viz import (  # noqa: E402
     EpisodeRecorder, FrameRenderer, ZoneCircles, render_state, rgb_array, save_gif, save_png, select_env,
     trails_from_frames,
 )
@@ -73,10 +76,10 @@ def test_all_entity_kinds_are_drawn():
 def test_colours_show_in_pixels():
     rgb = rgb_array(full_scene(), PHYSICS, half_size=25)
     assert rgb.dtype == np.uint8 and rgb.ndim == 3 and rgb.shape[2] == 3
-    for colour in (render.OBSTACLE_FACE, render.UGV_COLOURS[0], render.UGV_COLOURS[1], render.UAV_COLOURS[1]):
+    for colour in (scene.OBSTACLE_FACE, scene.UGV_COLOURS[0], scene.UGV_COLOURS[1], scene.UAV_COLOURS[1]):
         assert contains_colour(rgb, colour), colour
     # No UAV 2 triangle: it is lost; its x is drawn in its colour.
-    assert contains_colour(rgb, render.UAV_COLOURS[2], tol=20)
+    assert contains_colour(rgb, scene.UAV_COLOURS[2], tol=20)
 
 
 def test_invalid_slots_are_not_drawn_and_env_index_selects():
@@ -134,7 +137,7 @@ def test_save_png_is_atomic_and_valid(tmp_path):
     with Image.open(path) as im:
         assert im.format == "PNG"
         w, h = im.size
-        assert (w, h) == (round(render.DEFAULT_FIGSIZE[0] * 60), round(render.DEFAULT_FIGSIZE[1] * 60))
+        assert (w, h) == (round(scene.DEFAULT_FIGSIZE[0] * 60), round(scene.DEFAULT_FIGSIZE[1] * 60))
     assert [p.name for p in path.parent.iterdir()] == ["state.png"]  # no temp file left
 
 
@@ -206,14 +209,24 @@ def test_frame_renderer_matches_rgb_array():
         assert (fast != slow).any(axis=-1).mean() < 0.001
 
 
-def test_no_pyplot_no_backend_switch():
-    source = inspect.getsource(render)
+@pytest.mark.parametrize("module", [viz.scene, viz.media, viz.plots, viz.intervals])
+def test_no_pyplot_no_backend_switch(module):
+    source = inspect.getsource(module)
     imports = [line for line in source.splitlines() if line.lstrip().startswith(("import ", "from "))]
     assert not any("pyplot" in line for line in imports) and "matplotlib.use(" not in source
-    assert not any(getattr(v, "__name__", "") == "matplotlib.pyplot" for v in vars(render).values())
+    assert not any(getattr(v, "__name__", "") == "matplotlib.pyplot" for v in vars(module).values())
 
 
 def test_large_world_keeps_vehicles_visible():
     fig = render_state(full_scene(), PHYSICS, half_size=1000)  # a 2 km mission world: 1 m discs get point markers too
     assert len(by_gid(fig, "ugv_marker")) == 2 and len(by_gid(fig, "uav_marker")) == 1
     assert len(by_gid(render_state(full_scene(), PHYSICS, half_size=25), "ugv_marker")) == 0
+
+
+def test_the_simulation_layers_do_not_load_viz():
+    """viz reads the world's state; importing the world, envs, algorithms or mission loads neither
+    viz nor matplotlib (PettingZoo's ``render()`` imports viz when it is first called)."""
+    code = ("import sys, meancrft_rl.world, meancrft_rl.envs, meancrft_rl.envs.pettingzoo, meancrft_rl.algos, "
+            "meancrft_rl.mission; print(sorted(m for m in sys.modules if m.startswith(('meancrft_rl.viz', 'matplotlib'))))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", done.stdout + done.stderr[-2000:]

@@ -15,7 +15,7 @@ from hydra import compose, initialize_config_dir
 
 from meancrft_rl.algos import MAPPO
 from meancrft_rl.cli import schema, train
-from meancrft_rl.mission.metrics import METRIC_KEYS
+from meancrft_rl.metrics import METRIC_KEYS
 from conftest import offline_wandb_record
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,8 +56,6 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
 
 
 def test_the_saved_model_is_the_one_evaluated_and_reported(tmp_path, monkeypatch):
-    from meancrft_rl.algos import evaluate_policy
-
     class FirstIsBest(train.EvalCallback):  # the first periodic evaluation stays the best one
         def _evaluate(self):
             first = not self.evaluations
@@ -73,8 +71,8 @@ def test_the_saved_model_is_the_one_evaluated_and_reported(tmp_path, monkeypatch
     # redone (``load`` without ``env``: with one, the model would reseed it with its own seed).
     stage = train.Stage(cfg, tmp_path, "ugv", [])
     final, best = MAPPO.load(tmp_path / "ugv_model.pt"), MAPPO.load(tmp_path / "ugv" / "best_model.pt")
-    assert evaluate_policy(final, stage.final_evaluation_env(), cfg.eval_episodes) == results["ugv"]
-    assert evaluate_policy(best, stage.final_evaluation_env(), cfg.eval_episodes) != results["ugv"]
+    assert train.final_evaluation(final, stage.final_evaluation_env(), cfg.eval_episodes) == results["ugv"]
+    assert train.final_evaluation(best, stage.final_evaluation_env(), cfg.eval_episodes) != results["ugv"]
 
 
 def test_same_seed_same_numbers(tmp_path):
@@ -269,3 +267,11 @@ def test_a_finished_stage_releases_its_replay_buffer(tmp_path):
                "algo.hyperparameters.warmup_frames=0", "algo.hyperparameters.batch_size=128", base=SMALL_RUN)
     model, _, _ = train.Stage(cfg, tmp_path, "ugv", []).run()
     assert model.num_timesteps == 1024 and len(model.replay_buffer) == 0
+
+
+def test_the_paper_presets_replay_buffer_of_8_uavs_fits_in_3_gb():
+    cfg = _cfg("algo=maddpg_paper", "env=paper", base=[])
+    assert cfg.env.uav.n_uavs == 8 and cfg.algo.hyperparameters.buffer_size == 10**6
+    env = train.Stage(cfg, ROOT, "uav", []).make_env(0, num_envs=cfg.env.uav.num_envs)
+    model = train.algorithm_class("maddpg")(env, "uav", verbose=0, **train.group_hyperparameters(cfg.algo, "uav"))
+    assert model.replay_buffer_nbytes() <= 3 * 10**9

@@ -1,8 +1,8 @@
 """The SB3-style surface shared by the algorithms: construction, ``learn``, ``predict``,
 ``save``/``load``, parameters and the spec signature.
 
-An algorithm trains the agents of one *group* (``"ugv"`` or ``"uav"``, or any group of a
-TorchRL multi-agent environment); the actions of other groups come from fixed policies
+An algorithm trains the agents of one *group* of a TorchRL multi-agent environment (this
+library's ``"ugv"`` or ``"uav"``, or any other); the actions of other groups come from fixed policies
 (``other_policies``), which act deterministically. Subclasses build the networks and the
 TorchRL loss (``_build``), give the policy used for collection (``_exploration_policy``) and
 the deterministic one (``deterministic_policy``), and turn a collected batch into gradient
@@ -30,7 +30,7 @@ from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callb
 from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, layout_signature, read_checkpoint,
                          set_env_random_state)
 from .episode_stats import EpisodeStats
-from .groups import GroupSpec, as_torchrl_env, group_names
+from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
 
 
 class FrozenPolicy(TensorDictModuleBase):
@@ -66,7 +66,7 @@ class MultiAgentAlgorithm:
         A TorchRL multi-agent environment with per-group specs (``UGVEnv``, ``UAVEnv``, ...) or a
         PettingZoo ``ParallelEnv``. ``None`` only when loading a model for ``predict``.
     group:
-        The group whose agents learn.
+        The group whose agents learn; may be left out when the environment has one group.
     other_policies:
         ``{group: model or TensorDict module}`` acting for the other groups, deterministically.
     teacher:
@@ -89,7 +89,7 @@ class MultiAgentAlgorithm:
         super().__init_subclass__(**kwargs)
         MultiAgentAlgorithm.registry[cls.__name__] = cls
 
-    def __init__(self, env, group: str = "ugv", *, other_policies: Optional[Mapping[str, Any]] = None,
+    def __init__(self, env, group: Optional[str] = None, *, other_policies: Optional[Mapping[str, Any]] = None,
                  teacher: Optional[Any] = None, seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
                  _spec: Optional[GroupSpec] = None, **hyperparameters):
         unknown = set(hyperparameters) - {f.name for f in dataclasses.fields(self.Config)}
@@ -99,8 +99,9 @@ class MultiAgentAlgorithm:
         self.config = self.Config(**hyperparameters).validate()
         if not isinstance(seed, int):
             raise ValueError(f"seed must be an integer, got {seed!r}")
-        self.seed, self.device, self.verbose, self.group = seed, torch.device(device), verbose, group
         self.env = None if env is None else as_torchrl_env(env)
+        group = _spec.group if _spec is not None else self._default_group(group)
+        self.seed, self.device, self.verbose, self.group = seed, torch.device(device), verbose, group
         if self.env is None and _spec is None:
             raise ValueError("an environment is needed to build a new model")
         self.spec = GroupSpec.of(self.env, group) if self.env is not None else _spec
@@ -120,6 +121,15 @@ class MultiAgentAlgorithm:
         # This model's own torch random stream (exploration, sampling, minibatches): results do
         # not depend on what else drew from torch's global generator, and a checkpoint resumes it.
         self._rng_state = torch.get_rng_state()
+
+    def _default_group(self, group: Optional[str]) -> str:
+        """``group``, or the environment's only group when it has one."""
+        if group is not None:
+            return group
+        groups = group_names(self.env) if self.env is not None else []
+        if len(groups) != 1:
+            raise ValueError(f"name the group to train: the environment's groups are {groups}")
+        return groups[0]
 
     # ------------------------------------------------------------------ subclass hooks
     def _build(self) -> None:
@@ -229,6 +239,7 @@ class MultiAgentAlgorithm:
 
     def _iterate(self, collector: Collector, callback: BaseCallback, start: float) -> None:
         for batch in collector:
+            batch = with_group_signals(batch, self.group)
             frames = batch.numel()
             self.num_timesteps += frames
             self.last_batch_stats = self.episode_stats.update(batch)
@@ -385,9 +396,20 @@ class MultiAgentAlgorithm:
         return model
 
 
+def algorithm_class(name: str) -> type:
+    """The algorithm class registered under ``name``, case-insensitively (``"mappo"`` -> ``MAPPO``):
+    every subclass of :class:`MultiAgentAlgorithm` registers itself."""
+    by_name = {key.lower(): cls for key, cls in MultiAgentAlgorithm.registry.items()}
+    if not isinstance(name, str) or name.lower() not in by_name:
+        raise ValueError(f"unknown algorithm {name!r}; choose one of {sorted(by_name)}")
+    return by_name[name.lower()]
+
+
 def load_model(path: PathType, env=None, **kwargs) -> MultiAgentAlgorithm:
     """Load a checkpoint with the algorithm class that saved it (``MADDPG``, ``MAPPO``, ...)."""
     name = read_checkpoint(path)["algorithm"]
-    if name not in MultiAgentAlgorithm.registry:
-        raise ValueError(f"{path} holds an unknown algorithm {name!r}; known: {sorted(MultiAgentAlgorithm.registry)}")
-    return MultiAgentAlgorithm.registry[name].load(path, env=env, **kwargs)
+    try:
+        cls = algorithm_class(name)
+    except ValueError as error:
+        raise ValueError(f"{path} holds an unknown algorithm: {error}") from None
+    return cls.load(path, env=env, **kwargs)

@@ -172,8 +172,7 @@ class EvalCallback(BaseCallback):
             if self.best_model_save_path is not None:
                 self.model.save(self.best_model_save_path / "best_model.pt")
         if self.verbose:
-            print(f"eval at {self.num_timesteps} frames: success {result['success_rate']:.3f}, "
-                  f"return {reward:.2f}, collisions/1k {result['collisions_per_1k']:.0f}")
+            print(f"eval at {self.num_timesteps} frames: success {result['success_rate']:.3f}, return {reward:.2f}")
 
 
 class StopTrainingOnSuccessRate(BaseCallback):
@@ -255,7 +254,7 @@ class LambdaCallback(BaseCallback):
 
 class MetricsLogger(BaseCallback):
     """One row per iteration: frames, frames per second, the finished episodes' statistics
-    (return, success, collisions, steps) and the mean losses of the iteration's updates.
+    (return and every scalar ``info`` entry) and the mean losses of the iteration's updates.
 
     Rows are kept in ``rows``, rewritten atomically to ``csv_path`` after every iteration, and
     sent to ``sinks`` (callables ``sink(row: dict, step: int)``, e.g. a wandb run's ``log``).

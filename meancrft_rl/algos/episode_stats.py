@@ -1,15 +1,14 @@
 """Statistics of the episodes that finished inside collected batches (for logs and callbacks).
 
 Returns are tracked per environment across batches, so an episode that spans two batches
-is counted once, with its whole return, when it ends.
+is counted once, with its whole return, when it ends. Every scalar ``("next", "info", key)``
+entry the environment gives is averaged over the episodes that ended, whatever its name.
 """
 
 from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
-
-INFO_STATS = ("success", "collisions_agent_agent", "collisions_agent_obstacle", "steps", "targets_reached", "uavs_lost")
 
 
 class EpisodeStats:
@@ -36,7 +35,7 @@ class EpisodeStats:
         if done.any():
             stats["episode_return"] = float(ended[done].mean())
             info = batch.get(("next", "info"), None)
-            for key in INFO_STATS:
-                if info is not None and key in info.keys():
-                    stats[key] = float(info[key].reshape(done.shape)[done].float().mean())
+            for key, value in (info.items() if info is not None else ()):
+                if value.shape == done.shape + (1,):  # one number per env and step
+                    stats[key] = float(value.reshape(done.shape)[done].float().mean())
         return stats

@@ -1,34 +1,52 @@
-"""``evaluate_policy``: deterministic episodes of a trained model, per-group returns and success."""
+"""``evaluate_policy``: deterministic episodes of a policy, per-group returns, success and the
+means of the environment's per-episode ``info`` entries.
+
+Like Stable-Baselines3's ``evaluate_policy``, it needs only a ``predict`` method, not a base
+class: ``predict(tensordict, deterministic) -> tensordict`` writing the actions of the policy's
+group(s); a model's ``other_policies`` (``{group: module}``) act for the other groups.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol, Union
 
 import numpy as np
-from tensordict.nn import TensorDictSequential
+from tensordict import TensorDictBase
 
 from ..evaluation import collect_episodes
 from .groups import as_torchrl_env
 
 
-def evaluate_policy(model, env, n_eval_episodes: int = 100, deterministic: bool = True) -> dict[str, Any]:
+class Predictor(Protocol):
+    def predict(self, observation: TensorDictBase, deterministic: bool = True) -> TensorDictBase: ...
+
+
+def evaluate_policy(model: Predictor, env, n_eval_episodes: int = 100, deterministic: bool = True,
+                    return_episodes: bool = False) -> Union[dict[str, Any], tuple[dict[str, Any], dict[str, np.ndarray]]]:
     """Run ``n_eval_episodes`` fresh episodes (in rounds of ``env``'s batch size).
 
     Returns ``{"<group>": {"mean_reward": ..., "std_reward": ...}, ..., "success_rate": ...,
-    "episodes": n}``: episode returns are summed over time and averaged over a group's agents;
-    the success rate is the mean of the environment's ``("info", "success")`` (every target
-    reached, for UAVs also landed, with no real collision), ``nan`` when the env has none.
+    "episodes": n, "info": {key: mean}}``: episode returns are summed over time and averaged over
+    a group's agents; the success rate is the mean of the environment's ``("info", "success")``,
+    ``nan`` when the env has none; ``info`` holds the mean over episodes of every other scalar
+    ``("info", key)`` entry at the step each episode ended. With ``return_episodes`` also the
+    per-episode arrays (:func:`~meancrft_rl.evaluation.collect_episodes`).
     """
     env = as_torchrl_env(env)
-    own = model.deterministic_policy() if deterministic else model._exploration_policy()
-    policy = TensorDictSequential(own, *model.other_policies.values())
+    others = list(getattr(model, "other_policies", {}).values())
+
+    def policy(td: TensorDictBase) -> TensorDictBase:
+        td = model.predict(td, deterministic=deterministic)
+        for other in others:
+            td = other(td)
+        return td
+
     episodes = collect_episodes(env, policy, n_eval_episodes)
     result: dict[str, Any] = {}
     for key, value in episodes.items():
         if key.startswith("return_"):
             result[key[len("return_"):]] = {"mean_reward": float(value.mean()), "std_reward": float(value.std())}
     result["success_rate"] = float(episodes["success"].mean()) if "success" in episodes else float("nan")
-    collisions = [episodes[k] for k in ("collisions_agent_agent", "collisions_agent_obstacle") if k in episodes]
-    result["collisions_per_1k"] = float(1000 * np.sum(collisions, axis=0).mean()) if collisions else float("nan")
     result["episodes"] = n_eval_episodes
-    return result
+    result["info"] = {k: float(v.mean()) for k, v in episodes.items() if not k.startswith("return_") and k != "success"}
+    return (result, episodes) if return_episodes else result

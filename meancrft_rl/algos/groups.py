@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import dataclasses
 
+from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 
 from ..evaluation import group_names
 
-__all__ = ["GroupSpec", "as_torchrl_env", "group_names"]
+__all__ = ["GroupSpec", "as_torchrl_env", "group_names", "with_group_signals"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,3 +57,23 @@ def as_torchrl_env(env) -> EnvBase:
 
         return PettingZooWrapper(env, use_mask=False, categorical_actions=False)
     raise TypeError(f"expected a TorchRL EnvBase or a pettingzoo ParallelEnv, got {type(env).__name__}")
+
+
+_SIGNAL_SOURCES = (("reward", ("reward",)), ("done", ("done",)), ("terminated", ("terminated", "done")))
+
+
+def with_group_signals(batch: TensorDictBase, group: str) -> TensorDictBase:
+    """Give a collected batch ``("next", group, "reward" | "done" | "terminated")`` shaped
+    ``[..., n_agents, 1]`` (in place; returned), expanding the root entries where the
+    environment has only team-shared ones, as BenchMARL's ``process_batch`` does: the losses
+    then read the group's keys alone."""
+    nxt = batch.get("next")
+    shape = batch.get((group, "action")).shape[:-1] + (1,)
+    for name, sources in _SIGNAL_SOURCES:
+        if (group, name) in nxt.keys(True):
+            continue
+        source = next((nxt.get(k) for k in sources if k in nxt.keys()), None)
+        if source is None:
+            raise ValueError(f"the environment gives no ('{group}', '{name}') nor a root '{name}' entry")
+        nxt.set((group, name), source.unsqueeze(-2).expand(shape) if source.shape != shape else source)
+    return batch

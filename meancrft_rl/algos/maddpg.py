@@ -343,21 +343,10 @@ class MADDPG(MultiAgentAlgorithm):
 
     # -------------------------------------------------------------------- training
     def _transitions(self, batch: TensorDictBase) -> TensorDictBase:
-        """What the loss needs from a collected batch (``[envs, T]``). Group-level
-        reward/done/terminated are made from the root entries when the env has none there."""
+        """What the loss needs from a collected batch (``[envs, T]``)."""
         g = self.group
-        out = batch.select(self.key("observation"), self.key("action"), ("next", g, "observation"),
-                           ("next", g, "reward"), ("next", g, "done"), ("next", g, "terminated"), strict=False)
-        nxt = batch.get("next")
-        shape = out.get(self.key("action")).shape[:-1] + (1,)
-        for name, fallbacks in (("reward", ("reward",)), ("done", ("done",)), ("terminated", ("terminated", "done"))):
-            if (g, name) in nxt.keys(True):
-                continue
-            source = next((nxt.get(k) for k in fallbacks if k in nxt.keys()), None)
-            if source is None:
-                raise ValueError(f"the environment gives no ('{g}', '{name}') nor a root '{name}' entry")
-            out.set(("next", g, name), source.unsqueeze(-2).expand(shape) if source.shape != shape else source)
-        return out
+        return batch.select(self.key("observation"), self.key("action"), ("next", g, "observation"),
+                            ("next", g, "reward"), ("next", g, "done"), ("next", g, "terminated"))
 
     def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
         c = self.config

@@ -11,7 +11,7 @@ loads without an environment):
 - critic: ``MultiAgentMLP(n_agents * obs_dim -> 1, centralized=True, share_params=True)``
   (``critic="shared"``, one value for the team, as in MAPPO) or one trunk over all observations
   with one output per agent (``critic="per_agent"``, for individual rewards such as
-  collisions). With value normalisation the network predicts *normalised* values and a
+  penalties). With value normalisation the network predicts *normalised* values and a
   de-normalising step writes ``(group, "state_value")`` in real scale (for GAE); the loss
   regresses in normalised space (``PopArtValueNorm``, as the reference MAPPO's ValueNorm).
 
@@ -63,8 +63,8 @@ class MAPPOConfig:
     batched env the collector rounds ``frames_per_batch`` up to a multiple of ``num_envs``
     (8192 = 256 envs x 32 steps).
 
-    ``lr`` is the paper's 7e-4; a prototype learned UGV navigation faster with 1e-3 and
-    ``entropy_coeff`` 0.01 (1e-3 entropy collapsed early), see ``TORCHRL_NOTES.md``.
+    ``lr`` is the paper's 7e-4; the presets of ``conf/algo/`` hold the settings that learn the
+    library's tasks (``docs/algorithms.md``).
     """
 
     lr: float = 7e-4
@@ -321,20 +321,12 @@ class MAPPO(MultiAgentAlgorithm):
             self._recurrent_env = None
 
     def _loss_keys(self) -> dict:
-        """Loss keys under the group; reward and done fall back to the root entries when the
-        environment has no per-group ones (team-shared signals, broadcast by multi-agent GAE)."""
-        keys = {"action": self.key("action"), "sample_log_prob": self.key("action_log_prob"),
-                "value": self.key("state_value"), "advantage": self.key("advantage"),
-                "value_target": self.key("value_target")}
-        env = self.env
-        reward_keys = list(env.reward_keys) if env is not None else [self.key("reward")]
-        done_keys = list(env.done_keys) if env is not None else [self.key("done"), self.key("terminated")]
-        keys["reward"] = self.key("reward") if self.key("reward") in reward_keys else "reward"
-        for name in ("done", "terminated"):
-            keys[name] = self.key(name) if self.key(name) in done_keys else name
-        if env is not None and keys["reward"] not in reward_keys:
-            raise ValueError(f"the environment has no reward for group {self.group!r} nor a root reward: {reward_keys}")
-        return keys
+        """Every loss key under the group (batches carry the group's reward and done entries:
+        :func:`~meancrft_rl.algos.groups.with_group_signals`)."""
+        names = {"action": "action", "sample_log_prob": "action_log_prob", "value": "state_value",
+                 "advantage": "advantage", "value_target": "value_target", "reward": "reward", "done": "done",
+                 "terminated": "terminated"}
+        return {key: self.key(name) for key, name in names.items()}
 
     # ----------------------------------------------------------------------- policies
     def _exploration_policy(self):

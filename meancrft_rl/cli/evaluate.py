@@ -20,13 +20,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, Optional
 
+import hydra
 import torch
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from ..algos import load_model
 from ..algos.checkpoint import layout_blocks, layout_difference
 from ..envs import UAVEnv, UGVEnv
-from ..envs.render import EpisodeRecorder, ZoneCircles, save_png
+from ..viz import EpisodeRecorder, ZoneCircles, save_png
 from ..io import atomic_write_text
 from ..mission import METHODS, PHASES, MissionConfig, MissionTask
 from ..mission.config import with_meancrft_overrides
@@ -172,7 +174,8 @@ def mission_media(mission: MissionConfig, method, controllers, recovered, layout
     task = MissionTask(mission, method, num_envs=1, seed=seed, layouts=layouts)
     o = task.orchestrator
     zones = ZoneCircles(o.zone_centre[0, :o.zone_count[0]].copy(), mission.zone_radius)
-    save_png(out / "zones.png", task.state, task.physics, zones=zones, title=f"{method.name}: {o.zone_count[0]} zones")
+    save_png(out / "zones.png", task.state, task.physics, half_size=task.world.half_size, zones=zones,
+             title=f"{method.name}: {o.zone_count[0]} zones")
     act = make_controllers(controllers, task, recovered)
     recorder = EpisodeRecorder(task, zones=zones)
     observation = task.observe()
@@ -255,3 +258,16 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
     finally:
         if wandb_run is not None:
             wandb_run.finish()
+
+
+def main() -> None:
+    """``meancrft-evaluate`` / ``python evaluate.py``: Hydra composes the config, :func:`run` evaluates."""
+    from . import schema
+
+    schema.register()
+    _hydra_main()
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")
+def _hydra_main(cfg: DictConfig) -> None:
+    run(cfg, Path(HydraConfig.get().runtime.output_dir))

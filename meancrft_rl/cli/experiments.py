@@ -19,13 +19,10 @@ from typing import Any, Sequence
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from ..io import atomic_path, atomic_write_text
+from ..io import atomic_write_text
+from ..viz import experiment_figure
 
 log = logging.getLogger("meancrft_rl.experiments")
-
-PANELS = (("steps_per_episode", "steps per episode"), ("collisions_per_1k", "collisions per 1K episodes"),
-          ("completion_rate", "task completion rate"), ("accuracy", "target reaching accuracy"))
-
 
 def collect(sweep_dir: Path, x_keys: Sequence[str]) -> list[dict[str, Any]]:
     """One row per job and method/controller: the swept value (``x_keys`` of the job's resolved
@@ -51,50 +48,6 @@ def rows_csv(rows: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-def figure(rows: list[dict[str, Any]], path: Path, xlabel: str, title: str) -> Path:
-    """Four panels like the paper's figures; bars when the swept values are not numbers (mixes)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    xs = list(dict.fromkeys(r["x"] for r in rows))
-    methods = list(dict.fromkeys(r["method"] for r in rows))
-    numeric = all(_is_number(x) for x in xs)
-    fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
-    for ax, (key, label) in zip(axes, PANELS):
-        for i, method in enumerate(methods):
-            values = {r["x"]: r[key] for r in rows if r["method"] == method}
-            y = [np.nan if values.get(x) is None else values[x] for x in xs]
-            if numeric:
-                ax.plot([float(x) for x in xs], y, marker="o", label=method)
-            else:
-                width = 0.8 / len(methods)
-                ax.bar(np.arange(len(xs)) + (i - (len(methods) - 1) / 2) * width, y, width, label=method)
-        if not numeric:
-            ax.set_xticks(np.arange(len(xs)), xs)
-        ax.set_xlabel(xlabel)
-        ax.set_title(label, fontsize=10)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    episodes = sorted({r["episodes"] for r in rows})
-    fig.suptitle(f"{title} ({'/'.join(map(str, episodes))} episodes per point)", fontsize=11)
-    fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return Path(path)
-
-
-def _is_number(x: str) -> bool:
-    try:
-        float(x)
-        return True
-    except ValueError:
-        return False
-
-
 class ExperimentFigure(Callback):
     """Hydra callback: after a multirun, write ``<name>.csv`` and ``<name>.png`` in its sweep directory.
 
@@ -113,5 +66,5 @@ class ExperimentFigure(Callback):
             log.warning("no metrics.json under %s: no figure", sweep_dir)
             return
         atomic_write_text(sweep_dir / f"{self.name}.csv", rows_csv(rows))
-        figure(rows, sweep_dir / f"{self.name}.png", self.xlabel, self.title)
+        experiment_figure(rows, sweep_dir / f"{self.name}.png", self.xlabel, self.title)
         log.info("wrote %s and %s", sweep_dir / f"{self.name}.csv", sweep_dir / f"{self.name}.png")

@@ -7,20 +7,22 @@ from __future__ import annotations
 import dataclasses
 import typing
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from ..algos import MADDPG, MAPPO
+from ..algos import MADDPG, MAPPO, algorithm_class
 from ..world import RewardConfig
 
 
-def _hydra_schema(config_cls: type) -> type:
+def _hydra_schema(config_cls: type, target: bool = False) -> type:
     """A mutable copy of a frozen config dataclass (OmegaConf makes frozen ones read-only,
-    which would refuse command-line overrides)."""
+    which would refuse command-line overrides); with ``target``, ``hydra.utils.instantiate``
+    builds the class from it."""
     hints = typing.get_type_hints(config_cls)
-    specs = []
+    specs = [("_target_", str, field(default=f"{config_cls.__module__}.{config_cls.__qualname__}"))] if target else []
     for f in dataclasses.fields(config_cls):
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         specs.append((f.name, hints[f.name], field(default_factory=lambda d=default: d) if isinstance(default, (list, tuple, dict))
@@ -30,12 +32,14 @@ def _hydra_schema(config_cls: type) -> type:
 
 MADDPGHyperparameters = _hydra_schema(MADDPG.Config)
 MAPPOHyperparameters = _hydra_schema(MAPPO.Config)
-RewardSchema = _hydra_schema(RewardConfig)
+RewardSchema = _hydra_schema(RewardConfig, target=True)
 
 
-# Types only: the values live in conf/env/*.yaml, the defaults in the environments' constructors.
+# Types only: the values live in conf/env/*.yaml, the defaults in the environments' constructors;
+# hydra.utils.instantiate builds the environment of a node.
 @dataclass
 class UGVEnvSchema:
+    _target_: str = "meancrft_rl.envs.UGVEnv"
     num_envs: int = MISSING
     n_ugvs: int = MISSING
     n_targets: Any = MISSING  # int or [min, max]
@@ -48,6 +52,7 @@ class UGVEnvSchema:
 
 @dataclass
 class UAVEnvSchema(UGVEnvSchema):
+    _target_: str = "meancrft_rl.envs.UAVEnv"
     n_uavs: int = MISSING
     target_reach: Optional[float] = MISSING  # null: the battery's round trip; .inf: anywhere in the zone
 
@@ -151,12 +156,22 @@ class EvaluateSchema:
     coalition: CoalitionSchema = MISSING
     logger: LoggerSchema = MISSING
     mission: MissionEvalSchema = field(default_factory=MissionEvalSchema)
+    experiment: Optional[str] = None  # set by +experiment=<name> (conf/experiment/): a paper-figure sweep
     run: Optional[str] = None  # a train.py group=all run directory: its models and training config
     ugv_model: Optional[str] = None
     uav_model: Optional[str] = None
     seed: int = 0
     threads: int = 1
     progress_bar: bool = True
+
+
+@dataclass
+class RolloutSchema:
+    """``rollout.py``: the scripted controller on UGVEnv and UAVEnv (their defaults)."""
+
+    episodes: int = 500  # fresh episodes per environment
+    seed: int = 0
+    threads: int = 1
 
 
 def stage_timesteps(cfg, group: str) -> int:
@@ -182,7 +197,7 @@ def group_hyperparameters(algo_cfg, group: str) -> dict[str, Any]:
     with a message naming it."""
     from omegaconf import OmegaConf
 
-    config_cls = {"maddpg": MADDPG.Config, "mappo": MAPPO.Config}[algo_cfg.name]
+    config_cls = algorithm_class(algo_cfg.name).Config
     fields = {f.name for f in dataclasses.fields(config_cls)}
     changes = OmegaConf.to_container(algo_cfg.group_hyperparameters, resolve=True)
     for name, values in changes.items():
@@ -198,7 +213,19 @@ def kwargs_of(node) -> dict[str, Any]:
     ``[1, 6]``) as tuples."""
     from omegaconf import OmegaConf
 
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(node, resolve=True).items()}
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(node, resolve=True).items()
+            if not k.startswith("_")}  # not instantiate's _target_
+
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+"""The shipped Hydra configs (``conf/`` at the repository root links here)."""
+
+
+def config_groups(*excluded: str) -> str:
+    """The config groups under ``conf/`` and their options, one line each, for ``--help``
+    (Hydra's own listing would also show the ``*_schema`` entries)."""
+    groups = sorted(d for d in CONF.iterdir() if d.is_dir() and d.name not in excluded and not d.name.startswith("_"))
+    return "\n".join(f"{d.name}: {', '.join(sorted(f.stem for f in d.glob('*.yaml')))}" for d in groups)
 
 
 def register() -> None:
@@ -207,9 +234,11 @@ def register() -> None:
     from .train import run_folder
 
     OmegaConf.register_new_resolver("run_folder", run_folder, replace=True)  # conf/config.yaml's hydra.run.dir
+    OmegaConf.register_new_resolver("config_groups", config_groups, replace=True)  # the --help texts
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainSchema)
     cs.store(name="evaluate_schema", node=EvaluateSchema)
+    cs.store(name="rollout_schema", node=RolloutSchema)
     cs.store(group="coalition", name="coalition_schema", node=CoalitionSchema)
     cs.store(group="algo", name="maddpg_schema", node=MADDPGSchema)
     cs.store(group="algo", name="mappo_schema", node=MAPPOSchema)

@@ -11,36 +11,33 @@ from __future__ import annotations
 import json
 import logging
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Optional
 
+import hydra
 import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from ..algos import (MADDPG, MAPPO, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy,
+from ..algos import (CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, algorithm_class, evaluate_policy,
                      load_model)
-from ..envs import UAVEnv, UGVEnv, record_ugv_demos
+from ..envs import record_ugv_demos
 from ..io import atomic_write_text
-from ..plots import training_curves
+from ..metrics import task_metrics
+from ..viz import training_curves
 from ..policies import ScriptedPolicy
-from ..world import RewardConfig
 from .evaluate import evaluate_mission
-from .schema import group_hyperparameters, kwargs_of, stage_timesteps
+from . import schema
+from .schema import group_hyperparameters, stage_timesteps
 from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.train")
 
-ALGORITHMS = {"maddpg": MADDPG, "mappo": MAPPO}
-ENVS = {"ugv": UGVEnv, "uav": UAVEnv}
-
-
-def algorithm_class(name: str):
-    if name not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {name!r}; choose one of {sorted(ALGORITHMS)}")
-    return ALGORITHMS[name]
-
+TRAINING_STAGES = ("ugv", "uav")
 
 
 class Interrupt:
@@ -89,11 +86,10 @@ class Stage:
         self.algo = algorithm_class(cfg.algo.name)
 
     def make_env(self, seed: int, num_envs: Optional[int] = None, **extra):
-        kwargs = kwargs_of(self.cfg.env[self.group])
-        kwargs["reward"] = RewardConfig(**kwargs["reward"])
+        """The stage's environment (``env.<group>``, built by ``hydra.utils.instantiate``)."""
         if num_envs is not None:
-            kwargs["num_envs"] = num_envs
-        return ENVS[self.group](seed=seed, **kwargs, **extra)
+            extra["num_envs"] = num_envs
+        return instantiate(self.cfg.env[self.group], seed=seed, **extra, _convert_="all")
 
     def final_evaluation_env(self, **extra):
         """The env of the stage's reported evaluation (``eval_episodes`` episodes)."""
@@ -123,7 +119,7 @@ class Stage:
         interrupted = self.interrupt.signal is not None
         path = model.save(self.out / f"{self.group}_{'interrupted' if interrupted else 'model'}.pt")
         training_curves(self.out / f"training_curve_{self.group}.png", {cfg.algo.name: metrics.rows},
-                        title=f"{cfg.algo.name.upper()} {self.group.upper()} training")
+                        {cfg.algo.name: evaluation.evaluations}, title=f"{cfg.algo.name.upper()} {self.group.upper()} training")
         if interrupted:
             if hasattr(model, "save_replay_buffer"):  # what an exact resume needs besides the model
                 model.save_replay_buffer(replay_buffer_path(path))
@@ -134,7 +130,7 @@ class Stage:
         # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
         # Its episodes have a seed of their own: the number depends on the model alone, not on how
         # many periodic evaluations drew from the other env.
-        result = evaluate_policy(model, self.final_evaluation_env(**env_extra), cfg.eval_episodes)
+        result = final_evaluation(model, self.final_evaluation_env(**env_extra), cfg.eval_episodes)
         log.info("%s %s: %s", cfg.algo.name, self.group, json.dumps(result))
         return model, result, path
 
@@ -149,6 +145,12 @@ class Stage:
                             "does not continue exactly", checkpoint, buffer.name, self.group)
         log.info("resuming %s from %s at %d frames", self.group, checkpoint, model.num_timesteps)
         return model
+
+
+def final_evaluation(model, env, episodes: int) -> dict[str, Any]:
+    """A stage's reported evaluation: :func:`evaluate_policy` plus the task metrics of its episodes."""
+    summary, arrays = evaluate_policy(model, env, episodes, return_episodes=True)
+    return {**summary, **task_metrics(arrays)}
 
 
 def replay_buffer_path(checkpoint) -> Path:
@@ -183,7 +185,7 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     if "uav" in stages and "ugv" not in stages and cfg.ugv_model is None:
         log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")
         stages = ["ugv", *stages]
-    for group in (g for g in stages if g in ENVS):
+    for group in (g for g in stages if g in TRAINING_STAGES):
         group_hyperparameters(cfg.algo, group)
         stage_timesteps(cfg, group)
     if {"ugv", "uav"} <= set(stages) and cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
@@ -242,3 +244,17 @@ def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str):
 
 def _checkpoint_group(path: str) -> str:
     return load_model(path).group
+
+
+def main() -> None:
+    """``meancrft-train`` / ``python train.py``: Hydra composes the config, :func:`run` trains."""
+    schema.register()
+    _hydra_main()
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def _hydra_main(cfg: DictConfig) -> None:
+    try:
+        run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    except KeyboardInterrupt:
+        sys.exit(130)  # the checkpoint is saved and the resume= override logged

@@ -28,6 +28,24 @@ mission:                # stage "mission" of group=all (see evaluate.yaml)
   media: true
 
 hydra:
+  help:
+    app_name: meancrft-train (python train.py)
+    template: |-
+      ${hydra.help.app_name}: the paper's two-stage training. Stage ugv trains the UGVs in UGVEnv;
+      stage uav records UGV demos with that model and trains the UAVs in UAVEnv on them; stage
+      mission (group=all) flies MEANCRFT and the baselines with the trained models and writes
+      report.md. Everything goes to the run folder (runs/<date>/<time>/). docs/configuration.md
+      explains every group and key.
+
+        python train.py algo=maddpg group=ugv seed=1
+        python train.py -m algo=maddpg,mappo seed=0,1,2     # a sweep
+        python train.py resume=runs/<date>/<time>/ugv_interrupted.pt
+
+      == Config groups (group=option) ==
+      ${config_groups:experiment}
+
+      == Config (override any key: foo.bar=value) ==
+      $CONFIG
   run:
     dir: ${run_folder:${resume},runs/${now:%Y-%m-%d}/${now:%H-%M-%S}}  # resume= continues in its checkpoint's run folder
   sweep:

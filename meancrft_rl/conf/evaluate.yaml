@@ -24,6 +24,24 @@ mission:
   media: true
 
 hydra:
+  help:
+    app_name: meancrft-evaluate (python evaluate.py)
+    template: |-
+      ${hydra.help.app_name}: flies MEANCRFT and the baselines (Simplified IADRL, CRFT without
+      zones) in the mission world with trained models (run=<train.py run folder>, or ugv_model=
+      and uav_model=) and with the scripted controller; writes metrics.json, metrics.csv,
+      report.md and media to its run folder. +experiment=targets|mixes|radius runs a paper-figure
+      sweep and draws its figure. docs/configuration.md explains every group and key.
+
+        python evaluate.py run=runs/<date>/<time> mission.episodes=1000
+        python evaluate.py mission.controllers=[scripted] mission.episodes=200
+        python evaluate.py +experiment=targets run=runs/<date>/<time> hydra/launcher=joblib
+
+      == Config groups (group=option) ==
+      ${config_groups:algo,group}
+
+      == Config (override any key: foo.bar=value) ==
+      $CONFIG
   run:
     dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}-evaluate
   sweep:

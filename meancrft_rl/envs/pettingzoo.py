@@ -161,7 +161,7 @@ class MeancrftParallelEnv(ParallelEnv):
     def render(self) -> Optional[np.ndarray]:
         if self.render_mode is None:
             return None
-        from . import render
+        from .. import viz as render
 
         if self._recorder is None:  # first call: start the trail from here
             self._recorder = render.EpisodeRecorder(self.task, max_frames=self.trail_length)

@@ -19,7 +19,7 @@ import numpy as np
 from ..world.observation import ObservationLayout
 from .config import MethodConfig, MissionConfig, method as resolve_method
 from .controllers import Controller, ModelController, ScriptedController, StallRecovery
-from .metrics import EpisodeRecords, mission_metrics
+from ..metrics import EpisodeRecords, mission_metrics
 from .task import MissionTask
 
 RECORD_KEYS = ("success", "targets_reached", "targets_total", "collisions_agent_agent", "collisions_agent_obstacle",
@@ -79,7 +79,7 @@ def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=N
 def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodConfig]], controllers: ControllerSpec,
                      episodes: int = 1000, seed: int = 0, layouts: Optional[dict[str, ObservationLayout]] = None,
                      progress_bar: bool = False, recover: Sequence[str] = ()) -> dict[str, dict]:
-    """Metrics (:func:`~meancrft_rl.mission.metrics.mission_metrics`) of each method on the same
+    """Metrics (:func:`~meancrft_rl.metrics.mission_metrics`) of each method on the same
     ``episodes`` episodes, each method as one batched rollout (``recover``: :func:`make_controllers`)."""
     if not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")

@@ -5,6 +5,7 @@ defaults:
   - override /env: paper
   - override /coalition: default
 
+experiment: radius   # evaluate.py only: train.py has no such key and refuses the preset
 mission:
   methods: [meancrft, meancrft_k1, iadrl, no_zones]   # MEANCRFT with K = all and with K = 1
 

@@ -1,4 +1,5 @@
-"""Mission metrics of SPEC section 7 (paper section 5), from per-episode records.
+"""The domain's metrics, defined once: the mission metrics of SPEC section 7 (paper section 5)
+and the same measures of training-task episodes, from per-episode records.
 
 Every function takes :class:`EpisodeRecords` (one entry per evaluated episode) so that a
 metric is a few lines that can be checked against hand-computed numbers.
@@ -89,3 +90,14 @@ def mission_metrics(r: EpisodeRecords, max_steps: int) -> dict:
         "uavs_lost": uavs_lost(r),
         "episodes": len(r),
     }
+
+
+def task_metrics(episodes: dict[str, np.ndarray]) -> dict:
+    """Training-task episodes (the arrays of :func:`~meancrft_rl.evaluation.collect_episodes`) in
+    the mission's words: ``success_rate`` (every target reached, UAVs landed, no collision),
+    ``collisions_per_1k``, ``mean_steps`` (all episodes), ``accuracy`` and ``uavs_lost``."""
+    r = EpisodeRecords.from_info(episodes)
+    if len(r) == 0:
+        raise ValueError("no episodes to compute metrics on")
+    return {"episodes": len(r), "success_rate": completion_rate(r), "collisions_per_1k": collisions_per_1k(r),
+            "mean_steps": float(r.steps.mean()), "accuracy": accuracy(r), "uavs_lost": uavs_lost(r)}
