@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 from scipy import sparse
 from scipy.optimize import Bounds, LinearConstraint, milp
 
-from meancrft_rl import zoning as zm
 from meancrft_rl.zoning import (
     METHODS,
     ORDERS,
@@ -22,6 +21,8 @@ from meancrft_rl.zoning import (
     order_zones,
     path_length,
 )
+from meancrft_rl.zoning.common import _greedy
+from meancrft_rl.zoning.tour import _nearest_neighbour, _two_opt
 
 RTOL = 1e-9  # the contract: every target within R (1 + 1e-9) of its zone's centre
 FAST = settings(deadline=None, max_examples=30, derandomize=True)
@@ -365,7 +366,7 @@ def test_greedy_matches_sequential_greedy():
             k = int(np.argmax(gain))  # first index among ties
             seq.append(k)
             unc &= ~dense[k]
-        assert zm._greedy(a, w).tolist() == seq  # same picks, same order
+        assert _greedy(a, w).tolist() == seq  # same picks, same order
 
 
 # ---------------------------------------------------------------------------
@@ -388,8 +389,8 @@ def test_two_opt_never_lengthens_nearest_neighbour(n, seed):
     rng = np.random.default_rng(seed)
     c = rng.uniform(0, 1000, (n, 2))
     s = rng.uniform(0, 1000, 2)
-    nn = zm._nearest_neighbour(c, s)
-    opt = zm._two_opt(c, s, nn)
+    nn = _nearest_neighbour(c, s)
+    opt = _two_opt(c, s, nn)
     assert sorted(opt.tolist()) == list(range(n))
     assert path_length(c[opt], s) <= path_length(c[nn], s) + 1e-9
 
