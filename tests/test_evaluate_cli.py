@@ -12,6 +12,7 @@ from hydra import compose, initialize_config_dir
 
 from meancrft_rl.cli import evaluate, schema, train
 from meancrft_rl.metrics import METRIC_KEYS
+from meancrft_rl.mission import report
 from conftest import offline_wandb_record
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -141,9 +142,9 @@ def test_gif_frames_carry_the_coalitions_phases():
     from meancrft_rl.mission import MissionConfig, MissionTask
 
     task = MissionTask(MissionConfig(coalitions_per_zone=1), num_envs=1, seed=0)
-    assert evaluate.phase_caption(task) == "meancrft  UGV 0: travel Z0 · UGV 1: travel Z1"
+    assert report.phase_caption(task) == "meancrft  UGV 0: travel Z0 · UGV 1: travel Z1"
     recorder = EpisodeRecorder(task, zones=None)
-    recorder.record(evaluate.phase_caption(task))
+    recorder.record(report.phase_caption(task))
     recorder.record()
     assert recorder.captions == ["meancrft  UGV 0: travel Z0 · UGV 1: travel Z1", None] and len(recorder) == 2
 

@@ -20,8 +20,9 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from meancrft_rl.cli import evaluate, rollout, schema  # noqa: E402
 from meancrft_rl.cli.experiments import ExperimentFigure  # noqa: E402
+from meancrft_rl.mission import report  # noqa: E402
 from meancrft_rl.envs.base import MultiGroupEnv  # noqa: E402
-from meancrft_rl.viz import intervals, scene, select_env, training_curves  # noqa: E402
+from meancrft_rl.viz import experiment_figure, intervals, scene, select_env, training_curves  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 schema.register()
@@ -102,7 +103,7 @@ def test_rollout_py_runs_on_hydra(tmp_path):
 def test_zones_picture_is_framed_by_the_world(tmp_path, saved, env, half):
     cfg = _cfg("evaluate", f"env={env}", "env.mission.max_steps=3", "mission.controllers=[scripted]")
     mission = evaluate.mission_config(cfg)
-    evaluate.mission_media(mission, evaluate.methods(cfg)[0], "scripted", (), evaluate.training_layouts(cfg.env),
+    report.mission_media(mission, evaluate.methods(cfg)[0], "scripted", (), evaluate.training_layouts(cfg.env),
                            tmp_path, seed=0)
     ax = saved[0].axes[0]  # zones.png (the GIF is drawn without savefig)
     arena = [p for p in ax.patches if p.get_gid() == "arena"]
@@ -220,3 +221,12 @@ def test_intervals_match_known_values():
     np.testing.assert_allclose(intervals.t_interval([1.0, 2.0, 3.0]), (2 - 2.4841, 2 + 2.4841), atol=1e-4)
     with pytest.raises(ValueError, match="at least 2 runs"):
         intervals.t_interval([1.0])
+
+
+def test_rates_of_zero_and_one_draw_without_negative_error_bars(tmp_path):
+    # The Wilson bounds of 0 and 1 over a few episodes can round to just inside the value.
+    rows = [{"x": str(x), "method": "m/scripted", "steps_per_episode": None, "collisions_per_1k": 0.0,
+             "completion_rate": rate, "accuracy": rate, "episodes": 3} for x, rate in ((10, 0.0), (15, 1.0), (20, 1 / 3))]
+    path = tmp_path / "sweep.png"
+    experiment_figure(rows, path, "zone radius R (m)", "edge rates")
+    assert path.stat().st_size > 0

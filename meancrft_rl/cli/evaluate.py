@@ -11,11 +11,8 @@ mission and ``report.md``.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import logging
-import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Optional
@@ -28,21 +25,19 @@ from omegaconf import DictConfig, OmegaConf
 from ..algos import load_model
 from ..algos.checkpoint import layout_blocks, layout_difference
 from ..envs import UAVEnv, UGVEnv
-from ..viz import EpisodeRecorder, ZoneCircles, save_png
 from ..io import atomic_write_text
-from ..mission import METHODS, PHASES, MissionConfig, MissionTask
+from ..mission import METHODS, MissionConfig
 from ..mission.config import with_meancrft_overrides
-from ..mission.evaluate import evaluate_methods, make_controllers
+from ..mission.evaluate import evaluate_controllers
+from ..mission.report import flat_metrics, mission_media, report_markdown, write_metrics
 from ..world import PhysicsConfig, UAVTask, UGVTask
-from ..world.mission_scenario import MissionScenarioConfig
+from ..mission.scenario import MissionScenarioConfig
 from .schema import kwargs_of
 from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.evaluate")
 
 CONTROLLERS = ("learned", "recovering", "scripted")
-GIF_STRIDE = 3
-"""Steps between GIF frames: a mission is hundreds of steps."""
 
 
 def mission_config(cfg: DictConfig) -> MissionConfig:
@@ -131,107 +126,20 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
         else:
             controllers["scripted"] = ("scripted", ())
     seed = int(cfg.seed) + 30_000  # episodes no training stage has drawn
-    results: dict[str, Any] = {}
-    timings = {}
-    for label, (spec, recovered) in controllers.items():
-        started = time.perf_counter()
-        metrics = evaluate_methods(mission, compared, spec, episodes=int(cfg.mission.episodes), seed=seed,
-                                   layouts=layouts, progress_bar=bool(cfg.progress_bar), recover=recovered)
-        timings[label] = time.perf_counter() - started
-        for method_name, m in metrics.items():
-            results[f"{method_name}/{label}"] = m
-            log.info("%s/%s: %s", method_name, label, json.dumps(m))
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "metrics.json", json.dumps(results, indent=2))
-    atomic_write_text(out / "metrics.csv", metrics_csv(results))
+    results, timings = evaluate_controllers(mission, compared, controllers, episodes=int(cfg.mission.episodes),
+                                            seed=seed, layouts=layouts, progress_bar=bool(cfg.progress_bar))
+    for key, m in results.items():
+        log.info("%s: %s", key, json.dumps(m))
+    write_metrics(out, results)
     for sink in sinks:
-        sink({f"mission/{k}/{name}": v for k, m in results.items() for name, v in _flat(m).items() if v is not None}, 0)
+        sink({f"mission/{k}/{name}": v for k, m in results.items() for name, v in flat_metrics(m).items() if v is not None}, 0)
     media = {}
     if cfg.mission.media:
         # One episode of the first method with the first controller (the learned one when given).
         media = mission_media(mission, compared[0], *next(iter(controllers.values())), layouts, out, seed)
-    atomic_write_text(out / "report.md", report(cfg, results, media, timings, out))
+    report = report_markdown(mission, results, media, timings, out, int(cfg.mission.episodes), int(cfg.seed))
+    atomic_write_text(out / "report.md", report)
     return results
-
-
-def _flat(m: dict) -> dict:
-    flat = {k: v for k, v in m.items() if not isinstance(v, dict)}
-    flat.update({f"collisions_per_1k_{k}": v for k, v in m["collisions_per_1k"].items()})
-    return flat
-
-
-def metrics_csv(results: dict) -> str:
-    rows = [{"method": k.split("/")[0], "controller": k.split("/")[1], **_flat(m)} for k, m in results.items()]
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    return buffer.getvalue()
-
-
-def mission_media(mission: MissionConfig, method, controllers, recovered, layouts, out: Path, seed: int) -> dict[str, str]:
-    """A picture of one episode's zones and a GIF of the whole mission."""
-    task = MissionTask(mission, method, num_envs=1, seed=seed, layouts=layouts)
-    o = task.orchestrator
-    zones = ZoneCircles(o.zone_centre[0, :o.zone_count[0]].copy(), mission.zone_radius)
-    save_png(out / "zones.png", task.state, task.physics, half_size=task.world.half_size, zones=zones,
-             title=f"{method.name}: {o.zone_count[0]} zones")
-    act = make_controllers(controllers, task, recovered)
-    recorder = EpisodeRecorder(task, zones=zones)
-    observation = task.observe()
-    recorder.record(phase_caption(task))
-    for t in range(mission.max_steps):
-        step = task.step({g: act[g](observation[g]) for g in task.groups})
-        observation = step.observation
-        if t % GIF_STRIDE == 0 or step.terminated[0] or step.truncated[0]:
-            recorder.record(phase_caption(task))
-        if step.terminated[0] or step.truncated[0]:
-            break
-    recorder.save_gif(out / "mission.gif", fps=15)
-    return {"zones": "zones.png", "gif": "mission.gif"}
-
-
-def phase_caption(task: MissionTask, env_index: int = 0) -> str:
-    """``"UGV 0: work Z1 · UGV 1: travel Z2"``: each coalition's phase and zone."""
-    o = task.orchestrator
-    parts = []
-    for g, (phase, zone) in enumerate(zip(o.ugv_phase[env_index], o.ugv_zone[env_index])):
-        parts.append(f"UGV {g}: {PHASES[phase]}" + (f" Z{zone}" if zone >= 0 else ""))
-    return f"{task.method.name}  " + " · ".join(parts)
-
-
-def _fmt(v) -> str:
-    if v is None:
-        return "–"
-    return f"{v:.3f}" if isinstance(v, float) and abs(v) < 10 else (f"{v:.1f}" if isinstance(v, float) else str(v))
-
-
-def report(cfg: DictConfig, results: dict, media: dict, timings: dict, out: Path) -> str:
-    """``report.md``: the metrics table, the training curves, the zones and the mission GIF."""
-    c = cfg.coalition
-    lines = [
-        "# MEANCRFT mission report", "",
-        f"{c.n_ugvs} UGVs + {c.n_uavs} UAVs, zone radius R = {c.zone_radius} m, K = "
-        f"{c.coalitions_per_zone or 'all'} coalitions per zone, {cfg.env.mission.world_size:g} m world, "
-        f"targets {cfg.env.mission.n_targets}; {cfg.mission.episodes} evaluation episodes per row (seed {cfg.seed}).", "",
-        "| method / controller | completion | accuracy | steps/episode | completion time | collisions/1k (agent-agent + agent-obstacle) | UAVs lost/episode | episodes |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for k, m in results.items():
-        col = m["collisions_per_1k"]
-        lines.append(f"| {k} | {_fmt(m['completion_rate'])} | {_fmt(m['accuracy'])} | {_fmt(m['steps_per_episode'])} | "
-                     f"{_fmt(m['completion_time'])} | {col['total']:.0f} ({col['agent_agent']:.0f} + {col['agent_obstacle']:.0f}) | "
-                     f"{_fmt(m['uavs_lost'])} | {m['episodes']} |")
-    lines += ["", "Completion: every target reached and every UAV landed. Steps/episode: mean over completed "
-              "episodes. Completion time: incomplete episodes count as the step limit "
-              f"({cfg.env.mission.max_steps}). Evaluation time: "
-              + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".", ""]
-    curves = sorted(p.name for p in out.glob("training_curve_*.png"))
-    if curves:
-        lines += ["## Training curves", ""] + [f"![{p}]({p})" for p in curves] + [""]
-    if media:
-        lines += ["## One episode", "", f"![zones]({media['zones']})", "", f"![mission]({media['gif']})", ""]
-    return "\n".join(lines)
 
 
 def run(cfg: DictConfig, out: Path) -> dict[str, Any]:

@@ -12,7 +12,8 @@ runs the same episodes (same seed, same maps).
 
 from __future__ import annotations
 
-from typing import Mapping, Optional, Sequence, Union
+import time
+from typing import Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
@@ -50,15 +51,20 @@ def make_controllers(spec: ControllerSpec, task: MissionTask, recover: Sequence[
     return controllers
 
 
-def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=None) -> EpisodeRecords:
+def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=None,
+            on_step: Optional[Callable[[object], None]] = None) -> EpisodeRecords:
     """Run every env of a freshly reset ``task`` to the end of its episode; finished episodes
-    leave the batch (:meth:`MissionTask.keep`). Returns one record per env, in env order."""
+    leave the batch (:meth:`MissionTask.keep`). Returns one record per env, in env order.
+    ``on_step(step)`` sees every step's result before finished episodes leave (e.g. to record
+    frames of a one-env task)."""
     n = task.num_envs
     ids = np.arange(n)
     final = {k: np.zeros(n, dtype=bool if k == "success" else np.int64) for k in RECORD_KEYS}
     observation = task.observe()
     while ids.size:
         step = task.step({g: controllers[g](observation[g]) for g in task.groups}, with_reward=False)
+        if on_step is not None:
+            on_step(step)
         ended = step.terminated | step.truncated
         observation = step.observation
         if ended.any():
@@ -97,6 +103,22 @@ def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodC
                 progress.close()
         results[m.name] = mission_metrics(records, config.max_steps)
     return results
+
+
+def evaluate_controllers(config: MissionConfig, methods: Sequence[Union[str, MethodConfig]],
+                         controllers: Mapping[str, tuple[ControllerSpec, Sequence[str]]], episodes: int = 1000,
+                         seed: int = 0, layouts: Optional[dict[str, ObservationLayout]] = None,
+                         progress_bar: bool = False) -> tuple[dict[str, dict], dict[str, float]]:
+    """:func:`evaluate_methods` for each ``{label: (controllers, recovered groups)}``: metrics keyed
+    ``"<method>/<label>"`` and the seconds each label took."""
+    results, seconds = {}, {}
+    for label, (spec, recover) in controllers.items():
+        started = time.perf_counter()
+        metrics = evaluate_methods(config, methods, spec, episodes=episodes, seed=seed, layouts=layouts,
+                                   progress_bar=progress_bar, recover=recover)
+        seconds[label] = time.perf_counter() - started
+        results.update({f"{name}/{label}": m for name, m in metrics.items()})
+    return results, seconds
 
 
 def _progress(enabled: bool, total: int, name: str):

@@ -20,7 +20,8 @@ def wilson(rate: float, n: int) -> tuple[float, float]:
     z2 = _Z * _Z / n
     centre = (rate + z2 / 2) / (1 + z2)
     half = _Z * math.sqrt(rate * (1 - rate) / n + z2 / (4 * n)) / (1 + z2)
-    return max(centre - half, 0.0), min(centre + half, 1.0)
+    # min/max with the rate: at 0 or 1 the bound is the rate itself, which rounding can miss.
+    return max(min(centre - half, rate), 0.0), min(max(centre + half, rate), 1.0)
 
 
 def poisson(count: int, exposure: float = 1.0) -> tuple[float, float]:
