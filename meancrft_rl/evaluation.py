@@ -27,12 +27,15 @@ def group_names(env: EnvBase) -> list[str]:
 
 
 @torch.no_grad()
-def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Optional[RoundCallback] = None) -> dict[str, np.ndarray]:
+def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Optional[RoundCallback] = None,
+                     on_reset: Optional[RoundCallback] = None) -> dict[str, np.ndarray]:
     """Run ``n_episodes`` episodes of ``policy`` (random actions when ``None``) in ``env``.
 
     Returns per-episode arrays: every ``("info", k)`` entry of shape ``[B, 1]`` at the step the
     episode ended, and ``return_<group>``: the undiscounted return, summed over time and averaged
-    over the group's agents. ``on_step(td)`` is called after every step (e.g. to record frames).
+    over the group's agents. ``on_reset(td)`` is called after each round's reset and
+    ``on_step(td)`` after every step (e.g. to record frames or trajectories); the one rollout
+    loop of the library's TorchRL environments (evaluation, demos, media).
     """
     if not isinstance(n_episodes, int) or n_episodes < 1:
         raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
@@ -45,6 +48,8 @@ def collect_episodes(env, policy: Optional[Policy], n_episodes: int, on_step: Op
     collected = 0
     while collected < n_episodes:
         td = env.reset()
+        if on_reset is not None:
+            on_reset(td)
         finished = torch.zeros(B, dtype=torch.bool)
         returns = {g: torch.zeros(B) for g in groups}
         ended_info: dict[str, torch.Tensor] = {}

@@ -16,7 +16,6 @@ import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from torchrl.envs.utils import step_mdp
 
 from ..envs import UAVEnv, UGVEnv
 from ..evaluation import collect_episodes
@@ -28,18 +27,12 @@ from ..viz import EpisodeRecorder, save_png, trails_from_frames
 TABLE_KEYS = ("episodes", "success_rate", "collisions_per_1k", "mean_steps", "accuracy", "uavs_lost", "seconds")
 
 
-@torch.no_grad()
 def record_episode(env, policy) -> EpisodeRecorder:
     """Env 0's states through one episode from a fresh reset: the reset state, then one frame per step."""
     recorder = EpisodeRecorder(env.task)
-    td = env.reset()
-    recorder.record()  # after the reset: the state before it belongs to another scenario
-    while True:
-        td = env.step(policy(td))
-        recorder.record()
-        if bool(td["next", "done"][0]):
-            return recorder
-        td = step_mdp(td)
+    # After the reset: the state before it belongs to another scenario.
+    collect_episodes(env, policy, 1, on_reset=lambda td: recorder.record(), on_step=lambda td: recorder.record())
+    return recorder
 
 
 def run(cfg: DictConfig, out: Path) -> dict[str, dict[str, float]]:

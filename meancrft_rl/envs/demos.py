@@ -12,8 +12,8 @@ from typing import Callable, Optional
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from torchrl.envs.utils import step_mdp
 
+from ..evaluation import collect_episodes
 from ..io import PathType, atomic_path
 
 Policy = Callable[[TensorDictBase], TensorDictBase]
@@ -22,7 +22,7 @@ Policy = Callable[[TensorDictBase], TensorDictBase]
 @torch.no_grad()
 def record_ugv_demos(env, policy: Optional[Policy], episodes: int, path: Optional[PathType] = None) -> np.ndarray:
     """Roll ``policy`` (a TorchRL policy writing ``("ugv", "action")``; random when ``None``)
-    out in ``env`` until ``episodes`` episodes are recorded, in batches of ``env.num_envs``.
+    out in ``env`` until ``episodes`` episodes are recorded, in rounds of ``env.num_envs``.
 
     Returns float array ``[episodes, max_steps + 1, n_ugvs, 2]`` (metres, arena frame) and
     writes it to ``path`` (``.npz`` with the zone radius) when given.
@@ -31,28 +31,34 @@ def record_ugv_demos(env, policy: Optional[Policy], episodes: int, path: Optiona
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
     if "ugv" not in env.groups:
         raise ValueError(f"record_ugv_demos needs an environment with a 'ugv' group, got groups {list(env.groups)}")
-    T = env.task.max_steps
-    batches = []
-    recorded = 0
-    while recorded < episodes:
-        td = env.reset()
-        last = td["info", "ugv_position"].clone()
-        trajectory = [last]
-        done = torch.zeros(env.batch_size[0], dtype=torch.bool)
-        for _ in range(T):
-            td = policy(td) if policy is not None else env.rand_action(td)
-            td = env.step(td)
-            nxt = td["next"]
-            last = torch.where(done[:, None, None], last, nxt["info", "ugv_position"])
-            trajectory.append(last)
-            done |= nxt["done"].squeeze(-1)
-            td = step_mdp(td)
-        batches.append(torch.stack(trajectory, dim=1).numpy())
-        recorded += env.batch_size[0]
-    demos = np.concatenate(batches)[:episodes].astype(np.float64)
+    recorder = _Trajectories(env.task.max_steps)
+    collect_episodes(env, policy, episodes, on_step=recorder.step, on_reset=recorder.reset)
+    demos = np.concatenate(recorder.rounds())[:episodes].astype(np.float64)
     if path is not None:
         save_demos(path, demos, zone_radius=env.task.scenario.zone_radius)
     return demos
+
+
+class _Trajectories:
+    """UGV positions per round of episodes; a finished episode's UGVs hold their last position
+    up to ``max_steps``."""
+
+    def __init__(self, max_steps: int):
+        self.max_steps = max_steps
+        self._rounds: list[list[torch.Tensor]] = []
+
+    def reset(self, td: TensorDictBase) -> None:
+        self._rounds.append([td["info", "ugv_position"].clone()])
+        self._done = torch.zeros(td.batch_size[0], dtype=torch.bool)
+
+    def step(self, td: TensorDictBase) -> None:
+        nxt, last = td["next"], self._rounds[-1][-1]
+        self._rounds[-1].append(torch.where(self._done[:, None, None], last, nxt["info", "ugv_position"]))
+        self._done |= nxt["done"].squeeze(-1)
+
+    def rounds(self) -> list[np.ndarray]:
+        padded = [steps + [steps[-1]] * (self.max_steps + 1 - len(steps)) for steps in self._rounds]
+        return [torch.stack(steps, dim=1).numpy() for steps in padded]
 
 
 def save_demos(path: PathType, demos: np.ndarray, zone_radius: float) -> None:
