@@ -18,12 +18,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.report import machine, update_section  # noqa: E402
+from benchmarks.report import machine, rate_with_ci, update_section  # noqa: E402
 from meancrft_rl.io import atomic_write_text  # noqa: E402
 from meancrft_rl.mission import MissionConfig  # noqa: E402
 from meancrft_rl.mission.config import method, with_meancrft_overrides  # noqa: E402
 from meancrft_rl.mission.evaluate import evaluate_methods  # noqa: E402
-from meancrft_rl.world.mission_scenario import MissionScenarioConfig  # noqa: E402
+from meancrft_rl.mission.scenario import MissionScenarioConfig  # noqa: E402
 
 PAPER = MissionScenarioConfig(world_size=2000.0, n_targets=10, n_clusters=(2, 4), cluster_radius=40.0)
 RESULTS = Path(__file__).resolve().parent / "results" / "mission" / "paper_scripted.json"
@@ -62,12 +62,14 @@ def main() -> None:
             f"`python benchmarks/mission_eval.py --episodes {args.episodes} --docs` on {machine()}. Paper preset: "
             "2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000; "
             f"{args.episodes} episodes per row as one batched rollout (seed 0, the same maps for every row).", "",
-            "| method | K | seconds | completion | accuracy | steps/episode | completion time | collisions/1k | UAVs lost/episode |",
+            "| method | K | seconds | completion [95% CI] | accuracy | steps/episode | completion time | collisions/1k | "
+            "UAVs lost/episode |",
             "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in rows:
             steps = "–" if r["steps_per_episode"] is None else f"{r['steps_per_episode']:.0f}"
-            lines.append(f"| {r['method']} | {r['K']} | {r['seconds']:.0f} | {r['completion_rate']:.3f} | {r['accuracy']:.3f} | "
+            lines.append(f"| {r['method']} | {r['K']} | {r['seconds']:.0f} | {rate_with_ci(r['completion_rate'], r['episodes'])} | "
+                         f"{r['accuracy']:.3f} | "
                          f"{steps} | {r['completion_time']:.0f} | {r['collisions_per_1k']['total']:.0f} | {r['uavs_lost']:.3f} |")
         update_section("mission_eval", "\n".join(lines))
 

@@ -9,7 +9,7 @@ from meancrft_rl.mission.controllers import StallRecovery
 from meancrft_rl.mission.evaluate import make_controllers, rollout
 from meancrft_rl.metrics import completion_rate
 from meancrft_rl.world import ScenarioConfig, UGVTask
-from meancrft_rl.world.mission_scenario import MissionScenarioConfig
+from meancrft_rl.mission.scenario import MissionScenarioConfig
 
 LAYOUT = UGVTask.observation_layout(ScenarioConfig(n_ugvs=2, n_ground_targets=2, n_obstacles=1, n_terrain=1))
 PRIMARY, FALLBACK = np.array([0.5, 0.0]), np.array([0.0, -1.0])

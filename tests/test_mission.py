@@ -20,7 +20,7 @@ from meancrft_rl.metrics import (METRIC_KEYS, EpisodeRecords, accuracy, collisio
 from meancrft_rl.mission.orchestrator import (CLEAR, DONE, GOAL_NONE, GOAL_TARGET, NO_ZONE, OPEN, STALL_STEPS, TAKEN,
                                              TRAVEL, WORK)
 from meancrft_rl.world import CARRIED, FLYING, LOST, PhysicsConfig
-from meancrft_rl.world.mission_scenario import MissionScenarioConfig
+from meancrft_rl.mission.scenario import MissionScenarioConfig
 
 from conftest import scene, world_from
 
@@ -768,13 +768,13 @@ def test_world_and_mission_orchestration_do_not_import_torch():
     import subprocess
     import sys
 
-    code = ("import sys, meancrft_rl.world, meancrft_rl.world.mission_scenario, meancrft_rl.mission; "
+    code = ("import sys, meancrft_rl.world, meancrft_rl.mission.scenario, meancrft_rl.mission; "
             "assert 'torch' not in sys.modules, sorted(m for m in sys.modules if m.startswith('torch'))[:3]")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_computation():
-    from meancrft_rl.world.tasks import vehicle_observation
+    from meancrft_rl.world.observation import vehicle_observation
 
     task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), num_envs=12, seed=2)
     controllers = make_controllers("scripted", task)
@@ -811,7 +811,7 @@ def test_a_ugv_heading_for_a_waypoint_sees_it_as_its_first_unreached_target():
     """In training the assigned target is always among the unreached targets listed; a travelling
     UGV's waypoint must look the same, or the learned policy stalls (docs/results.md)."""
     from meancrft_rl.mission.orchestrator import GOAL_WAYPOINT
-    from meancrft_rl.world.tasks import vehicle_observation
+    from meancrft_rl.world.observation import vehicle_observation
 
     task = _several_zone_task(k=None)
     s, o, p = task.state, task.orchestrator, task.physics
@@ -833,7 +833,7 @@ def test_a_ugv_heading_for_a_waypoint_sees_it_as_its_first_unreached_target():
 
 def test_a_ugv_heading_for_its_target_sees_the_targets_as_in_training():
     from meancrft_rl.mission.orchestrator import GOAL_TARGET
-    from meancrft_rl.world.tasks import vehicle_observation
+    from meancrft_rl.world.observation import vehicle_observation
 
     task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), num_envs=8, seed=0)
     controllers = make_controllers("scripted", task)

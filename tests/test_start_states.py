@@ -12,7 +12,7 @@ from meancrft_rl.envs import MissionEnv, UAVEnv, UGVEnv
 from meancrft_rl.mission import MissionConfig
 from meancrft_rl.world import COLLISION_KINDS, ScenarioConfig
 from meancrft_rl.world.geometry import pairwise
-from meancrft_rl.world.mission_scenario import MissionScenarioConfig
+from meancrft_rl.mission.scenario import MissionScenarioConfig
 from meancrft_rl.world.scenario import generate
 
 REFUSALS = re.compile("too crowded|do not fit|too small to hold|no room")

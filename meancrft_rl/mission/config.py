@@ -7,7 +7,7 @@ from dataclasses import dataclass, field, replace
 from typing import Optional
 
 from ..world.config import check_number
-from ..world.mission_scenario import MissionScenarioConfig
+from .scenario import MissionScenarioConfig
 
 ZONINGS = ("cover", "meanshift", "exact", "per_target", "none")
 NEXT_ZONE = ("order", "nearest")

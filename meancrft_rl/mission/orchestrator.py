@@ -25,11 +25,12 @@ to hold still, which the mission task puts into observations and actions.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import Optional
 
 import numpy as np
 
-from ..world import CARRIED, FLYING, LOST, NO_TEAM, World
+from ..world import CARRIED, FLYING, LOST, NO_TEAM, World, WorldState
 from ..world.geometry import norm
 from ..zoning import assign_zones
 from .config import MethodConfig
@@ -41,11 +42,79 @@ OPEN, TAKEN, CLEAR, ABANDONED = 0, 1, 2, 3
 NO_ZONE = -1
 STALL_STEPS, STALL_METRES = 100, 2.0
 """A UGV heading somewhere that has moved less than ``STALL_METRES`` in ``STALL_STEPS`` steps has
-stalled (a learned policy caught in front of an obstacle; see ``benchmarks/mission_losses.py``)."""
+stalled (a learned policy caught in front of an obstacle; see ``experiments/mission_losses.py``)."""
 
 
+@dataclass
+class OrchestratorState:
+    """Every per-env array of the orchestration (``B`` envs, ``G`` UGVs, ``A`` UAVs, ``Z`` zone
+    slots, one per target at most, ``Tg``/``Ta`` targets), as :class:`~meancrft_rl.world.WorldState`
+    holds the world's."""
+
+    ugv_group: np.ndarray  # [B, G] int: coalition group of each UGV (fixed: UGV index // K)
+    zone_centre: np.ndarray  # [B, Z, 2] metres
+    zone_stage: np.ndarray  # [B, Z, 2] staging point: the centre moved out of obstacles and rough terrain
+    zone_status: np.ndarray  # [B, Z] int8: OPEN, TAKEN, CLEAR or ABANDONED (CLEAR for unused slots)
+    zone_count: np.ndarray  # [B] int: zones of the episode
+    zone_owner: np.ndarray  # [B, Z] int: group whose stretch of the service order holds the zone, -1 for none
+    zone_rank: np.ndarray  # [B, Z] int: place of the zone in its owner's stretch
+    ground_zone: np.ndarray  # [B, Tg] int: zone of each ground target, NO_ZONE for none
+    aerial_zone: np.ndarray  # [B, Ta] int
+    group_zone: np.ndarray  # [B, n_groups] int: zone each group serves, NO_ZONE when done
+    ugv_arrived: np.ndarray  # [B, G] bool: reached the staging point of the zone it serves
+    uav_group: np.ndarray  # [B, A] int: group of the UGV that carried it last
+    ugv_goal_kind: np.ndarray  # [B, G] int: GOAL_NONE, GOAL_TARGET or GOAL_WAYPOINT
+    ugv_waypoint: np.ndarray  # [B, G, 2] where a UGV heading for a waypoint goes
+    ugv_mark: np.ndarray  # [B, G, 2] where each UGV last moved STALL_METRES from
+    ugv_mark_step: np.ndarray  # [B, G] int: and at which step
+
+    @classmethod
+    def fresh(cls, s: WorldState, coalitions_per_zone: int) -> "OrchestratorState":
+        """The state of episodes ``s`` before they are zoned: no zone, every group done, each
+        UGV's stall mark where it stands now."""
+        B, G, A = s.batch_size, s.n_ugvs, s.n_uavs
+        Z = max(s.ground_pos.shape[1] + s.aerial_pos.shape[1], 1)
+        return cls(
+            ugv_group=np.broadcast_to(np.arange(G) // coalitions_per_zone, (B, G)).copy(),
+            zone_centre=np.zeros((B, Z, 2)), zone_stage=np.zeros((B, Z, 2)),
+            zone_status=np.full((B, Z), CLEAR, dtype=np.int8), zone_count=np.zeros(B, dtype=np.int64),
+            zone_owner=np.full((B, Z), -1), zone_rank=np.zeros((B, Z), dtype=np.int64),
+            ground_zone=np.full((B, s.ground_pos.shape[1]), NO_ZONE),
+            aerial_zone=np.full((B, s.aerial_pos.shape[1]), NO_ZONE),
+            group_zone=np.full((B, -(-G // coalitions_per_zone)), NO_ZONE), ugv_arrived=np.zeros((B, G), dtype=bool),
+            uav_group=np.zeros((B, A), dtype=np.int64), ugv_goal_kind=np.zeros((B, G), dtype=np.int64),
+            ugv_waypoint=np.zeros((B, G, 2)), ugv_mark=s.ugv_pos.copy(),
+            ugv_mark_step=np.broadcast_to(s.steps[:, None], (B, G)).astype(np.int64),
+        )
+
+    def replace_rows(self, rows: np.ndarray, other: "OrchestratorState") -> None:
+        """Overwrite the envs selected by ``rows`` (bool ``[B]``) with ``other``'s envs, in order."""
+        for f in fields(self):
+            getattr(self, f.name)[rows] = getattr(other, f.name)
+
+    def take(self, rows: np.ndarray) -> "OrchestratorState":
+        """The envs selected by ``rows`` (bool mask or indices), as a new state."""
+        return OrchestratorState(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+
+
+def _state_fields(cls: type) -> type:
+    """Give ``cls`` one property per field of :class:`OrchestratorState`, reading and writing the
+    field of ``self.state``: the arrays keep the names callers index (``orchestrator.zone_status``)."""
+    def forward(name: str) -> property:
+        return property(lambda self: getattr(self.state, name), lambda self, value: setattr(self.state, name, value),
+                        doc=f"``state.{name}``")
+
+    for f in fields(OrchestratorState):
+        setattr(cls, f.name, forward(f.name))
+    return cls
+
+
+@_state_fields
 class Orchestrator:
     """Phases and zones of every env of a :class:`~meancrft_rl.world.World`.
+
+    The per-env arrays are in :attr:`state` (an :class:`OrchestratorState`); each also reads
+    and writes as an attribute of the orchestrator of the same name (``zone_status``).
 
     Parameters
     ----------
@@ -57,37 +126,16 @@ class Orchestrator:
 
     def __init__(self, world: World, method: MethodConfig, zone_radius: float, coalitions_per_zone: Optional[int] = None):
         self.world, self.method, self.zone_radius = world, method.validate(), float(zone_radius)
-        s = world.state
-        B, G, A = s.batch_size, s.n_ugvs, s.n_uavs
-        k = G if coalitions_per_zone is None else min(int(coalitions_per_zone), G)
-        self.n_groups = -(-G // k)
-        self.ugv_group = np.broadcast_to(np.arange(G) // k, (B, G)).copy()
-        Z = max(s.ground_pos.shape[1] + s.aerial_pos.shape[1], 1)
-        self.zone_centre = np.zeros((B, Z, 2))
-        self.zone_stage = np.zeros((B, Z, 2))
-        self.zone_status = np.full((B, Z), CLEAR, dtype=np.int8)
-        self.zone_count = np.zeros(B, dtype=np.int64)
-        self.zone_owner = np.full((B, Z), -1)
-        self.zone_rank = np.zeros((B, Z), dtype=np.int64)
-        self.ground_zone = np.full((B, s.ground_pos.shape[1]), NO_ZONE)
-        self.aerial_zone = np.full((B, s.aerial_pos.shape[1]), NO_ZONE)
-        self.group_zone = np.full((B, self.n_groups), NO_ZONE)
-        self.ugv_arrived = np.zeros((B, G), dtype=bool)
-        self.uav_group = np.zeros((B, A), dtype=np.int64)
-        self.ugv_goal_kind = np.zeros((B, G), dtype=np.int64)
-        self.ugv_waypoint = np.zeros((B, G, 2))
-        self.ugv_mark = s.ugv_pos.copy()  # where each UGV last moved STALL_METRES from, and when
-        self.ugv_mark_step = np.zeros((B, G), dtype=np.int64)
+        G = world.state.n_ugvs
+        self.coalitions_per_zone = G if coalitions_per_zone is None else min(int(coalitions_per_zone), G)
+        self.n_groups = -(-G // self.coalitions_per_zone)
+        self.state = OrchestratorState.fresh(world.state, self.coalitions_per_zone)
 
     # ----------------------------------------------------------------------- episode start
     def reset(self, rows: np.ndarray) -> None:
         """Zone the targets of the envs selected by ``rows`` and send every group off."""
         s = self.world.state
-        self.zone_status[rows] = CLEAR
-        self.group_zone[rows] = NO_ZONE
-        self.ugv_arrived[rows] = False
-        self.ugv_mark[rows] = s.ugv_pos[rows]
-        self.ugv_mark_step[rows] = s.steps[rows, None]
+        self.state.replace_rows(rows, OrchestratorState.fresh(s.take(rows), self.coalitions_per_zone))
         for b in np.flatnonzero(rows):
             self._zone_episode(b)
         self.zone_stage[rows] = self._staging_points(self.zone_centre[rows], rows)
@@ -114,11 +162,8 @@ class Orchestrator:
             centres, labels = zoning.centers, zoning.labels
         n = len(centres)
         self.zone_count[b] = n
-        self.zone_centre[b] = 0.0
         self.zone_centre[b, :n] = centres
         self.zone_status[b, :n] = OPEN
-        self.ground_zone[b] = NO_ZONE
-        self.aerial_zone[b] = NO_ZONE
         self.ground_zone[b, ground] = labels[: len(ground)]
         self.aerial_zone[b, aerial] = labels[len(ground):]
         self._split_tour(b, depot)
@@ -409,15 +454,10 @@ class Orchestrator:
         team = np.take_along_axis(zone_team, np.maximum(target_zone, 0), axis=1)
         return np.where(target_zone != NO_ZONE, team, NO_TEAM)
 
-    _PER_ENV = ("ugv_group", "zone_centre", "zone_stage", "zone_status", "zone_count", "zone_owner", "zone_rank", "ground_zone",
-                "aerial_zone", "group_zone", "ugv_arrived", "uav_group", "ugv_goal_kind", "ugv_waypoint",
-                "ugv_mark", "ugv_mark_step")
-
     def keep(self, rows: np.ndarray) -> None:
         """Keep only the envs selected by ``rows`` (after :meth:`World.keep`): finished episodes
         leave the batch so an evaluation does not keep stepping them."""
-        for name in self._PER_ENV:
-            setattr(self, name, getattr(self, name)[rows])
+        self.state = self.state.take(rows)
 
     # ------------------------------------------------------------------------- read-outs
     @property

@@ -15,12 +15,12 @@ from typing import Optional, Union
 import numpy as np
 
 from ..world import CARRIED, FLYING, RewardConfig, StepOutcome, Task, World
-from ..world.mission_scenario import generate_mission
-from ..world.observation import ObservationLayout, vehicle_layout
+from ..world.observation import ObservationLayout, vehicle_layout, vehicle_observation
+from ..world.rewards import uav_reward, ugv_reward
 from ..world.simulator import check_action
-from ..world.tasks import uav_reward, ugv_reward, vehicle_observation
 from .config import MethodConfig, MissionConfig, method as resolve_method
 from .orchestrator import GOAL_NONE, GOAL_WAYPOINT, Orchestrator
+from .scenario import generate_mission
 
 DEFAULT_LAYOUTS = {
     "ugv": vehicle_layout(n_targets=2, n_obstacles=3, n_terrain=1, n_others=1, aerial=False),

@@ -7,7 +7,8 @@ across a 2000 m world. Lists of entities (targets, obstacles, terrain, other veh
 sorted nearest-first per agent; absent slots are zeros with a gap of 1.
 
 :class:`ObservationLayout` names every slice, so code and docs can find "which columns are
-the assigned target" without counting.
+the assigned target" without counting. :func:`vehicle_observation` assembles one group's
+observations from a :class:`~meancrft_rl.world.World` in that layout, for every task.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from typing import Optional
 import numpy as np
 
 from .geometry import EPS, clip_to_unit_disk
+from .simulator import World
+from .state import FLYING
 
 ABSENT_KEY = np.float32(1e30)
 """Sort key of absent entities: after every present one."""
@@ -214,3 +217,62 @@ class ObservationWriter:
         # One stacked copy into the block's interleaved columns beats a strided write per field.
         block[:, :, :kept] = np.stack([direction[..., 0], direction[..., 1], gap, *(pick(flag) for flag in flags)],
                                       axis=-1)
+
+
+GROUP_TARGETS = {"ugv": "ground", "uav": "aerial"}
+"""The kind of target each group reaches."""
+
+
+def vehicle_observation(world: World, kind: str, layout: ObservationLayout, target_visible: np.ndarray,
+                        goal: Optional[tuple] = None, goal_listed: Optional[np.ndarray] = None,
+                        others_observed: Optional[np.ndarray] = None) -> np.ndarray:
+    """``[B, n, layout.dim]`` observations of the vehicles of ``kind`` ("ugv" or "uav").
+
+    ``goal`` (``(offset [B, n, 2], dist [B, n], has [B, n])``) replaces the assigned target;
+    where ``goal_listed [B, n]`` is set, the goal also joins the agent's target list as an
+    unreached target, so a waypoint looks like the assigned targets of training, which are
+    always among the unreached targets listed. ``others_observed [B, n, n]`` leaves other
+    vehicles out of an agent's ``others`` block (default: it sees them all)."""
+    s, p, rel = world.state, world.physics, world.relations
+    target_kind = GROUP_TARGETS[kind]
+    radius = getattr(p, f"{kind}_radius")
+    sensing, clearance = p.sensing_range, p.clearance_range
+    touch_target = radius + p.target_radius
+    to_targets = rel(kind, target_kind)
+    active = np.ones(s.ugv_target.shape, bool) if kind == "ugv" else s.uav_status == FLYING
+    writer = ObservationWriter(layout, *active.shape)
+    writer.write_vector("self_position", getattr(s, f"{kind}_pos") - getattr(s, f"{kind}_anchor"), sensing)
+    writer.write_vector("self_velocity", getattr(s, f"{kind}_vel"), getattr(p, f"{kind}_max_speed"))
+    if goal is None:
+        writer.write_assigned("assigned_target", *to_targets, getattr(s, f"{kind}_target"), touch_target, sensing)
+    else:
+        writer.write_goal("assigned_target", *goal, touch_target, sensing)
+    offset, dist = to_targets
+    visible, reached = target_visible, getattr(s, f"{target_kind}_reached")
+    if goal_listed is not None:  # the goal as one more, unreached target in front of the others
+        visible = np.broadcast_to(visible if visible.ndim == 3 else visible[:, None, :], dist.shape)
+        reached = np.broadcast_to(reached[:, None, :], dist.shape)
+        offset = np.concatenate([goal[0][:, :, None], offset], axis=2)
+        dist = np.concatenate([goal[1][..., None], dist], axis=2)
+        visible = np.concatenate([goal_listed[..., None], visible], axis=2)
+        reached = np.concatenate([np.zeros_like(goal_listed)[..., None], reached], axis=2)
+    writer.write_targets("targets", offset, dist, visible, reached, touch_target, sensing)
+    writer.write_entities("obstacles", *rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius,
+                          clearance)
+    writer.write_entities("terrain", *rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius,
+                          clearance)
+    writer.write_others("others", *rel(kind, kind), active, 2 * radius, clearance, others_observed)
+    if kind == "uav":
+        write_uav_status(world, writer)
+    return writer.out
+
+
+def write_uav_status(world: World, writer: ObservationWriter) -> None:
+    """The UAV-only blocks: nearest UGV with room to land on, and (returning, battery, flying)."""
+    s, p = world.state, world.physics
+    land_index, land_dist = world.landing_ugv()
+    has_ugv = np.isfinite(land_dist)
+    offset = np.take_along_axis(world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
+    writer.write_goal("nearest_ugv", offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
+    status = writer.view("status")[:, :, 0]
+    status[..., 0], status[..., 1], status[..., 2] = s.uav_returning, s.uav_battery / p.uav_battery, s.uav_status == FLYING

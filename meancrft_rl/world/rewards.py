@@ -1,16 +1,21 @@
 """The paper's reward terms r1-r7 (section 4) as small functions of distances, plus shaping.
 
-Each function returns the term per agent (``[B, n]``); the tasks add them up. Danger zones:
-two discs touch at centre distance ``delta`` (sum of radii); closer than ``delta + sigma`` is
-a *fake collision* paying ``coef * (delta + sigma - d)``; a real collision (contact) pays the
-maximum ``coef * sigma`` plus ``collision_penalty``.
+Each term function returns the term per agent (``[B, n]``); :func:`ugv_reward` and
+:func:`uav_reward` add them up per group, for every task. Danger zones: two discs touch at
+centre distance ``delta`` (sum of radii); closer than ``delta + sigma`` is a *fake collision*
+paying ``coef * (delta + sigma - d)``; a real collision (contact) pays the maximum
+``coef * sigma`` plus ``collision_penalty``.
 """
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 
 from .config import RewardConfig
+from .simulator import StepOutcome, World, distance_to
+from .state import FLYING
 
 
 def danger_penalty(dist: np.ndarray, contact: np.ndarray, delta, sigma: float, coef: float, collision_penalty: float) -> np.ndarray:
@@ -62,3 +67,48 @@ def return_term(has_target: np.ndarray, returning: np.ndarray, landing_distance:
 def progress_term(progress: np.ndarray, coef: float) -> np.ndarray:
     """Potential-based shaping: ``coef`` per metre gained toward the current goal (not in the paper)."""
     return coef * progress
+
+
+def static_distances(world: World, kind: str) -> np.ndarray:
+    """``[B, n, O + K]`` distances to obstacles then terrain, ``inf`` for absent discs."""
+    s, rel = world.state, world.relations
+    return np.concatenate([np.where(s.obstacle_valid[:, None, :], rel.dist(kind, "obstacle"), np.inf),
+                           np.where(s.terrain_valid[:, None, :], rel.dist(kind, "terrain"), np.inf)], axis=2)
+
+
+def ugv_reward(world: World, outcome: StepOutcome, cfg: RewardConfig, unreached: Optional[np.ndarray] = None) -> np.ndarray:
+    """r1 + r2 + r3 (+ progress) per UGV ``[B, G]``; ``unreached`` (default: every unreached
+    ground target) are the targets of r1."""
+    s, p, rel = world.state, world.physics, world.relations
+    everyone = np.ones(s.ugv_target.shape, bool)
+    touch_static = np.concatenate([
+        np.full(s.obstacle_pos.shape[1], p.ugv_radius + p.obstacle_radius),
+        np.full(s.terrain_pos.shape[1], p.ugv_radius + p.terrain_radius)])
+    static_contact = np.concatenate([s.contact_ugv_obstacle, s.contact_ugv_terrain], axis=2)
+    if unreached is None:
+        unreached = s.ground_valid & ~s.ground_reached
+    reward = (
+        target_distance_term(rel.dist("ugv", "ground"), unreached, cfg.distance_coef)
+        + vehicle_danger_term(rel.dist("ugv", "ugv"), s.contact_ugv_ugv, everyone, 2 * p.ugv_radius, cfg)
+        + obstacle_danger_term(static_distances(world, "ugv"), static_contact, everyone, touch_static, cfg)
+        + progress_term(outcome.ugv_progress, cfg.progress_coef)
+    )
+    return reward.astype(np.float32)
+
+
+def uav_reward(world: World, outcome: StepOutcome, cfg: RewardConfig) -> np.ndarray:
+    """r4 + r5 + r6 + r7 (+ progress, - the lost penalty) per UAV ``[B, A]``."""
+    s, p, rel = world.state, world.physics, world.relations
+    flying = s.uav_status == FLYING
+    has_target = s.uav_target >= 0
+    target_dist = distance_to(s.uav_pos, s.aerial_pos, s.uav_target)
+    obstacle_dist = np.where(s.obstacle_valid[:, None, :], rel.dist("uav", "obstacle"), np.inf)
+    reward = (
+        assigned_target_term(target_dist, has_target, cfg.distance_coef)
+        + vehicle_danger_term(rel.dist("uav", "uav"), s.contact_uav_uav, flying, 2 * p.uav_radius, cfg)
+        + obstacle_danger_term(obstacle_dist, s.contact_uav_obstacle, flying, p.uav_radius + p.obstacle_radius, cfg)
+        + return_term(has_target, s.uav_returning & flying, world.landing_ugv()[1], cfg)
+        + progress_term(outcome.uav_progress, cfg.progress_coef)
+        - cfg.lost_penalty * outcome.newly_lost
+    )
+    return reward.astype(np.float32)

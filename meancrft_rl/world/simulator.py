@@ -1,9 +1,9 @@
 """The batched world: one step of every rule of SPEC section 2, vectorised over envs and entities.
 
-Order within a step: take-off -> UGVs move (walls, vehicle separation, obstacles and rough
-terrain) -> flying UAVs move (walls, separation, obstacles) and carried UAVs ride along ->
-battery -> targets reached -> return rule -> landing -> landing pause -> collision events ->
-target reassignment where something changed.
+Order within a step, one method per phase of :meth:`World.step`: take-off -> UGVs move (walls,
+vehicle separation, obstacles and rough terrain) -> flying UAVs move (walls, separation,
+obstacles) and carried UAVs ride along -> battery -> targets reached -> return rule -> landing
+-> landing pause -> collision events -> target reassignment where something changed.
 """
 
 from __future__ import annotations
@@ -249,32 +249,60 @@ class World:
         must not touch (obstacles; for UGVs also rough terrain) grown by that margin, so that going
         around an obstacle in the way counts as progress.
         """
-        s, p = self.state, self.physics
-        B, G, A = s.batch_size, s.n_ugvs, s.n_uavs
-        ugv_action = check_action("ugv", ugv_action, (B, G, 2))
-        uav_action = check_action("uav", uav_action, (B, A, 2))
-        # Take-off: a carried, deployable UAV with a target leaves its UGV.
+        s = self.state
+        ugv_action = check_action("ugv", ugv_action, (s.batch_size, s.n_ugvs, 2))
+        uav_action = check_action("uav", uav_action, (s.batch_size, s.n_uavs, 2))
+        launch = self._take_off()
+        uav_free_before = self._uav_free(s)
+        before = self._progress_potentials(progress_margin)
+        ugv_contacts = self._move_ugvs(ugv_action)
+        flying = s.uav_status == FLYING
+        uav_contacts = self._move_uavs(uav_action, flying)
+        self._drain_batteries(flying)
+        # Positions are final now (but for landing UAVs): geometry from here on comes from relations.
+        self.refresh()
+        target_event = self._reach_targets(flying)
+        landed, newly_lost, landing_dist = self._return_and_land(flying)
+        new_collisions = self._collision_events(ugv_contacts, uav_contacts, launch, landed)
+        s.steps += 1
+        ugv_progress, uav_progress = self._progress(before, landed, landing_dist, progress_margin)
+        # Reassign where the pool of targets or free agents changed.
+        self.reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
+        return StepOutcome(ugv_progress, uav_progress, new_collisions, newly_lost, landed)
+
+    def _take_off(self) -> np.ndarray:
+        """Take-off: a carried, deployable UAV with a target leaves its UGV from its pad.
+        Returns the UAVs that took off ``[B, A]``."""
+        s = self.state
         launch = (s.uav_status == CARRIED) & s.uav_deployable & (s.uav_target >= 0)
         if launch.any():
             s.uav_pos = np.where(launch[..., None], s.uav_pos + self._launch_pad_offsets(s), s.uav_pos)
             s.uav_status[launch] = FLYING
             s.uav_landing[launch] = s.uav_carrier[launch]  # its place stays promised to it
             s.uav_carrier[launch] = -1
+        return launch
 
-        uav_free_before = self._uav_free(s)
-        # Potentials of the progress term: gap to the held target, or to landing range when returning.
-        ugv_gap_before = self._target_gap("ugv", s.ground_pos, s.ugv_target, progress_margin)
-        uav_target_before = s.uav_target.copy()
-        uav_gap_before = self._target_gap("uav", s.aerial_pos, uav_target_before, progress_margin)
-        returning_before = s.uav_returning & (s.uav_status == FLYING)
-        land_gap_before = self._landing_gap(self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])[1])
+    def _progress_potentials(self, margin: Optional[float]) -> tuple:
+        """Potentials of the progress term at the start of the step: gap to the held target, or to
+        landing range when returning. ``(ugv_gap, uav_target, uav_gap, returning, land_gap)``."""
+        s = self.state
+        ugv_gap = self._target_gap("ugv", s.ground_pos, s.ugv_target, margin)
+        uav_target = s.uav_target.copy()
+        uav_gap = self._target_gap("uav", s.aerial_pos, uav_target, margin)
+        returning = s.uav_returning & (s.uav_status == FLYING)
+        # Relations predate the take-off, which moved UAVs onto their pads: distances afresh.
+        land_gap = self._landing_gap(self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])[1])
+        return ugv_gap, uav_target, uav_gap, returning, land_gap
 
-        # UGVs.
-        velocity = physics.velocity_from_action(ugv_action, p.ugv_max_speed)
+    def _move_ugvs(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """UGVs move (paused ones stand still), kept apart, inside the walls and out of obstacles
+        and rough terrain. Returns their contacts with UGVs, obstacles and terrain."""
+        s, p = self.state, self.physics
+        velocity = physics.velocity_from_action(action, p.ugv_max_speed)
         velocity[s.ugv_paused] = 0.0
         # Order: move, separate vehicles, walls, then static discs (scenarios keep static discs far
         # enough from the walls that the last push never crosses a wall).
-        all_ugvs = np.ones((B, G), dtype=bool)
+        all_ugvs = np.ones((s.batch_size, s.n_ugvs), dtype=bool)
         proposed, contact_uu = physics.separate_pairs(s.ugv_pos + velocity * p.dt, all_ugvs, 2 * p.ugv_radius)
         proposed = physics.clamp_to_arena(proposed, self.half_size, p.ugv_radius)
         proposed, contact_uo = physics.push_out_of_discs(
@@ -283,10 +311,13 @@ class World:
             proposed, all_ugvs, s.terrain_pos, s.terrain_valid, p.ugv_radius + p.terrain_radius)
         s.ugv_vel = (proposed - s.ugv_pos) / p.dt
         s.ugv_pos = proposed
+        return contact_uu, contact_uo, contact_ut
 
-        # UAVs.
-        flying = s.uav_status == FLYING
-        velocity = physics.velocity_from_action(uav_action, p.uav_max_speed) * flying[..., None]
+    def _move_uavs(self, action: np.ndarray, flying: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flying UAVs move, kept apart, inside the walls and out of obstacles (they fly over rough
+        terrain); carried UAVs ride on their UGV. Returns their contacts with UAVs and obstacles."""
+        s, p = self.state, self.physics
+        velocity = physics.velocity_from_action(action, p.uav_max_speed) * flying[..., None]
         proposed, contact_aa = physics.separate_pairs(s.uav_pos + velocity * p.dt, flying, 2 * p.uav_radius)
         proposed = physics.clamp_to_arena(proposed, self.half_size, p.uav_radius)
         proposed, contact_ao = physics.push_out_of_discs(
@@ -296,36 +327,60 @@ class World:
         proposed = np.where(carried[..., None], ride, proposed)
         s.uav_vel = np.where(flying[..., None], (proposed - s.uav_pos) / p.dt, 0.0)
         s.uav_pos = proposed
+        return contact_aa, contact_ao
 
-        # Battery: flying costs max_speed * dt per step, moving or hovering (empty: see landing).
+    def _drain_batteries(self, flying: np.ndarray) -> None:
+        """Battery: flying costs max_speed * dt per step, moving or hovering (empty: see landing)."""
+        s, p = self.state, self.physics
         s.uav_battery = np.where(flying, np.maximum(s.uav_battery - p.uav_max_speed * p.dt, 0.0), s.uav_battery)
 
-        # Positions are final now (but for landing UAVs): geometry from here on comes from relations.
-        self.refresh()
-        rel = self.relations
-
-        # Targets reached (only by the right kind of vehicle; reached stays reached).
+    def _reach_targets(self, flying: np.ndarray) -> np.ndarray:
+        """Targets reached (only by the right kind of vehicle; reached stays reached). Returns the
+        envs ``[B]`` where a target was reached this step."""
+        s, p, rel = self.state, self.physics, self.relations
+        all_ugvs = np.ones((s.batch_size, s.n_ugvs), dtype=bool)
         reached_ground = s.ground_reached | physics.touching(
             rel.dist("ugv", "ground"), all_ugvs, s.ground_valid, p.ugv_radius + p.target_radius)
         reached_aerial = s.aerial_reached | physics.touching(
             rel.dist("uav", "aerial"), flying, s.aerial_valid, p.uav_radius + p.target_radius)
         target_event = (reached_ground != s.ground_reached).any(axis=1) | (reached_aerial != s.aerial_reached).any(axis=1)
         s.ground_reached, s.aerial_reached = reached_ground, reached_aerial
+        return target_event
 
-        # Return rule: no task left, or not enough battery to reach the nearest UGV with room.
+    def _return_and_land(self, flying: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return rule, landing, lost UAVs and the landing pause, for the UAVs ``flying`` this step.
+        Returns the UAVs that landed and were lost ``[B, A]``, and each UAV's distance to the UGV
+        it will land on, after the landings."""
+        landing_index, landing_dist = self._start_returns(flying)
+        landed, newly_lost = self._land(flying, landing_index, landing_dist)
+        if landed.any():
+            self.refresh()
+            landing_index, landing_dist = self.landing_ugv()
+        self._pause_for_landings(landing_index, landing_dist)
+        return landed, newly_lost, landing_dist
+
+    def _start_returns(self, flying: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return rule: no task left, or not enough battery to reach the nearest UGV with room.
+        Returns :meth:`landing_ugv` with the places promised to the UAVs that start returning."""
+        s, p = self.state, self.physics
         landing_index, landing_dist = self.landing_ugv()
         task_done = (s.uav_target < 0) | (
-            np.take_along_axis(reached_aerial, np.maximum(s.uav_target, 0), axis=1) if reached_aerial.shape[1] else True)
+            np.take_along_axis(s.aerial_reached, np.maximum(s.uav_target, 0), axis=1) if s.aerial_reached.shape[1] else True)
         critical = s.uav_battery < landing_dist - p.landing_distance + p.battery_margin
         started_return = flying & ~s.uav_returning & (task_done | critical)
         s.uav_returning |= started_return
         if started_return.any():
             self._promise_places(s, started_return)
             landing_index, landing_dist = self.landing_ugv()
+        return landing_index, landing_dist
 
-        # Landing: a returning UAV near a UGV with room lands; capacity is shared in UAV index order.
+    def _land(self, flying: np.ndarray, landing_index: np.ndarray, landing_dist: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """Landing: a returning UAV near a UGV with room lands; capacity is shared in UAV index order.
+        A UAV still in the air with an empty battery is lost. Returns the landed and lost UAVs."""
+        s, p = self.state, self.physics
         candidate = flying & s.uav_returning & (landing_dist <= p.landing_distance)
-        on_ugv = candidate[..., None] & (landing_index[..., None] == np.arange(G))
+        on_ugv = candidate[..., None] & (landing_index[..., None] == np.arange(s.n_ugvs))
         room = p.ugv_capacity - s.ugv_load
         landed = (on_ugv & (np.cumsum(on_ugv, axis=1) <= room[:, None, :])).any(axis=2)
         s.uav_status[landed] = CARRIED
@@ -342,22 +397,28 @@ class World:
         s.uav_returning[newly_lost] = False
         s.uav_landing[newly_lost] = -1
         s.uavs_lost += newly_lost.sum(axis=1)
-        if landed.any():
-            self.refresh()
-            landing_index, landing_dist = self.landing_ugv()
+        return landed, newly_lost
 
-        # Landing pause: a UGV waits while a returning UAV that will land on it is close.
+    def _pause_for_landings(self, landing_index: np.ndarray, landing_dist: np.ndarray) -> None:
+        """Landing pause: a UGV waits while a returning UAV that will land on it is close."""
+        s, p = self.state, self.physics
         flying = s.uav_status == FLYING
         approaching = flying & s.uav_returning & (landing_dist <= p.approach_distance)
-        s.ugv_paused = count_per_ugv(approaching, landing_index, G) > 0
+        s.ugv_paused = count_per_ugv(approaching, landing_index, s.n_ugvs) > 0
 
+    def _collision_events(self, ugv_contacts: tuple, uav_contacts: tuple, launch: np.ndarray, landed: np.ndarray
+                          ) -> np.ndarray:
+        """Collision events: entries into contact, each vehicle pair once, counted per kind into
+        the state, whose contacts become this step's. Returns ``[B, len(COLLISION_KINDS)]``."""
+        s = self.state
+        G, A = s.n_ugvs, s.n_uavs
+        contact_uu, contact_uo, contact_ut = ugv_contacts
+        contact_aa, contact_ao = uav_contacts
         # Altitude is not modelled: a UAV climbing off its pad (take-off step) or descending onto
         # one (landing step) touches no other UAV; a take-off does not count obstacle contacts either.
         climbing = launch | landed
         contact_aa &= ~(climbing[:, :, None] | climbing[:, None, :])
         contact_ao &= ~launch[:, :, None]
-
-        # Collision events: entries into contact; each vehicle pair once.
         upper_g = np.triu(np.ones((G, G), dtype=bool), 1)
         upper_a = np.triu(np.ones((A, A), dtype=bool), 1)
         new_collisions = np.stack([
@@ -370,15 +431,16 @@ class World:
         s.collisions += new_collisions
         s.contact_ugv_ugv, s.contact_ugv_obstacle, s.contact_ugv_terrain = contact_uu, contact_uo, contact_ut
         s.contact_uav_uav, s.contact_uav_obstacle = contact_aa, contact_ao
-        s.steps += 1
+        return new_collisions
 
-        # Progress toward what each agent was heading for at the start of the step.
-        ugv_progress = ugv_gap_before - self._target_gap("ugv", s.ground_pos, s.ugv_target, progress_margin)
-        toward_target = uav_gap_before - self._target_gap("uav", s.aerial_pos, uav_target_before, progress_margin)
+    def _progress(self, before: tuple, landed: np.ndarray, landing_dist: np.ndarray, margin: Optional[float]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """Progress toward what each agent was heading for at the start of the step (``before``:
+        :meth:`_progress_potentials`): per UGV ``[B, G]`` and per UAV ``[B, A]``."""
+        s = self.state
+        ugv_gap_before, uav_target_before, uav_gap_before, returning_before, land_gap_before = before
+        ugv_progress = ugv_gap_before - self._target_gap("ugv", s.ground_pos, s.ugv_target, margin)
+        toward_target = uav_gap_before - self._target_gap("uav", s.aerial_pos, uav_target_before, margin)
         toward_ugv = land_gap_before - np.where(landed, 0.0, self._landing_gap(landing_dist))
         uav_progress = np.where(uav_target_before >= 0, toward_target, np.where(returning_before, toward_ugv, 0.0))
-
-        # Reassign where the pool of targets or free agents changed.
-        self.reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
-
-        return StepOutcome(ugv_progress, uav_progress, new_collisions, newly_lost, landed)
+        return ugv_progress, uav_progress

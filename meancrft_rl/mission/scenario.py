@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import PhysicsConfig, CountSpec, check_number, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
-from .scenario import (PLACEMENT_TRIES, RETRY_TRIES, START_GAP, Placer, check_room, draw_placed, fresh_state,
-                       place_ugvs, sample_counts, ugv_footprint)
-from .state import WorldState
+from ..world.config import PhysicsConfig, CountSpec, check_number, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
+from ..world.scenario import (PLACEMENT_TRIES, RETRY_TRIES, START_GAP, Placer, check_room, draw_placed, fresh_state,
+                              place_ugvs, sample_counts, ugv_footprint)
+from ..world.state import WorldState
 
 MAX_CLUSTERS = 20
 
