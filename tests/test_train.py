@@ -14,7 +14,9 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from meancrft_rl.algos import MAPPO
+from meancrft_rl import pipeline
 from meancrft_rl.cli import schema, train
+from meancrft_rl.pipeline import final_evaluation, resume_model
 from meancrft_rl.metrics import METRIC_KEYS
 from conftest import offline_wandb_record
 
@@ -56,14 +58,14 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
 
 
 def test_the_saved_model_is_the_one_evaluated_and_reported(tmp_path, monkeypatch):
-    class FirstIsBest(train.EvalCallback):  # the first periodic evaluation stays the best one
+    class FirstIsBest(pipeline.EvalCallback):  # the first periodic evaluation stays the best one
         def _evaluate(self):
             first = not self.evaluations
             super()._evaluate()
             if first:
                 self.best_success_rate = float("inf")
 
-    monkeypatch.setattr(train, "EvalCallback", FirstIsBest)
+    monkeypatch.setattr(pipeline, "EvalCallback", FirstIsBest)
     cfg = _cfg("group=ugv", "eval_freq=256")
     results = train.run(cfg, tmp_path)
     assert (tmp_path / "ugv" / "best_model.pt").exists()
@@ -71,8 +73,8 @@ def test_the_saved_model_is_the_one_evaluated_and_reported(tmp_path, monkeypatch
     # redone (``load`` without ``env``: with one, the model would reseed it with its own seed).
     stage = train.Stage(cfg, tmp_path, "ugv", [])
     final, best = MAPPO.load(tmp_path / "ugv_model.pt"), MAPPO.load(tmp_path / "ugv" / "best_model.pt")
-    assert train.final_evaluation(final, stage.final_evaluation_env(), cfg.eval_episodes) == results["ugv"]
-    assert train.final_evaluation(best, stage.final_evaluation_env(), cfg.eval_episodes) != results["ugv"]
+    assert final_evaluation(final, stage.final_evaluation_env(), cfg.eval_episodes) == results["ugv"]
+    assert final_evaluation(best, stage.final_evaluation_env(), cfg.eval_episodes) != results["ugv"]
 
 
 def test_same_seed_same_numbers(tmp_path):
@@ -188,20 +190,16 @@ def test_group_ugv_does_not_need_the_uav_env_to_agree(tmp_path):
 
 # ------------------------------------------------------------------------------------- resume
 class StopAfter(train.Interrupt):
-    """Ctrl-C as the CLI sees it, after ``batches`` collected batches."""
+    """Ctrl-C as the CLI sees it, once the model has collected more than ``batches`` batches."""
 
-    def __init__(self, batches):
+    def __init__(self, batches, frames_per_batch=512):
         super().__init__()
-        self.batches = batches
+        self.frames = batches * frames_per_batch
 
-    def callback(self):
-        def on_batch(model, batch):
-            self.batches -= 1
-            if self.batches < 0:
-                self.signal = "SIGINT"
-            return self.signal is None
-
-        return train.LambdaCallback(on_batch=on_batch)
+    def should_stop(self, model):
+        if model.num_timesteps > self.frames:
+            self.signal = "SIGINT"
+        return super().should_stop(model)
 
 
 def _metrics(path):
@@ -258,7 +256,7 @@ def test_resume_restores_the_replay_buffer_saved_beside_the_checkpoint(tmp_path)
     with pytest.raises(KeyboardInterrupt):
         train._run(cfg, tmp_path, StopAfter(batches=2))
     stage = train.Stage(cfg, tmp_path, "ugv", [])
-    resumed = stage._resumed(str(tmp_path / "ugv_interrupted.pt"), stage.make_env(cfg.seed), None)
+    resumed = resume_model(stage.algo, str(tmp_path / "ugv_interrupted.pt"), stage.make_env(cfg.seed))
     assert len(resumed.replay_buffer) == 1024
 
 

@@ -23,13 +23,10 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from ..algos import (CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, algorithm_class, evaluate_policy,
-                     load_model)
+from ..algos import algorithm_class, load_model
 from ..envs import record_ugv_demos
 from ..io import atomic_write_text
-from ..metrics import task_metrics
-from ..viz import training_curves
-from ..policies import ScriptedPolicy
+from ..pipeline import StageSettings, imitation_teacher, resume_model, train_group
 from .evaluate import evaluate_mission
 from . import schema
 from .schema import group_hyperparameters, stage_timesteps
@@ -43,7 +40,7 @@ TRAINING_STAGES = ("ugv", "uav")
 class Interrupt:
     """Set by SIGINT (Ctrl-C, even when inherited as ignored from a background shell) or SIGTERM
     (a cluster's pre-emption). Training stops at the next batch or update boundary and saves a
-    checkpoint; a second signal aborts at once."""
+    checkpoint (``train_group``'s ``stop``); a second signal aborts at once."""
 
     def __init__(self):
         self.signal: Optional[str] = None
@@ -54,9 +51,8 @@ class Interrupt:
         self.signal = signal.Signals(signum).name
         log.warning("%s: stopping after the current update and saving a checkpoint (again to abort)", self.signal)
 
-    def callback(self) -> LambdaCallback:
-        return LambdaCallback(on_batch=lambda model, batch: self.signal is None,
-                              on_update=lambda model, losses: self.signal is None)
+    def should_stop(self, model) -> bool:
+        return self.signal is not None
 
     @contextmanager
     def installed(self):
@@ -71,14 +67,9 @@ class Interrupt:
                 signal.signal(sig, handler)
 
 
-def imitation_teacher(env, group: str, hyperparameters: dict) -> Optional[ScriptedPolicy]:
-    """The teacher of a stage whose hyperparameters imitate one (``imitation_coef > 0``): the
-    library's scripted controller for the group; ``None`` otherwise."""
-    return ScriptedPolicy(env, group) if hyperparameters.get("imitation_coef", 0) > 0 else None
-
-
 class Stage:
-    """Trains one group: environment, model, callbacks, checkpoints, curves."""
+    """One group's stage as the config describes it: its environments, model and settings,
+    trained by :func:`meancrft_rl.pipeline.train_group`."""
 
     def __init__(self, cfg: DictConfig, out: Path, group: str, sinks, interrupt: Optional[Interrupt] = None):
         self.cfg, self.out, self.group, self.sinks = cfg, out, group, sinks
@@ -91,72 +82,33 @@ class Stage:
             extra["num_envs"] = num_envs
         return instantiate(self.cfg.env[self.group], seed=seed, **extra, _convert_="all")
 
-    def final_evaluation_env(self, **extra):
-        """The env of the stage's reported evaluation (``eval_episodes`` episodes)."""
-        return self.make_env(self.cfg.seed + 40_000, num_envs=min(self.cfg.env.eval_num_envs, self.cfg.eval_episodes),
+    def evaluation_env(self, seed_offset: int, **extra):
+        return self.make_env(self.cfg.seed + seed_offset, num_envs=min(self.cfg.env.eval_num_envs, self.cfg.eval_episodes),
                              **extra)
+
+    def final_evaluation_env(self, **extra):
+        """The env of the stage's reported evaluation. Its episodes have a seed of their own: the
+        number depends on the model alone, not on how many periodic evaluations drew before."""
+        return self.evaluation_env(40_000, **extra)
 
     def run(self, resume: Optional[str] = None, **env_extra):
         cfg = self.cfg
         env = self.make_env(cfg.seed, **env_extra)
-        eval_env = self.make_env(cfg.seed + 10_000, num_envs=min(cfg.env.eval_num_envs, cfg.eval_episodes), **env_extra)
         hyper = group_hyperparameters(cfg.algo, self.group)
         teacher = imitation_teacher(env, self.group, hyper)
         if resume:
-            model = self._resumed(resume, env, teacher)
+            model = resume_model(self.algo, resume, env, teacher)
         else:
             model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, **hyper)
-        budget = stage_timesteps(cfg, self.group)
-        remaining = max(budget - model.num_timesteps, 0)
-        metrics = MetricsLogger(self.out / f"metrics_{self.group}.csv", sinks=self.sinks, prefix=f"{self.group}/",
-                                append=bool(resume))
-        evaluation = EvalCallback(eval_env, n_eval_episodes=min(cfg.eval_episodes, 100), eval_freq=cfg.eval_freq,
-                                  best_model_save_path=self.out / self.group, verbose=1)
-        checkpoints = CheckpointCallback(max(cfg.eval_freq, model.frames_per_batch), self.out / self.group, name_prefix="checkpoint")
-        if remaining and self.interrupt.signal is None:
-            model.learn(remaining, callback=[metrics, evaluation, checkpoints, self.interrupt.callback()],
-                        progress_bar=cfg.progress_bar)
-        interrupted = self.interrupt.signal is not None
-        path = model.save(self.out / f"{self.group}_{'interrupted' if interrupted else 'model'}.pt")
-        training_curves(self.out / f"training_curve_{self.group}.png", {cfg.algo.name: metrics.rows},
-                        {cfg.algo.name: evaluation.evaluations}, title=f"{cfg.algo.name.upper()} {self.group.upper()} training")
-        if interrupted:
-            if hasattr(model, "save_replay_buffer"):  # what an exact resume needs besides the model
-                model.save_replay_buffer(replay_buffer_path(path))
-            log.warning("interrupted: saved %s; continue with resume=%s", path, path)
+        settings = StageSettings(stage_timesteps(cfg, self.group), cfg.eval_freq, cfg.eval_episodes, cfg.algo.name,
+                                 cfg.progress_bar)
+        stage = train_group(model, self.out, settings, self.evaluation_env(10_000, **env_extra),
+                            self.final_evaluation_env(**env_extra), resumed=bool(resume), sinks=self.sinks,
+                            stop=self.interrupt.should_stop)
+        if stage.interrupted:
+            log.warning("interrupted: saved %s; continue with resume=%s", stage.path, stage.path)
             raise KeyboardInterrupt
-        model.release_training_memory()  # the final model only predicts from here on
-        # The saved final model is the one evaluated, reported, replayed for the UAV stage's demos
-        # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
-        # Its episodes have a seed of their own: the number depends on the model alone, not on how
-        # many periodic evaluations drew from the other env.
-        result = final_evaluation(model, self.final_evaluation_env(**env_extra), cfg.eval_episodes)
-        log.info("%s %s: %s", cfg.algo.name, self.group, json.dumps(result))
-        return model, result, path
-
-    def _resumed(self, checkpoint: str, env, teacher):
-        model = self.algo.load(checkpoint, env=env, teacher=teacher)
-        buffer = replay_buffer_path(checkpoint)
-        if hasattr(model, "load_replay_buffer"):
-            if buffer.is_file():
-                model.load_replay_buffer(buffer)
-            else:
-                log.warning("no replay buffer beside %s (%s): the resumed %s stage starts with an empty one, so it "
-                            "does not continue exactly", checkpoint, buffer.name, self.group)
-        log.info("resuming %s from %s at %d frames", self.group, checkpoint, model.num_timesteps)
-        return model
-
-
-def final_evaluation(model, env, episodes: int) -> dict[str, Any]:
-    """A stage's reported evaluation: :func:`evaluate_policy` plus the task metrics of its episodes."""
-    summary, arrays = evaluate_policy(model, env, episodes, return_episodes=True)
-    return {**summary, **task_metrics(arrays)}
-
-
-def replay_buffer_path(checkpoint) -> Path:
-    """Where the CLI keeps the replay buffer that goes with a checkpoint: ``<stem>_replay_buffer.pt`` beside it."""
-    checkpoint = Path(checkpoint)
-    return checkpoint.with_name(f"{checkpoint.stem}_replay_buffer.pt")
+        return stage.model, stage.result, stage.path
 
 
 def run_folder(checkpoint: Optional[str], default: str) -> str:

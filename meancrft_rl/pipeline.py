@@ -1,0 +1,123 @@
+"""The paper's two-stage training as library functions: train one group (model, callbacks,
+checkpoints, curves, the reported evaluation), resume one exactly, and the names of the files
+a stage writes. ``train.py`` (``meancrft_rl.cli.train``) composes a config and calls them; any
+script can call them with environments of its own.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Optional, Sequence
+
+from .algos import CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy
+from .metrics import task_metrics
+from .policies import ScriptedPolicy
+from .viz import training_curves
+
+log = logging.getLogger("meancrft_rl.pipeline")
+
+
+@dataclass(frozen=True)
+class StageSettings:
+    """How long and how watched a stage trains."""
+
+    total_timesteps: int
+    """Env frames the stage's model has trained on at the end (a resumed model counts its own)."""
+    eval_freq: int
+    """Frames between periodic evaluations and checkpoints."""
+    eval_episodes: int
+    """Episodes of the reported final evaluation (periodic ones use at most 100)."""
+    label: str = "model"
+    """The name of the curves' series and title, e.g. the algorithm's."""
+    progress_bar: bool = False
+
+
+@dataclass
+class StageResult:
+    model: Any
+    path: Path
+    """The saved model: ``<group>_model.pt``, or ``<group>_interrupted.pt`` when stopped."""
+    result: Optional[dict] = None
+    """The final evaluation (``None`` when interrupted)."""
+
+    @property
+    def interrupted(self) -> bool:
+        return self.result is None
+
+
+def imitation_teacher(env, group: str, hyperparameters: dict) -> Optional[ScriptedPolicy]:
+    """The teacher of a stage whose hyperparameters imitate one (``imitation_coef > 0``): the
+    library's scripted controller for the group; ``None`` otherwise."""
+    return ScriptedPolicy(env, group) if hyperparameters.get("imitation_coef", 0) > 0 else None
+
+
+def replay_buffer_path(checkpoint) -> Path:
+    """The replay buffer that goes with a checkpoint: ``<stem>_replay_buffer.pt`` beside it."""
+    checkpoint = Path(checkpoint)
+    return checkpoint.with_name(f"{checkpoint.stem}_replay_buffer.pt")
+
+
+def resume_model(algorithm: type, checkpoint, env, teacher=None):
+    """Load ``checkpoint`` into ``env`` with the replay buffer saved beside it, if any (then the
+    run continues exactly, ``docs/algorithms.md``)."""
+    model = algorithm.load(checkpoint, env=env, teacher=teacher)
+    buffer = replay_buffer_path(checkpoint)
+    if hasattr(model, "load_replay_buffer"):
+        if buffer.is_file():
+            model.load_replay_buffer(buffer)
+        else:
+            log.warning("no replay buffer beside %s (%s): the resumed %s stage starts with an empty one, so it "
+                        "does not continue exactly", checkpoint, buffer.name, model.group)
+    log.info("resuming %s from %s at %d frames", model.group, checkpoint, model.num_timesteps)
+    return model
+
+
+def final_evaluation(model, env, episodes: int) -> dict[str, Any]:
+    """A stage's reported evaluation: :func:`~meancrft_rl.algos.evaluate_policy` plus the task
+    metrics of its episodes."""
+    summary, arrays = evaluate_policy(model, env, episodes, return_episodes=True)
+    return {**summary, **task_metrics(arrays)}
+
+
+def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_env, *, resumed: bool = False,
+                sinks: Sequence[Callable[[dict, int], None]] = (), stop: Optional[Callable[[Any], bool]] = None) -> StageResult:
+    """Train ``model`` (a new or resumed algorithm over its training env) up to
+    ``settings.total_timesteps`` frames and write the stage's files to ``out``:
+    ``metrics_<group>.csv`` (appended to when ``resumed``), ``<group>/best_model.pt`` and
+    ``<group>/checkpoint_<frames>.pt``, ``training_curve_<group>.png`` and the saved model.
+
+    ``stop(model)`` returning True (e.g. after Ctrl-C) ends training at the next batch or update: the
+    model is saved as ``<group>_interrupted.pt``, with its replay buffer beside it, and no final
+    evaluation runs. Otherwise the model's training memory is released and the saved final model
+    is evaluated on ``final_eval_env`` (``settings.eval_episodes`` episodes).
+    """
+    group = model.group
+
+    def stopped() -> bool:
+        return stop is not None and stop(model)
+
+    remaining = max(settings.total_timesteps - model.num_timesteps, 0)
+    metrics = MetricsLogger(out / f"metrics_{group}.csv", sinks=sinks, prefix=f"{group}/", append=resumed)
+    evaluation = EvalCallback(eval_env, n_eval_episodes=min(settings.eval_episodes, 100), eval_freq=settings.eval_freq,
+                              best_model_save_path=out / group, verbose=1)
+    checkpoints = CheckpointCallback(max(settings.eval_freq, model.frames_per_batch), out / group, name_prefix="checkpoint")
+    halt = LambdaCallback(on_batch=lambda m, batch: not stopped(), on_update=lambda m, losses: not stopped())
+    if remaining and not stopped():
+        model.learn(remaining, callback=[metrics, evaluation, checkpoints, halt], progress_bar=settings.progress_bar)
+    interrupted = stopped()
+    path = model.save(out / f"{group}_{'interrupted' if interrupted else 'model'}.pt")
+    training_curves(out / f"training_curve_{group}.png", {settings.label: metrics.rows},
+                    {settings.label: evaluation.evaluations}, title=f"{settings.label.upper()} {group.upper()} training")
+    if interrupted:
+        if hasattr(model, "save_replay_buffer"):  # what an exact resume needs besides the model
+            model.save_replay_buffer(replay_buffer_path(path))
+        return StageResult(model, path)
+    model.release_training_memory()  # the final model only predicts from here on
+    # The saved final model is the one evaluated, reported, replayed for the UAV stage's demos
+    # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
+    result = final_evaluation(model, final_eval_env, settings.eval_episodes)
+    log.info("%s %s: %s", settings.label, group, json.dumps(result))
+    return StageResult(model, path, result)
