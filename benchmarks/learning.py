@@ -29,13 +29,14 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.report import machine, update_section  # noqa: E402
+from benchmarks.report import machine, rate_with_ci, update_section  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy  # noqa: E402
-from meancrft_rl.cli.train import imitation_teacher  # noqa: E402
+from meancrft_rl.pipeline import imitation_teacher  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv, record_ugv_demos  # noqa: E402
-from meancrft_rl.evaluation import collect_episodes, summarise  # noqa: E402
+from meancrft_rl.evaluation import collect_episodes  # noqa: E402
+from meancrft_rl.metrics import task_metrics  # noqa: E402
 from meancrft_rl.io import atomic_write_text  # noqa: E402
-from meancrft_rl.plots import training_curves  # noqa: E402
+from meancrft_rl.viz import training_curves  # noqa: E402
 from meancrft_rl.policies import ScriptedPolicy  # noqa: E402
 from meancrft_rl.world import RewardConfig  # noqa: E402
 
@@ -111,19 +112,25 @@ def run(algo: str, task: str, seed: int, minutes: float, overrides: dict, reward
     final = evaluate_policy(model, make_env(task, EVAL_EPISODES, seed + 2000, reward), EVAL_EPISODES)
     result = {"algo": label, "task": task, "seed": seed, "frames": frames, "wall_s": round(wall, 1),
               "frames_per_s": round(frames / wall), "success_rate": final["success_rate"],
-              "collisions_per_1k": final["collisions_per_1k"], "best_model_frames": model.num_timesteps,
+              "collisions_per_1k": total_collisions(final["collisions_per_1k"]), "best_model_frames": model.num_timesteps,
               "curve": [(r["frames"], r.get("episode_return")) for r in metrics.rows if "episode_return" in r]}
     atomic_write_text(RESULTS / f"{label}_{task}_seed{seed}.json", json.dumps(result))
     print(json.dumps({k: v for k, v in result.items() if k != "curve"}))
     return result
 
 
+def total_collisions(collisions) -> float:
+    """Collision events per 1,000 episodes, all kinds (``collisions_per_1k`` is a dict of kinds
+    with their ``total``; results written before hold the total alone)."""
+    return float(collisions["total"] if isinstance(collisions, dict) else collisions)
+
+
 def scripted() -> None:
     for task in ("ugv", "uav"):
         env = make_env(task, EVAL_EPISODES, 2000)
-        s = summarise(collect_episodes(env, ScriptedPolicy(env, task), EVAL_EPISODES))
+        s = task_metrics(collect_episodes(env, ScriptedPolicy(env, task), EVAL_EPISODES))
         result = {"algo": "scripted", "task": task, "seed": 0, "frames": 0, "wall_s": 0, "frames_per_s": 0,
-                  "success_rate": s["success_rate"], "collisions_per_1k": s["collisions_per_1k"], "curve": []}
+                  "success_rate": s["success_rate"], "collisions_per_1k": total_collisions(s["collisions_per_1k"]), "curve": []}
         atomic_write_text(RESULTS / f"scripted_{task}.json", json.dumps(result))
         print(json.dumps(result))
 
@@ -158,11 +165,12 @@ def mean_curve(runs: list[list[tuple[int, float]]], window: int = 25, points: in
 def table() -> None:
     torch.set_num_threads(1)  # as in the runs, so that the machine line says so
     results = [json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))]
-    rows = ["| task | method | seed | frames | wall (s) | frames/s | success (500 fresh episodes) | collisions / 1K episodes |",
+    rows = [f"| task | method | seed | frames | wall (s) | frames/s | success [95% CI] ({EVAL_EPISODES} fresh episodes) | "
+            "collisions / 1K episodes |",
             "|---|---|---:|---:|---:|---:|---:|---:|"]
     for r in sorted(results, key=lambda r: (r["task"], r["algo"], r["seed"])):
         rows.append(f"| {r['task']} | {r['algo']} | {r['seed']} | {r['frames']:,} | {r['wall_s']} | {r['frames_per_s']:,} | "
-                    f"{r['success_rate']:.3f} | {r['collisions_per_1k']:.0f} |")
+                    f"{rate_with_ci(r['success_rate'], EVAL_EPISODES)} | {r['collisions_per_1k']:.0f} |")
     for task in ("ugv", "uav"):
         methods: dict[str, list[str]] = {}
         for preset in CURVE_PRESETS:
@@ -181,8 +189,8 @@ def table() -> None:
             "`python benchmarks/learning.py scripted`, then `python benchmarks/learning.py table`. "
             f"Machine: {machine()}. Success = every target reached (UAVs: and landed) with no real collision, on "
             f"{EVAL_EPISODES} fresh episodes, best model of the evaluations on 300 other episodes every 500K frames "
-            "and at the end of the budget (rows measured before that end-of-budget evaluation existed keep the best "
-            "of the periodic ones). Hyperparameters and rewards: the "
+            "and at the end of the budget; the interval is the 95% Wilson interval over the fresh episodes. "
+            "Hyperparameters and rewards: the "
             "`train.py` presets (`env=fast`); changes from the paper's values and the reward defaults: "
             + "; ".join(f"{algo.upper()} {task.upper()} `{presets(algo, task)[0]}`, reward `{reward_changes(task)}`"
                         for algo in ("maddpg", "mappo") for task in ("ugv", "uav")) + ".\n\n"

@@ -11,13 +11,14 @@ mission.methods=[M] mission.controllers=[learned]`` (``[learned,recovering]`` wi
 same models, and the same with the scripted controller taking over the stalled vehicles of the
 groups given, UGVs by default, row beside row) plus the overrides of the options given (into
 ``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery[-ugv-uav]]/M``) and the table (per
-seed, then mean and std over seeds) replaces the ``learned_A<same suffix>`` section of
-``docs/results.md``. An evaluation whose ``metrics.json`` is already there with as many episodes
-is reused (delete it to rerun).
+seed, then the mean over seeds) replaces the ``learned_A<same suffix>`` section of
+``docs/results.md``. An evaluation whose ``metrics.json`` is already in that folder with as many
+episodes is reused (delete it to rerun); it was computed on this machine from the same models.
 
-Each seed's rows are also kept in ``benchmarks/results/mission_learned/A_seedS_paper<suffix>.json``
-(committed). A seed whose run directory is absent (trained on another machine or in an earlier
-session) comes from that file, so one table can hold seeds trained apart.
+Every number of the table comes from the run directories on this machine: a seed whose run
+directory is missing (or has not finished both training stages) is an error, naming the command
+that trains it; nothing is read from results kept elsewhere. Per-seed completion carries its 95%
+Wilson interval over the episodes, the mean over seeds the 95% Student-t interval over the seeds.
 """
 
 from __future__ import annotations
@@ -28,17 +29,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.report import update_section  # noqa: E402
-from meancrft_rl.io import atomic_write_text  # noqa: E402
+from benchmarks.report import mean_with_ci, rate_with_ci, update_section  # noqa: E402
 
 METHODS = ("meancrft", "meancrft_k1", "iadrl")
 RESULTS_MD = ROOT / "docs" / "results.md"
-SUMMARIES = ROOT / "benchmarks" / "results" / "mission_learned"
 
 
 SETTINGS = {"launch_reach": ("mission.launch_reach", "reach", float),
@@ -62,12 +59,9 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
     """Metrics per method (keys ``<method>/<algo>[+recovery]``) and the run's training results.
     Each method is evaluated on its own into ``<out>/<method>`` (every method runs the same
     episodes whether evaluated alone or together), so adding a method to the table reruns only
-    that method. Without the run directory, the seed's saved rows are read instead."""
+    that method."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
     suffix = "paper" + variant(settings, recovered)
-    kept = SUMMARIES / f"{algo}_seed{seed}_{suffix}.json"
-    if not (run / "results.json").exists():
-        return saved_rows(kept, run, methods, episodes)
     results = json.loads((run / "results.json").read_text())
     if not {"ugv", "uav"} <= set(results):
         sys.exit(f"{run.relative_to(ROOT)} has not finished training both groups (its results.json holds {sorted(results)})")
@@ -87,28 +81,16 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
                 overrides.append(f"mission.recovered_groups=[{','.join(recovered)}]")
             subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
         metrics.update(json.loads(done.read_text()))
-    atomic_write_text(kept, json.dumps({"training": training, "metrics": metrics}, indent=2))
     return metrics, training
 
 
-def saved_rows(kept: Path, run: Path, methods, episodes: int) -> tuple[dict, dict]:
-    """A seed's rows from ``kept`` (its run directory is not on this machine), if it holds every
-    method on as many episodes."""
-    if not kept.exists():
-        sys.exit(f"no run {run.relative_to(ROOT)} and no saved rows {kept.relative_to(ROOT)}: train the seed first "
-                 f"(the command at the top of {Path(__file__).name})")
-    saved = json.loads(kept.read_text())
-    metrics = {k: m for k, m in saved["metrics"].items() if k.split("/")[0] in methods}
-    missing = set(methods) - {k.split("/")[0] for k in metrics}
-    stale = sorted(k for k, m in metrics.items() if m["episodes"] != episodes)
-    if missing or stale:
-        sys.exit(f"{kept.relative_to(ROOT)} lacks methods {sorted(missing)} or has other episode counts for {stale}, "
-                 f"and the run {run.relative_to(ROOT)} is not here to evaluate them")
-    return metrics, saved["training"]
+def missing_runs(algo: str, seeds) -> list[int]:
+    """The seeds whose training run is not on this machine."""
+    return [s for s in seeds if not (ROOT / "runs" / "results" / f"{algo}_seed{s}" / "results.json").exists()]
 
 
 def table(rows: dict[int, tuple[dict, dict]]) -> str:
-    lines = ["| training seed | UGV / UAV training success | method | completion | accuracy | steps/episode | "
+    lines = ["| training seed | UGV / UAV training success | method | completion [95% CI] | accuracy | steps/episode | "
              "collisions/1k (agent-agent + agent-obstacle) | UAVs lost/episode | episodes |",
              "|---|---|---|---|---|---|---|---|---|"]
     for seed, (metrics, training) in rows.items():
@@ -116,18 +98,18 @@ def table(rows: dict[int, tuple[dict, dict]]) -> str:
         for name, m in metrics.items():
             c = m["collisions_per_1k"]
             steps = "–" if m["steps_per_episode"] is None else f"{m['steps_per_episode']:.0f}"
-            lines.append(f"| {seed} | {success} | {name} | {m['completion_rate']:.3f} | {m['accuracy']:.3f} | {steps} | "
+            lines.append(f"| {seed} | {success} | {name} | {rate_with_ci(m['completion_rate'], m['episodes'])} | "
+                         f"{m['accuracy']:.3f} | {steps} | "
                          f"{c['total']:.0f} ({c['agent_agent']:.0f} + {c['agent_obstacle']:.0f}) | {m['uavs_lost']:.3f} | "
                          f"{m['episodes']} |")
     if len(rows) == 1:
         return "\n".join(lines)  # one seed: its rows are its mean
     for name in next(iter(rows.values()))[0]:
         per_seed = [metrics[name] for metrics, _ in rows.values()]
-        completion = np.array([m["completion_rate"] for m in per_seed])
-        accuracy = np.array([m["accuracy"] for m in per_seed])
         steps = [m["steps_per_episode"] for m in per_seed if m["steps_per_episode"] is not None]
-        lines.append(f"| mean ± std ({len(rows)} seeds) | | {name} | {completion.mean():.3f} ± {completion.std():.3f} | "
-                     f"{accuracy.mean():.3f} ± {accuracy.std():.3f} | {np.mean(steps):.0f} | | | |")
+        lines.append(f"| mean [95% CI] ({len(rows)} seeds) | | {name} | {mean_with_ci(m['completion_rate'] for m in per_seed)} | "
+                     f"{mean_with_ci(m['accuracy'] for m in per_seed)} | "
+                     f"{mean_with_ci(steps, digits=0, bounds=None) if steps else '–'} | | | |")
     return "\n".join(lines)
 
 
@@ -150,8 +132,13 @@ def main() -> None:
     args = parser.parse_args()
     settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
     recovered = tuple(args.recovery.split(",")) if args.recovery else ()
-    rows = {int(s): evaluate(args.algo, int(s), args.episodes, settings, tuple(args.methods.split(",")), recovered)
-            for s in args.seeds.split(",")}
+    seeds = [int(s) for s in args.seeds.split(",")]
+    missing = missing_runs(args.algo, seeds)
+    if missing:
+        sys.exit(f"no finished training run for seeds {missing} of algo={args.algo} on this machine (runs/results/"
+                 f"{args.algo}_seedS/results.json); train them first: python train.py algo={args.algo} seed=S "
+                 f"hydra.run.dir=runs/results/{args.algo}_seedS, or leave them out with --seeds")
+    rows = {s: evaluate(args.algo, s, args.episodes, settings, tuple(args.methods.split(",")), recovered) for s in seeds}
     text = table(rows)
     print(text)
     update_section(f"learned_{args.algo}" + variant(settings, recovered), text, path=RESULTS_MD)

@@ -1,5 +1,5 @@
-"""Shared helpers of the benchmarks: timing, the machine line, and writing a markdown table into
-its own section of ``docs/benchmarks.md``.
+"""Shared helpers of the benchmarks: timing, the machine line, 95% confidence intervals, and
+writing a markdown table into its own section of ``docs/benchmarks.md``.
 
 Each benchmark owns the text between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``; the
 rest of the file is left as it is. Writes are atomic.
@@ -59,6 +59,40 @@ def best_of_interleaved(measures: dict, repeats: int, key=max) -> dict:
         for name, measure in measures.items():
             runs[name].append(measure())
     return {name: key(values) for name, values in runs.items()}
+
+
+def wilson_interval(rate: float, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95% Wilson score interval of a share ``rate`` of ``n`` episodes (``rate * n`` successes)."""
+    if n <= 0:
+        raise ValueError(f"n must be positive, got {n}")
+    k = round(rate * n)
+    p, z2 = k / n, z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z * (p * (1 - p) / n + z2 / (4 * n * n)) ** 0.5 / (1 + z2 / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def rate_with_ci(rate: float, n: int) -> str:
+    """``0.981 [0.971, 0.988]``: a share of ``n`` episodes with its 95% Wilson interval."""
+    lo, hi = wilson_interval(rate, n)
+    return f"{rate:.3f} [{lo:.3f}, {hi:.3f}]"
+
+
+def mean_with_ci(values, digits: int = 3, bounds: tuple[float, float] | None = (0.0, 1.0)) -> str:
+    """``0.965 [0.922, 1.000]``: the mean of per-seed values with its 95% Student-t interval over
+    the seeds (clipped to ``bounds``; a single value has no interval)."""
+    import numpy as np
+    from scipy import stats
+
+    x = np.asarray(list(values), dtype=float)
+    mean = x.mean()
+    if len(x) < 2:
+        return f"{mean:.{digits}f}"
+    half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
+    lo, hi = mean - half, mean + half
+    if bounds is not None:
+        lo, hi = max(bounds[0], lo), min(bounds[1], hi)
+    return f"{mean:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
 
 def update_section(name: str, body: str, path: Path = BENCHMARKS_MD) -> None:

@@ -6,6 +6,7 @@ Usage: ``python benchmarks/training_throughput.py`` (writes its section of docs/
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -17,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.learning import presets  # noqa: E402
 from benchmarks.report import machine, update_section  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, BaseCallback  # noqa: E402
-from meancrft_rl.cli.train import imitation_teacher  # noqa: E402
+from meancrft_rl.pipeline import imitation_teacher  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 PAPER_NETWORKS = dict(critic="multi_head", hidden=(64, 64), actor_param_penalty=0.0)
@@ -62,6 +63,7 @@ class Timer(BaseCallback):
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args()
     torch.set_num_threads(1)
     rows = ["| algorithm | env frames | frames/s (with updates) | collection % | updates % | ms per update |",
             "|---|---:|---:|---:|---:|---:|"]

@@ -45,7 +45,9 @@ class MeancrftParallelEnv(ParallelEnv):
     trail_length:
         Steps of trail kept for rendering.
 
-    Infos: every agent's info holds the episode info of the task (``targets_reached``,
+    Notes
+    -----
+    Every agent's info holds the episode info of the task (``targets_reached``,
     ``collisions_*``, ``uavs_lost``, ``success``, ... as Python scalars, see
     :data:`~meancrft_rl.world.INFO_KEYS`) plus its own ``x``, ``y`` (metres) and, for UAVs,
     ``battery`` (metres of flight left) and ``status`` (0 carried, 1 flying, 2 lost).

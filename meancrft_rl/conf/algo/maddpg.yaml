@@ -6,13 +6,13 @@ defaults:
   - maddpg_schema
   - _self_
 
-total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it); 1.5M: docs/results.md
+total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it)
 hyperparameters:
   actor_lr: 0.001          # the paper's 0.01 saturates the tanh actor on these tasks
   critic_lr: 0.001
   critic: agent_centric    # one Q network shared by the agents, own observation and action first
-  hidden: [128, 128]       # UGV task 0.948-0.958 -> 0.98x with these three (multi_head 64-64; docs/benchmarks.md)
+  hidden: [128, 128]       # with the two lines above: what learns the UGV task (docs/benchmarks.md)
   actor_param_penalty: 0.001  # keeps the actor off the flat part of the tanh (MADDPG reference code; not ablated)
 group_hyperparameters:     # changes for one stage, on top of `hyperparameters`
   uav:
-    batch_size: 512        # cheaper updates: 2,900 frames/s instead of 1,800, so 14 minutes hold 2.4M frames
+    batch_size: 512        # cheaper updates, so the stage's frames fit its time (docs/benchmarks.md)

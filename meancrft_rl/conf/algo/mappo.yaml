@@ -8,10 +8,10 @@ defaults:
 
 total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it)
 group_total_timesteps:     # per-stage budgets, on top of total_timesteps
-  uav: 6000000             # seed 1's UAVs hovered at the landing with 3M (mission 0.675 -> 0.933, docs/results.md)
+  uav: 6000000             # with 3M, some seeds' UAVs hover at the landing (docs/results.md)
 hyperparameters:
   lr: 0.001                # the paper's 7e-4 learned slower in the prototype
   epochs: 4                # the paper's 10 costs 2.5x the time per frame for no gain here
 group_hyperparameters:     # changes for one stage, on top of `hyperparameters`
   uav:
-    critic: per_agent      # a value per UAV: its own collisions and landing (0.846 -> 0.952 success, docs/benchmarks.md)
+    critic: per_agent      # a value per UAV: its own collisions and landing (docs/benchmarks.md)

@@ -1,8 +1,8 @@
 # The mappo preset whose UGV policy also imitates the library's scripted controller at first
 # (MAPPOConfig.imitation_coef): the weight of the imitation loss goes from 1 to 0 over the UGV
-# stage's first 2M frames, then the RL loss trains alone. On the UGV benchmark task it lifts MAPPO
-# from 0.970-0.984 to 0.994-0.998 success over seeds 0-2 (docs/benchmarks.md). The UAV stage
-# does not imitate: UAVs that did lost more UAVs in the mission (docs/results.md).
+# stage's first 2M frames, then the RL loss trains alone; it lifts MAPPO's success on the UGV
+# benchmark task (docs/benchmarks.md). The UAV stage does not imitate: UAVs that did lost more
+# UAVs in the mission (docs/results.md).
 defaults:
   - mappo
   - _self_

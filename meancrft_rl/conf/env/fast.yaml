@@ -12,7 +12,7 @@ ugv:
   zone_radius: 25.0
   max_steps: 100
   reward:
-    collision_penalty: 20.0  # learned UGVs, MAPPO success 0.906-0.942 -> 0.970-0.984 over seeds 0-2 (docs/benchmarks.md)
+    collision_penalty: 20.0  # learned UGVs avoid collisions better with it (docs/benchmarks.md)
 uav:
   num_envs: 256
   n_ugvs: 2
@@ -24,7 +24,7 @@ uav:
   max_steps: 100
   target_reach: null  # each UAV's first target within the battery's round trip (.inf: anywhere)
   reward:             # RewardConfig fields; the rest keep their defaults (docs/environments.md)
-    collision_penalty: 20.0  # learned UAVs, collisions per 1K episodes: 252 with 5, 6 with 20 (docs/benchmarks.md)
+    collision_penalty: 20.0  # far fewer UAV collisions than with 5 (docs/benchmarks.md)
 eval_num_envs: 500
 
 # The mission world (MissionEnv): clusters of targets in a 300 m square, vehicles at the centre.

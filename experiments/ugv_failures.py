@@ -1,7 +1,7 @@
 """Why a trained UGV model fails its training task: collisions or timeouts, and where it stood.
 
-    python benchmarks/ugv_failures.py --run runs/results/maddpg_seed0 [--episodes 1000]
-    python benchmarks/ugv_failures.py --model benchmarks/results/maddpg_ugv_seed0/best_model.pt [--recovery]
+    python experiments/ugv_failures.py --run runs/results/maddpg_seed0 [--episodes 1000]
+    python experiments/ugv_failures.py --model benchmarks/results/maddpg_ugv_seed0/best_model.pt [--recovery]
 
 The run's UGV model (or ``--model``, in the ``env=fast`` preset's UGV arena, the learning
 benchmark's task) drives, deterministically, fresh episodes of the run's own UGV arena

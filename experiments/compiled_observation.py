@@ -11,28 +11,31 @@ bit on a batch that has been stepped with random actions. It then times ``env.ro
 Usage::
 
     pip install -e ".[bench]"                         # includes numba
-    python benchmarks/compiled_observation.py         # prints the table and writes docs/benchmarks.md
+    python experiments/compiled_observation.py        # prints the tables
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
-import numba
-import numpy as np
-import torch
+if __name__ == "__main__":  # before numba, so that --help works without the bench extra
+    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args()
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.env_throughput import make_env, rollout_rate, vmas_torchrl_rate  # noqa: E402
-from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
+from benchmarks.report import best_of_interleaved, machine, ms_per_call  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 NUM_ENVS, N_UGVS = 1024, 8
 REPEATS, ROUNDS = 40, 5
 ROLLOUT_STEPS, ROLLOUT_ROUNDS = 60, 3
-COMMAND = "python benchmarks/compiled_observation.py"
 F32 = np.float32
 ABSENT = F32(1e30)
 
@@ -213,21 +216,7 @@ def main() -> None:
     rollout_table = "\n".join([
         f"| {ROLLOUT_STEPS}-step rollout, 1024 envs x 8 agents | agent-steps/s | x VMAS |", "|---|---:|---:|",
         *(f"| {k} | {v:,.0f} | {v / vmas:.2f}x |" for k, v in rates.items())])
-    print(table, rollout_table, sep="\n\n")
-    body = (
-        "## A compiled observation kernel (prototype for the throughput targets)\n\n"
-        f"Command: `{COMMAND}` (numba {numba.__version__}, in the `bench` extra; the library does not use it). "
-        f"Machine: {machine()}.\n\n"
-        "UGVEnv's whole observation (8 UGVs, 8 targets, 3 obstacles, 1 terrain patch) as one numba kernel over "
-        "envs and UGVs, checked equal bit for bit to `UGVTask.observe` after 40 random steps before it is timed. "
-        f"Each time is the best of {ROUNDS} interleaved rounds of {REPEATS} calls, each call with fresh geometry "
-        "(`World.refresh`; the kernel's wrapper computes the UGV-target distances for its sort keys with numpy).\n\n"
-        f"{table}\n\n"
-        "The same kernel end to end: `env.rollout` of a `UGVEnv` whose task observes through it (physics and "
-        "rewards stay numpy), beside the numpy env and VMAS, each rate the best of "
-        f"{ROLLOUT_ROUNDS} interleaved rounds, each rollout timed after an untimed one of the same length.\n\n"
-        f"{rollout_table}\n")
-    update_section("compiled_observation", body)
+    print(f"numba {numba.__version__}; machine: {machine()}.", table, rollout_table, sep="\n\n")
 
 
 if __name__ == "__main__":

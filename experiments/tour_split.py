@@ -1,6 +1,6 @@
 """How good is the mission's split of the zone tour among coalition groups?
 
-    python benchmarks/tour_split.py [--episodes 1000] [--docs]
+    python experiments/tour_split.py [--episodes 1000]
 
 On paper-preset missions (2000 m world, 10 targets in 2-4 clusters, 2 UGVs, R = 25 m, K = 1:
 two groups), compares three planned costs, each in metres of travel plus ``2 R`` of work per
@@ -12,7 +12,7 @@ zone, the cost the orchestrator minimises (``Orchestrator._split_tour``):
 - *best split*: the exact minimum over every partition of the zones into two open paths.
 
 The steps a mission takes are these costs plus what executing them adds (driving around
-obstacles, UAV flights, landings); ``docs/results.md`` compares them.
+obstacles, UAV flights, landings).
 """
 
 from __future__ import annotations
@@ -27,10 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.mission_eval import PAPER  # noqa: E402
-from benchmarks.report import update_section  # noqa: E402
 from meancrft_rl.mission import MissionConfig, MissionTask  # noqa: E402
 
-RESULTS_MD = ROOT / "docs" / "results.md"
 
 
 def open_path_costs(depot: np.ndarray, centres: np.ndarray, work: float) -> np.ndarray:
@@ -58,7 +56,6 @@ def planned_job(depot, centres, zones, work) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=1000)
-    parser.add_argument("--docs", action="store_true", help="write the table into docs/results.md")
     args = parser.parse_args()
     radius = 25.0
     task = MissionTask(MissionConfig(PAPER, zone_radius=radius, coalitions_per_zone=1, max_steps=6000), "meancrft",
@@ -78,7 +75,7 @@ def main() -> None:
         planned.append(max(jobs))
     single, planned, best = map(np.array, (single, planned, best))
     text = "\n".join([
-        f"`python benchmarks/tour_split.py --episodes {args.episodes} --docs` (paper preset, seed 0, "
+        f"`python experiments/tour_split.py --episodes {args.episodes}` (paper preset, seed 0, "
         f"{o.zone_count.mean():.2f} zones per episode on average; metres of travel plus 2 R per zone):",
         "",
         "| plan | mean cost | / one group |",
@@ -88,8 +85,6 @@ def main() -> None:
         f"| two groups, the best split | {best.mean():.0f} | {(best / single).mean():.3f} |",
     ])
     print(text)
-    if args.docs:
-        update_section("tour_split", text, path=RESULTS_MD)
 
 
 if __name__ == "__main__":

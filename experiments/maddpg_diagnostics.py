@@ -1,7 +1,7 @@
 """Why a MADDPG model fails the UAV task: does its actor sit in the tanh's flat corners, and does
 its critic know which way an action helps?
 
-    python benchmarks/maddpg_diagnostics.py benchmarks/results/<run>/best_model.pt [...] [--envs 256]
+    python experiments/maddpg_diagnostics.py benchmarks/results/<run>/best_model.pt [...] [--envs 256]
 
 For each checkpoint (trained by ``benchmarks/learning.py run --algo maddpg --task uav``) the
 model flies its own deterministic policy on fresh UAV-task episodes and, over the flying UAVs of

@@ -1,7 +1,7 @@
 """Can the UAV task be solved? The learning benchmark's UAV task with each UAV's first target
 within the battery's round trip (the default) and anywhere in the zone (``target_reach=inf``).
 
-    python benchmarks/uav_task.py [--episodes 500]
+    python experiments/uav_task.py [--episodes 500]
 
 Prints, per setting, the share of episodes whose first targets all lie within
 ``World.launch_reach`` of their UAV at take-off, and the scripted controller's success rate.
@@ -19,7 +19,8 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.learning import make_env  # noqa: E402
-from meancrft_rl.evaluation import collect_episodes, summarise  # noqa: E402
+from meancrft_rl.evaluation import collect_episodes  # noqa: E402
+from meancrft_rl.metrics import task_metrics  # noqa: E402
 from meancrft_rl.policies import ScriptedPolicy  # noqa: E402
 
 
@@ -32,7 +33,7 @@ def main() -> None:
         env = make_env("uav", args.episodes, 2000, target_reach=reach)
         in_reach, _ = env.task.world.targets_in_reach()
         feasible = float(in_reach.all(axis=1).mean())
-        success = summarise(collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes))["success_rate"]
+        success = task_metrics(collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes))["success_rate"]
         print(f"{label}: episodes with every first target in reach {feasible:.3f}, scripted success {success:.3f}")
 
 

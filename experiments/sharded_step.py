@@ -6,11 +6,12 @@ for any process-parallel scheme: no transfer, no synchronisation); and TorchRL's
 ``ParallelEnv`` of two 512-env ``UGVEnv`` workers, against one 1024-env ``UGVEnv``, through
 ``env.rollout``.
 
-Usage: ``python benchmarks/sharded_step.py`` (writes its section of docs/benchmarks.md).
+Usage: ``python experiments/sharded_step.py`` (prints the tables).
 """
 
 from __future__ import annotations
 
+import argparse
 import multiprocessing as mp
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -23,12 +24,11 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.env_throughput import rollout_rate  # noqa: E402
-from benchmarks.report import best_of_interleaved, machine, ms_per_call, update_section  # noqa: E402
+from benchmarks.report import best_of_interleaved, machine, ms_per_call  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 NUM_ENVS, N_UGVS = 1024, 8
 STEPS, ROUNDS, ROLLOUT_STEPS = 40, 5, 60
-COMMAND = "python benchmarks/sharded_step.py"
 SIZES = dict(n_ugvs=N_UGVS, n_targets=8, n_obstacles=3, n_terrain=1)
 
 
@@ -61,6 +61,7 @@ def two_processes_ms() -> float:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.split("\n")[0]).parse_args()
     from torchrl.envs import ParallelEnv
 
     torch.set_num_threads(1)
@@ -90,14 +91,7 @@ def main() -> None:
         *(f"| {k} | {v:.2f} | {first / v:.2f}x |" for k, v in steps.items()), "",
         "| TorchRL rollout, 1024 envs in all | agent-steps/s |", "|---|---:|",
         *(f"| {k} | {v:,.0f} |" for k, v in rollouts.items())])
-    print(table)
-    body = (
-        "## Splitting the batch over the two cores\n\n"
-        f"Command: `{COMMAND}`. Machine: {machine()}.\n\n"
-        f"UGVEnv's task with 8 UGVs, 8 targets, 3 obstacles and 1 terrain patch, random actions. Each number is "
-        f"the best of {ROUNDS} rounds that measure every row once ({STEPS} steps per task step row, "
-        f"{ROLLOUT_STEPS}-step rollouts).\n\n{table}\n")
-    update_section("sharded_step", body)
+    print(f"Machine: {machine()}.\n\n{table}")
 
 
 if __name__ == "__main__":

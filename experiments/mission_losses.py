@@ -6,7 +6,7 @@ the last 200 steps while heading for a target or a waypoint), with how many of t
 the sensing range of their zone centre (where their own-position input is clipped), and how
 they act: action norm and cosine to the goal, with and without the obstacle block.
 
-    python benchmarks/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200] [--method meancrft] [env=paper
+    python experiments/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200] [--method meancrft] [env=paper
         mission.stall_takeover=true ...]
 """
 
