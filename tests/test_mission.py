@@ -592,8 +592,8 @@ def test_iadrl_uses_one_ugv_and_one_uav_on_the_same_map():
 
 @pytest.mark.parametrize("build, message", [
     (lambda: MissionTask(SMALL, "qmix"), "unknown method 'qmix'"),
-    (lambda: MissionTask(SMALL, MethodConfig("grid", zoning="grid")), "unknown zoning 'grid'"),
-    (lambda: MissionTask(SMALL, MethodConfig(next_zone="random")), "unknown next_zone 'random'"),
+    (lambda: MissionTask(SMALL, MethodConfig("grid", zoning="grid")), "zoning must be one of .*, got 'grid'"),
+    (lambda: MissionTask(SMALL, MethodConfig(next_zone="random")), "next_zone must be one of .*, got 'random'"),
     (lambda: MissionTask(SMALL, MethodConfig(n_ugvs=0)), "n_ugvs must be an integer >= 1, got 0"),
     (lambda: MissionTask(SMALL, MethodConfig(coalitions_per_zone=True)), "coalitions_per_zone must be an integer >= 1, got True"),
     (lambda: MissionTask(MissionConfig(ONE_ZONE, zone_radius=-5.0)), "zone_radius must be a positive finite number"),

@@ -69,6 +69,7 @@ from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModu
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
 from ..io import PathType, atomic_path
+from ..validation import check_bool, check_choice, check_layers, check_number, check_optional
 from .base import MultiAgentAlgorithm
 from .checkpoint import read_torch_file
 from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic
@@ -135,73 +136,37 @@ class MADDPGConfig:
     imitation_frames: int = 1_000_000
 
     def validate(self) -> "MADDPGConfig":
-        def fail(name: str, why: str):
-            raise ValueError(f"MADDPG {name}={getattr(self, name)!r}: {why}")
-
-        def number(name: str) -> float:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                fail(name, "must be a finite number")
-            return value
-
-        def integer(name: str) -> int:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
-                fail(name, "must be an integer")
-            return value
+        def field(name: str) -> str:
+            return f"MADDPG {name}"
 
         for name in ("actor_lr", "critic_lr"):
-            if number(name) <= 0:
-                fail(name, "the learning rate must be positive")
+            check_number(field(name), getattr(self, name), positive=True)
         for name in ("gamma", "tau"):
-            if not 0 < number(name) <= 1:
-                fail(name, "must be in (0, 1]")
-        for name in ("batch_size", "buffer_size", "frames_per_batch", "gradient_steps", "annealing_frames"):
-            if integer(name) < 1:
-                fail(name, "must be a positive integer")
+            check_number(field(name), getattr(self, name), positive=True, maximum=1)
+        for name in ("batch_size", "buffer_size", "frames_per_batch", "gradient_steps", "annealing_frames",
+                     "imitation_frames"):
+            check_number(field(name), getattr(self, name), integer=True, positive=True)
         if self.batch_size > self.buffer_size:
-            fail("batch_size", f"larger than buffer_size={self.buffer_size}")
-        if integer("warmup_frames") < 0:
-            fail("warmup_frames", "must be >= 0")
-        hidden = self.hidden
-        if (not isinstance(hidden, (tuple, list)) or not hidden
-                or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in hidden)):
-            fail("hidden", "must be a non-empty sequence of positive layer widths")
-        if self.activation not in _ACTIVATIONS:
-            fail("activation", f"must be one of {sorted(_ACTIVATIONS)}")
-        if self.max_grad_norm is not None and number("max_grad_norm") <= 0:
-            fail("max_grad_norm", "must be positive or None")
-        if number("actor_param_penalty") < 0:
-            fail("actor_param_penalty", "must be >= 0")
-        if number("imitation_coef") < 0:
-            fail("imitation_coef", "must be >= 0")
-        if not 0 <= number("imitation_coef_end") <= self.imitation_coef:
-            fail("imitation_coef_end", f"must be in [0, imitation_coef={self.imitation_coef}]")
-        if integer("imitation_frames") < 1:
-            fail("imitation_frames", "must be a positive integer")
-        if self.warmup_actions not in ("random", "policy"):
-            fail("warmup_actions", "must be 'random' or 'policy'")
-        if self.noise not in ("gaussian", "ou"):
-            fail("noise", "unknown noise type; use 'gaussian' or 'ou'")
-        if number("sigma_init") < 0:
-            fail("sigma_init", "must be >= 0")
-        if not 0 <= number("sigma_end") <= self.sigma_init:
-            fail("sigma_end", f"must be in [0, sigma_init={self.sigma_init}]")
-        if not 0 < number("ou_theta") < 1:
-            fail("ou_theta", "must be in (0, 1) (mean reversion per step)")
+            raise ValueError(f"MADDPG batch_size={self.batch_size} is larger than buffer_size={self.buffer_size}")
+        check_number(field("warmup_frames"), self.warmup_frames, integer=True, minimum=0)
+        check_layers(field("hidden"), self.hidden)
+        check_choice(field("activation"), self.activation, sorted(_ACTIVATIONS))
+        check_optional(field("max_grad_norm"), self.max_grad_norm, positive=True)
+        for name in ("actor_param_penalty", "imitation_coef", "sigma_init"):
+            check_number(field(name), getattr(self, name), minimum=0)
+        check_number(field("imitation_coef_end"), self.imitation_coef_end, minimum=0, maximum=self.imitation_coef)
+        check_number(field("sigma_end"), self.sigma_end, minimum=0, maximum=self.sigma_init)
+        check_number(field("ou_theta"), self.ou_theta, positive=True, below=1)  # mean reversion per step
+        check_choice(field("warmup_actions"), self.warmup_actions, ("random", "policy"))
+        check_choice(field("noise"), self.noise, ("gaussian", "ou"))
         for name in ("share_actor_params", "actor_agent_id"):
-            if not isinstance(getattr(self, name), bool):
-                fail(name, "must be True or False")
-        if self.critic not in CRITICS:
-            fail("critic", f"must be one of {sorted(CRITICS)}")
-        if self.policy_gradient not in ("own", "all"):
-            fail("policy_gradient", "must be 'own' (paper: grad of Q_i w.r.t. a_i) or 'all'")
-        if self.storage not in ("memory", "memmap"):
-            fail("storage", "must be 'memory' or 'memmap'")
+            check_bool(field(name), getattr(self, name))
+        check_choice(field("critic"), self.critic, sorted(CRITICS))
+        check_choice(field("policy_gradient"), self.policy_gradient, ("own", "all"))  # own: paper eq. 3
+        check_choice(field("storage"), self.storage, ("memory", "memmap"))
         if self.memmap_dir is not None and not isinstance(self.memmap_dir, str):
-            fail("memmap_dir", "must be a path string or None")
-        if self.replay_observation_dtype not in _OBSERVATION_DTYPES:
-            fail("replay_observation_dtype", f"must be one of {sorted(_OBSERVATION_DTYPES)}")
+            raise ValueError(f"MADDPG memmap_dir must be a path string or None, got {self.memmap_dir!r}")
+        check_choice(field("replay_observation_dtype"), self.replay_observation_dtype, sorted(_OBSERVATION_DTYPES))
         return self
 
 

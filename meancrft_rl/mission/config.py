@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Optional
 
-from ..world.config import check_number
+from ..validation import check_bool, check_choice, check_number, check_optional
 from .scenario import MissionScenarioConfig
 
 ZONINGS = ("cover", "meanshift", "exact", "per_target", "none")
@@ -55,22 +55,17 @@ class MethodConfig:
     the end of its stretch, and goes on to its next zone (:mod:`meancrft_rl.mission.orchestrator`)."""
 
     def validate(self) -> "MethodConfig":
-        if self.zoning not in ZONINGS:
-            raise ValueError(f"unknown zoning {self.zoning!r}; choose one of {list(ZONINGS)}")
-        if self.next_zone not in NEXT_ZONE:
-            raise ValueError(f"unknown next_zone {self.next_zone!r}; choose one of {list(NEXT_ZONE)}")
         from ..zoning import ORDERS
 
-        if self.zone_order not in ORDERS:
-            raise ValueError(f"unknown zone_order {self.zone_order!r}; choose one of {list(ORDERS)}")
-        if self.launch_reach is not None:
-            check_number("launch_reach", self.launch_reach, positive=True)
-        if not isinstance(self.stall_takeover, bool):
-            raise ValueError(f"stall_takeover must be True or False, got {self.stall_takeover!r}")
+        check_choice("zoning", self.zoning, ZONINGS)
+        check_choice("next_zone", self.next_zone, NEXT_ZONE)
+        check_choice("zone_order", self.zone_order, ORDERS)
+        check_optional("launch_reach", self.launch_reach, positive=True)
+        check_bool("carry_to_reach", self.carry_to_reach)
+        check_bool("stall_takeover", self.stall_takeover)
         check_number("arrival_distance", self.arrival_distance, positive=True)
         for name in ("n_ugvs", "n_uavs", "coalitions_per_zone"):
-            if getattr(self, name) is not None:
-                check_number(name, getattr(self, name), integer=True, minimum=0 if name == "n_uavs" else 1)
+            check_optional(name, getattr(self, name), integer=True, minimum=0 if name == "n_uavs" else 1)
         return self
 
 

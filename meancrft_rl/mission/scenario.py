@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..world.config import PhysicsConfig, CountSpec, check_number, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
+from ..validation import check_number
+from ..world.config import PhysicsConfig, CountSpec, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
 from ..world.scenario import (PLACEMENT_TRIES, RETRY_TRIES, START_GAP, Placer, check_room, draw_placed, fresh_state,
                               place_ugvs, sample_counts, ugv_footprint)
 from ..world.state import WorldState

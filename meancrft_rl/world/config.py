@@ -3,15 +3,16 @@
 Everything here is a plain frozen dataclass so that a Hydra config (or a test) can
 build it from keywords; `validate()` turns a bad value into a `ValueError` that names
 the field, before any array is allocated (`PhysicsConfig` and `RewardConfig` run it when
-built). :func:`check_number` is the one check of a numeric value.
+built) with the checks of :mod:`meancrft_rl.validation`.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from numbers import Integral, Real
 from typing import Tuple, Union
+
+from ..validation import check_number
 
 CountSpec = Union[int, Tuple[int, int]]
 """A count fixed for every episode (``3``) or sampled per episode from an inclusive range (``(1, 6)``)."""
@@ -32,25 +33,6 @@ def count_range(name: str, value: CountSpec, low: int, high: int) -> Tuple[int, 
     if lo < low or hi > high:
         raise ValueError(f"{name} must lie in [{low}, {high}], got {value!r}")
     return int(lo), int(hi)
-
-
-def is_real(value) -> bool:
-    """A real number (numpy scalars included), not a bool: ``True`` as a count or a length is a mistake."""
-    return isinstance(value, Real) and not isinstance(value, bool)
-
-
-def check_number(name: str, value, *, integer: bool = False, positive: bool = False, minimum=None):
-    """Return ``value`` if it is a finite real number (an integer with ``integer``), ``> 0`` with
-    ``positive`` and ``>= minimum`` with ``minimum``; else raise a ``ValueError`` naming ``name``."""
-    kind = "integer" if integer else "finite number"
-    if positive:
-        need = f"a positive {kind}"
-    else:
-        need = ("an " if integer else "a ") + kind + ("" if minimum is None else f" >= {minimum}")
-    ok = is_real(value) and (isinstance(value, Integral) or (not integer and math.isfinite(value)))
-    if not (ok and (value > 0 or not positive) and (minimum is None or value >= minimum)):
-        raise ValueError(f"{name} must be {need}, got {value!r}")
-    return value
 
 
 def _check_positive(obj) -> None:

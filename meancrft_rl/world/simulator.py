@@ -15,7 +15,8 @@ import numpy as np
 
 from . import physics
 from .assignment import assign_targets
-from .config import PhysicsConfig, check_number
+from ..validation import check_number
+from .config import PhysicsConfig
 from .geometry import nearest, norm, pairwise, path_around_discs
 from .relations import Relations
 from .state import CARRIED, FLYING, LOST, NO_TEAM, WorldState, count_per_ugv

@@ -14,7 +14,8 @@ from typing import Optional
 import numpy as np
 
 from .. import observation as obs
-from ..config import RewardConfig, ScenarioConfig, check_number, count_range
+from ...validation import check_number
+from ..config import RewardConfig, ScenarioConfig, count_range
 from ..scenario import generate
 from ..simulator import StepOutcome, World
 from ..state import CARRIED, COLLISION_KINDS, WorldState

@@ -9,7 +9,8 @@ from typing import Optional
 import numpy as np
 
 from .. import observation as obs
-from ..config import RewardConfig, ScenarioConfig, is_real
+from ...validation import is_real
+from ..config import RewardConfig, ScenarioConfig
 from ..geometry import norm
 from ..rewards import uav_reward
 from ..scenario import generate, uniform_in_disk
