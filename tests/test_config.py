@@ -81,12 +81,14 @@ def test_imitation_presets_change_the_ugv_stage_only(algo, ugv_changes):
 
 
 def test_reward_coefficients_are_config_values_per_group():
+    from hydra.utils import instantiate
+
     from meancrft_rl.world import RewardConfig
 
     cfg = _compose("env.ugv.reward.lost_penalty=3")
     assert cfg.env.uav.reward.collision_penalty == 20.0 and cfg.env.ugv.reward.collision_penalty == 20.0
-    assert RewardConfig(**cfg.env.ugv.reward).lost_penalty == 3.0
-    assert RewardConfig(**cfg.env.uav.reward).lost_penalty == RewardConfig().lost_penalty  # per group
+    assert instantiate(cfg.env.ugv.reward).lost_penalty == 3.0  # a _target_ config of RewardConfig
+    assert instantiate(cfg.env.uav.reward) == RewardConfig(collision_penalty=20.0)  # per group
     assert cfg.env.uav.target_reach is None
     with pytest.raises(ConfigCompositionException, match="colision_penalty"):
         _compose("env.uav.reward.colision_penalty=1")
