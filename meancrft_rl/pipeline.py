@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
 from .algos import CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy
+from .algos.callbacks import log_scalars
 from .metrics import task_metrics
 from .policies import ScriptedPolicy
 from .viz import training_curves
@@ -83,11 +84,15 @@ def final_evaluation(model, env, episodes: int) -> dict[str, Any]:
 
 
 def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_env, *, resumed: bool = False,
-                sinks: Sequence[Callable[[dict, int], None]] = (), stop: Optional[Callable[[Any], bool]] = None) -> StageResult:
+                loggers: Sequence[Any] = (), stop: Optional[Callable[[Any], bool]] = None) -> StageResult:
     """Train ``model`` (a new or resumed algorithm over its training env) up to
     ``settings.total_timesteps`` frames and write the stage's files to ``out``:
     ``metrics_<group>.csv`` (appended to when ``resumed``), ``<group>/best_model.pt`` and
     ``<group>/checkpoint_<frames>.pt``, ``training_curve_<group>.png`` and the saved model.
+
+    ``loggers`` (TorchRL loggers, ``torchrl.record.loggers``) get, with the model's frame count as
+    the step, every iteration's metrics (``<group>/<column>``), every periodic evaluation
+    (``<group>/eval/<key>``) and the final evaluation (``<group>/final/<key>``).
 
     ``stop(model)`` returning True (e.g. after Ctrl-C) ends training at the next batch or update: the
     model is saved as ``<group>_interrupted.pt``, with its replay buffer beside it, and no final
@@ -100,9 +105,9 @@ def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_
         return stop is not None and stop(model)
 
     remaining = max(settings.total_timesteps - model.num_timesteps, 0)
-    metrics = MetricsLogger(out / f"metrics_{group}.csv", sinks=sinks, prefix=f"{group}/", append=resumed)
+    metrics = MetricsLogger(out / f"metrics_{group}.csv", loggers=loggers, prefix=f"{group}/", append=resumed)
     evaluation = EvalCallback(eval_env, n_eval_episodes=min(settings.eval_episodes, 100), eval_freq=settings.eval_freq,
-                              best_model_save_path=out / group, verbose=1)
+                              best_model_save_path=out / group, verbose=1, loggers=loggers, prefix=f"{group}/")
     checkpoints = CheckpointCallback(max(settings.eval_freq, model.frames_per_batch), out / group, name_prefix="checkpoint")
     halt = LambdaCallback(on_batch=lambda m, batch: not stopped(), on_update=lambda m, losses: not stopped())
     if remaining and not stopped():
@@ -119,5 +124,6 @@ def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_
     # The saved final model is the one evaluated, reported, replayed for the UAV stage's demos
     # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
     result = final_evaluation(model, final_eval_env, settings.eval_episodes)
+    log_scalars(loggers, result, model.num_timesteps, f"{group}/final/")
     log.info("%s %s: %s", settings.label, group, json.dumps(result))
     return StageResult(model, path, result)

@@ -102,3 +102,38 @@ def test_callback_arguments_are_checked():
         _model().learn(512, callback=lambda: None)
     with pytest.raises(ValueError, match="callback_after_eval"):
         _model().learn(512, callback=StopTrainingOnSuccessRate(0.5))
+
+
+def test_evaluations_go_to_the_loggers_and_the_log(tmp_path, caplog):
+    import logging
+
+    from torchrl.record.loggers import CSVLogger
+
+    evaluation = EvalCallback(UGVEnv(num_envs=8, n_ugvs=1, n_targets=1, n_obstacles=0, max_steps=40, seed=99),
+                              n_eval_episodes=8, eval_freq=512, loggers=[CSVLogger("csv", log_dir=str(tmp_path))],
+                              prefix="ugv/")
+    with caplog.at_level(logging.INFO, logger="meancrft_rl"):
+        _model().learn(1024, callback=evaluation)
+    scalars = tmp_path / "csv" / "scalars" / "ugv" / "eval"
+    lines = (scalars / "success_rate.csv").read_text().splitlines()
+    assert [int(line.split(",")[0]) for line in lines] == [512, 1024]  # frames as the step
+    assert [float(line.split(",")[1]) for line in lines] == [r["success_rate"] for _, r in evaluation.evaluations]
+    assert (scalars / "ugv" / "mean_reward.csv").is_file() and (scalars / "episodes.csv").read_text() == "512,8.0\n1024,8.0\n"
+    assert "eval at 512 frames (ugv)" in caplog.text and "eval at 1024 frames (ugv)" in caplog.text
+
+
+def test_console_logging_goes_through_tqdm_while_the_progress_bar_is_up():
+    import logging
+    import sys
+
+    root = logging.getLogger()
+    console = logging.StreamHandler(sys.stderr)
+    root.addHandler(console)
+    seen = []
+    try:
+        _model().learn(1024, progress_bar=True,
+                       callback=LambdaCallback(on_batch=lambda m, b: seen.append([type(h).__name__ for h in root.handlers])))
+        assert seen and all("_TqdmLoggingHandler" in names and "StreamHandler" not in names for names in seen)
+        assert console in root.handlers and not any(type(h).__name__ == "_TqdmLoggingHandler" for h in root.handlers)
+    finally:
+        root.removeHandler(console)

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -273,3 +274,46 @@ def test_the_paper_presets_replay_buffer_of_8_uavs_fits_in_3_gb():
     env = train.Stage(cfg, ROOT, "uav", []).make_env(0, num_envs=cfg.env.uav.num_envs)
     model = train.algorithm_class("maddpg")(env, "uav", verbose=0, **train.group_hyperparameters(cfg.algo, "uav"))
     assert model.replay_buffer_nbytes() <= 3 * 10**9
+
+
+# ------------------------------------------------------------------------------------ loggers
+def _steps(scalar_csv):
+    """The steps of one of TorchRL's CSVLogger files (``step,value`` lines)."""
+    return [int(line.split(",")[0]) for line in scalar_csv.read_text().splitlines()]
+
+
+def test_periodic_and_final_evaluations_go_to_the_csv_logger_and_wandb(tmp_path):
+    results = train.run(_cfg("group=ugv", "logger=wandb", "logger.mode=offline"), tmp_path)  # 1024 frames, eval_freq=512
+    scalars = tmp_path / "csv" / "scalars" / "ugv"  # TorchRL's CSVLogger: a file per scalar, frames as the step
+    assert _steps(scalars / "fps.csv") == [512, 1024]
+    assert _steps(scalars / "eval" / "success_rate.csv") == [512, 1024]
+    assert _steps(scalars / "eval" / "ugv" / "mean_reward.csv") == [512, 1024]
+    assert (scalars / "final" / "success_rate.csv").read_text() == f"1024,{float(results['ugv']['success_rate'])}\n"
+    assert _steps(scalars / "final" / "mean_steps.csv") == [1024]
+    data = offline_wandb_record(tmp_path)
+    assert b"ugv/eval/success_rate" in data and b"ugv/eval/ugv/mean_reward" in data
+    assert b"ugv/final/success_rate" in data and b"ugv/final/mean_steps" in data and b"ugv/step" in data
+
+
+def test_logger_tensorboard_writes_event_files_in_the_run_folder(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    results = train.run(_cfg("group=ugv", "logger=tensorboard"), tmp_path)
+    events = EventAccumulator(str(tmp_path / "tensorboard"))
+    events.Reload()
+    assert [e.step for e in events.Scalars("ugv/fps")] == [512, 1024]
+    assert [e.step for e in events.Scalars("ugv/eval/success_rate")] == [512, 1024]
+    final = [(e.step, e.value) for e in events.Scalars("ugv/final/success_rate")]
+    assert final == [(1024, pytest.approx(results["ugv"]["success_rate"]))]
+    assert not (tmp_path / "wandb").exists()
+
+
+def test_periodic_evaluations_reach_train_log_and_print_above_the_progress_bar(tmp_path):
+    proc = subprocess.run([sys.executable, "train.py", *TINY, "group=ugv", "progress_bar=true", f"hydra.run.dir={tmp_path}"],
+                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout
+    log = (tmp_path / "train.log").read_text()
+    assert "eval at 512 frames (ugv)" in log and "eval at 1024 frames (ugv)" in log
+    # The bar (on stderr) is cleared before each log line (on stdout), which starts a line of its own.
+    console = [part for part in re.split(r"[\r\n]", proc.stdout) if "eval at" in part]
+    assert len(console) == 2 and all(part.startswith("[") for part in console), console

@@ -7,18 +7,70 @@ batch), ``on_training_end``. ``on_batch``, ``on_update`` and ``on_iteration_end`
 new batch counted, and a stop there drops the batch (and takes it off the count again); a stop
 in ``on_update`` or ``on_iteration_end`` keeps it. Evaluations and checkpoints run at
 ``on_iteration_end``, so a saved model has trained on exactly the frames it counts.
+
+Metrics go to TorchRL loggers (``torchrl.record.loggers``: ``CSVLogger``, ``TensorboardLogger``,
+``WandbLogger``, any ``Logger``) with environment frames as the step, through
+:func:`log_scalars`. Console lines (``verbose``) go to the ``logging`` logger of this module, and
+are printed with ``tqdm.write`` when no handler shows them; while :class:`ProgressBarCallback`'s
+bar is up, console logging handlers write through ``tqdm.write`` too, so the bar stays whole.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import numbers
+from contextlib import ExitStack
 from pathlib import Path
-from typing import Any, Callable, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Sequence, Union
 
 from tensordict import TensorDictBase
 
 from ..io import PathType
 from .evaluation import evaluate_policy
+
+if TYPE_CHECKING:
+    from torchrl.record.loggers import Logger
+
+log = logging.getLogger(__name__)
+
+
+def scalars(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Union[int, float]]:
+    """The numbers of a nested mapping (e.g. an :func:`evaluate_policy` result) under flat keys
+    ``prefix + "outer/inner"``; other values (strings, ``None``, arrays) are left out."""
+    flat: dict[str, Union[int, float]] = {}
+    for key, value in metrics.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(scalars(value, f"{name}/"))
+        elif isinstance(value, (bool, numbers.Integral)):
+            flat[name] = int(value)
+        elif isinstance(value, numbers.Real):
+            flat[name] = float(value)
+        elif getattr(value, "ndim", None) == 0 and hasattr(value, "item"):  # a 0-d tensor or array
+            flat[name] = value.item()
+    return flat
+
+
+def log_scalars(loggers: Sequence["Logger"], metrics: Mapping[str, Any], step: int, prefix: str = "") -> dict:
+    """Send the :func:`scalars` of ``metrics`` to every TorchRL logger with ``step`` (env frames)
+    as their step: one ``log_metrics`` call per logger (one wandb history row). Returns them."""
+    flat = scalars(metrics, prefix)
+    if flat:
+        for logger in loggers:
+            logger.log_metrics(flat, step=int(step))
+    return flat
+
+
+def say(message: str) -> None:
+    """A console line of a ``verbose`` callback: logged (to e.g. Hydra's ``train.log`` and
+    console), and printed with ``tqdm.write`` (which keeps a progress bar whole) when no logging
+    handler would show it."""
+    log.info(message)
+    if not (log.isEnabledFor(logging.INFO) and log.hasHandlers()):
+        from tqdm import tqdm
+
+        tqdm.write(message)
 
 
 class BaseCallback:
@@ -123,13 +175,17 @@ class EvalCallback(BaseCallback):
     and may stop training. ``eval_at_end=True`` also evaluates the final model when training
     ends (unless it was just evaluated), so frames after the last periodic evaluation count.
     Results: ``last_result``, ``best_success_rate``, ``best_mean_reward``, ``evaluations`` (a
-    list of ``(timesteps, result)``).
+    list of ``(timesteps, result)``). Every evaluation goes to ``loggers`` (TorchRL loggers) as
+    ``<prefix>eval/<key>`` scalars (``ugv/eval/success_rate``, ``ugv/eval/ugv/mean_reward``, ...)
+    at the model's frame count, and with ``verbose`` to the console and log (:func:`say`).
     """
 
     def __init__(self, eval_env, n_eval_episodes: int = 100, eval_freq: int = 10_000,
                  best_model_save_path: Optional[PathType] = None, callback_after_eval: Optional[BaseCallback] = None,
-                 deterministic: bool = True, eval_at_end: bool = False, verbose: int = 1):
+                 deterministic: bool = True, eval_at_end: bool = False, verbose: int = 1,
+                 loggers: Sequence["Logger"] = (), prefix: str = ""):
         super().__init__(verbose)
+        self.loggers, self.prefix = list(loggers), prefix
         if eval_freq < 1 or n_eval_episodes < 1:
             raise ValueError(f"eval_freq and n_eval_episodes must be positive, got {eval_freq} and {n_eval_episodes}")
         self.eval_env, self.n_eval_episodes, self.eval_freq = eval_env, n_eval_episodes, eval_freq
@@ -171,8 +227,10 @@ class EvalCallback(BaseCallback):
             self.best_success_rate, self.best_mean_reward = success, reward
             if self.best_model_save_path is not None:
                 self.model.save(self.best_model_save_path / "best_model.pt")
+        log_scalars(self.loggers, result, self.num_timesteps, f"{self.prefix}eval/")
         if self.verbose:
-            print(f"eval at {self.num_timesteps} frames: success {result['success_rate']:.3f}, return {reward:.2f}")
+            say(f"eval at {self.num_timesteps} frames ({self.model.group}): success {result['success_rate']:.3f}, "
+                f"return {reward:.2f}")
 
 
 class StopTrainingOnSuccessRate(BaseCallback):
@@ -191,7 +249,7 @@ class StopTrainingOnSuccessRate(BaseCallback):
             raise ValueError("StopTrainingOnSuccessRate must be used as EvalCallback(callback_after_eval=...)")
         reached = self.parent.last_result.get("success_rate", -1.0) >= self.threshold
         if reached and self.verbose:
-            print(f"stopping: success rate {self.parent.last_result['success_rate']:.3f} >= {self.threshold}")
+            say(f"stopping: success rate {self.parent.last_result['success_rate']:.3f} >= {self.threshold}")
         return not reached
 
 
@@ -213,17 +271,22 @@ class CheckpointCallback(BaseCallback):
             self._next += self.save_freq
             path = self.model.save(self.save_path / f"{self.name_prefix}_{self.num_timesteps}.pt")
             if self.verbose:
-                print(f"saved {path}")
+                say(f"saved {path}")
         return True
 
 
 class ProgressBarCallback(BaseCallback):
-    """A tqdm bar over environment frames with frames per second."""
+    """A tqdm bar over environment frames with frames per second. While it is up, the root
+    logger's console handlers write through ``tqdm.write`` (``tqdm.contrib.logging``), so log
+    lines (the evaluations', Hydra's) print above the bar instead of breaking it."""
 
     def _on_training_start(self, total_timesteps: int) -> None:
         from tqdm.auto import tqdm
+        from tqdm.contrib.logging import logging_redirect_tqdm
 
-        self._bar = tqdm(total=total_timesteps, unit="frame", dynamic_ncols=True)
+        self._stack = ExitStack()
+        self._bar = self._stack.enter_context(tqdm(total=total_timesteps, unit="frame", dynamic_ncols=True))
+        self._stack.enter_context(logging_redirect_tqdm(tqdm_class=type(self._bar)))
         self._start = self.num_timesteps
 
     def _on_batch(self, batch) -> bool:
@@ -235,7 +298,9 @@ class ProgressBarCallback(BaseCallback):
         return True
 
     def _on_training_end(self) -> None:
-        self._bar.close()
+        stack = getattr(self, "_stack", None)
+        if stack is not None:
+            stack.close()  # the console handlers back, then the bar closed
 
 
 class LambdaCallback(BaseCallback):
@@ -256,26 +321,39 @@ class MetricsLogger(BaseCallback):
     """One row per iteration: frames, frames per second, the finished episodes' statistics
     (return and every scalar ``info`` entry) and the mean losses of the iteration's updates.
 
-    Rows are kept in ``rows``, rewritten atomically to ``csv_path`` after every iteration, and
-    sent to ``sinks`` (callables ``sink(row: dict, step: int)``, e.g. a wandb run's ``log``).
+    Rows are kept in ``rows`` and appended to ``csv_path`` (one line per iteration, the table
+    of all columns). A row with a column the file's header lacks (losses once MADDPG's warm-up
+    ends, episode statistics once the first episodes finish) rewrites the file atomically with
+    the header grown by it, earlier rows leaving the new cells empty; a column set only grows,
+    so that happens a few times per run at most. Every row's scalars but ``frames`` also go to
+    ``loggers`` (TorchRL loggers) as ``<prefix><column>`` with the frames as the step.
+
     With ``append=True`` the rows already in ``csv_path`` up to the model's frame count are kept
     in front of the new ones (a resumed run continues its curve; rows of frames after the
-    checkpoint are dropped, since training from the checkpoint replaces them).
+    checkpoint are dropped, since training from the checkpoint replaces them, which rewrites
+    the file once). Without it, the first row replaces a file already there.
     """
 
-    def __init__(self, csv_path: Optional[PathType] = None, sinks: Sequence[Callable[[dict, int], None]] = (),
-                 prefix: str = "", append: bool = False):
+    def __init__(self, csv_path: Optional[PathType] = None, loggers: Sequence["Logger"] = (), prefix: str = "",
+                 append: bool = False):
         super().__init__()
         if append and csv_path is None:
             raise ValueError("append=True needs a csv_path to append to")
         self.csv_path = None if csv_path is None else Path(csv_path)
-        self.sinks, self.prefix, self.append = list(sinks), prefix, append
+        self.loggers, self.prefix, self.append = list(loggers), prefix, append
         self.rows: list[dict[str, float]] = []
+        self._columns: Optional[list[str]] = None  # the file's header; None: the next row (re)writes the file
         self._losses: dict[str, list[float]] = {}
 
     def _init_callback(self) -> None:
         if self.append and self.csv_path.is_file() and not self.rows:
-            self.rows = [row for row in read_csv(self.csv_path) if row["frames"] <= self.num_timesteps]
+            columns, rows = read_csv_table(self.csv_path)
+            self.rows = [row for row in rows if row["frames"] <= self.num_timesteps]
+            if len(self.rows) == len(rows) and _ends_with_newline(self.csv_path):
+                self._columns = columns  # continue the file as it is
+            else:
+                self._columns = _columns(self.rows)
+                write_csv(self.csv_path, self.rows, self._columns)
 
     def _on_update(self, losses) -> bool:
         for k, v in losses.items():
@@ -289,36 +367,74 @@ class MetricsLogger(BaseCallback):
         self._losses = {}
         self.rows.append(row)
         if self.csv_path is not None:
-            write_csv(self.csv_path, self.rows)
-        for sink in self.sinks:
-            sink({f"{self.prefix}{k}": v for k, v in row.items()}, self.num_timesteps)
+            self._write(row)
+        log_scalars(self.loggers, {k: v for k, v in row.items() if k != "frames"}, self.num_timesteps, self.prefix)
         return True
 
+    def _write(self, row: dict) -> None:
+        if self._columns is not None and all(k in self._columns for k in row):
+            append_csv(self.csv_path, row, self._columns)
+        else:
+            self._columns = [*(self._columns or []), *(k for k in row if k not in (self._columns or ()))]
+            write_csv(self.csv_path, self.rows, self._columns)
 
-def write_csv(path: Path, rows: list[dict]) -> None:
-    """Rows with possibly different keys, as one CSV (union of columns), written atomically."""
+
+def _columns(rows: list[dict]) -> list[str]:
+    return list(dict.fromkeys(k for row in rows for k in row))
+
+
+def _ends_with_newline(path: Path) -> bool:
+    with open(path, "rb") as f:
+        f.seek(0, 2)
+        if f.tell() == 0:
+            return False
+        f.seek(-1, 2)
+        return f.read(1) == b"\n"
+
+
+def write_csv(path: Path, rows: list[dict], columns: Optional[Sequence[str]] = None) -> None:
+    """Rows with possibly different keys, as one CSV (``columns``, by default the union of the
+    rows' keys in order of appearance), written atomically."""
     import csv
     import io
 
     from ..io import atomic_write_text
 
-    columns = list(dict.fromkeys(k for row in rows for k in row))
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=columns)
+    writer = csv.DictWriter(buffer, fieldnames=list(columns if columns is not None else _columns(rows)),
+                            lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(path, buffer.getvalue())
 
 
+def append_csv(path: Path, row: dict, columns: Sequence[str]) -> None:
+    """Append ``row`` as one line to a file written by :func:`write_csv` with these ``columns``."""
+    import csv
+
+    with open(path, "a", newline="") as f:
+        csv.DictWriter(f, fieldnames=list(columns), lineterminator="\n").writerow(row)
+
+
 def read_csv(path: Path) -> list[dict]:
     """The rows of a file written by :func:`write_csv`, numbers as floats (``frames`` and
     ``updates`` as ints); empty cells are left out of their row."""
-    import csv
+    return read_csv_table(path)[1]
 
-    with open(path, newline="") as f:
-        rows = [{k: float(v) for k, v in row.items() if v != ""} for row in csv.DictReader(f)]
+
+def read_csv_table(path: Path) -> tuple[list[str], list[dict]]:
+    """The header and the rows (as :func:`read_csv`) of a file written by :func:`write_csv`; a
+    last line without its newline (a write cut short) is left out."""
+    import csv
+    import io
+
+    text = Path(path).read_text()
+    if text and not text.endswith("\n"):
+        text = text[:text.rfind("\n") + 1]
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    rows = [{k: float(v) for k, v in row.items() if v not in ("", None) and k is not None} for row in reader]
     for row in rows:
         for key in ("frames", "updates"):
             if key in row:
                 row[key] = int(row[key])
-    return rows
+    return list(reader.fieldnames or []), rows

@@ -94,8 +94,10 @@ class GroupSchema:
 @dataclass
 class LoggerSchema:
     wandb: bool = False
-    mode: str = "disabled"  # online | offline | disabled
+    mode: str = "disabled"  # online | offline | disabled (wandb's)
     project: str = "meancrft_rl"
+    csv: bool = True  # TorchRL's CSVLogger: <run>/csv/scalars/<name>.csv (metrics_<group>.csv is always written)
+    tensorboard: bool = False  # TorchRL's TensorboardLogger: event files in <run>/tensorboard
 
 
 @dataclass

@@ -30,7 +30,7 @@ from ..pipeline import StageSettings, imitation_teacher, resume_model, train_gro
 from .evaluate import evaluate_mission
 from . import schema
 from .schema import group_hyperparameters, stage_timesteps
-from .wandb_run import start_wandb
+from .wandb_run import RunLoggers
 
 log = logging.getLogger("meancrft_rl.train")
 
@@ -71,8 +71,9 @@ class Stage:
     """One group's stage as the config describes it: its environments, model and settings,
     trained by :func:`meancrft_rl.pipeline.train_group`."""
 
-    def __init__(self, cfg: DictConfig, out: Path, group: str, sinks, interrupt: Optional[Interrupt] = None):
-        self.cfg, self.out, self.group, self.sinks = cfg, out, group, sinks
+    def __init__(self, cfg: DictConfig, out: Path, group: str, loggers=(), interrupt: Optional[Interrupt] = None):
+        """``loggers``: the TorchRL loggers the stage's metrics and evaluations go to."""
+        self.cfg, self.out, self.group, self.loggers = cfg, out, group, list(loggers)
         self.interrupt = interrupt or Interrupt()
         self.algo = algorithm_class(cfg.algo.name)
 
@@ -103,7 +104,7 @@ class Stage:
         settings = StageSettings(stage_timesteps(cfg, self.group), cfg.eval_freq, cfg.eval_episodes, cfg.algo.name,
                                  cfg.progress_bar)
         stage = train_group(model, self.out, settings, self.evaluation_env(10_000, **env_extra),
-                            self.final_evaluation_env(**env_extra), resumed=bool(resume), sinks=self.sinks,
+                            self.final_evaluation_env(**env_extra), resumed=bool(resume), loggers=self.loggers,
                             stop=self.interrupt.should_stop)
         if stage.interrupted:
             log.warning("interrupted: saved %s; continue with resume=%s", stage.path, stage.path)
@@ -148,19 +149,20 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     finished = _finished_stages(out, stages[:stages.index(resume_group)]) if resume_group in stages else {}
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-    sinks, wandb_run = start_wandb(cfg, out)
+    loggers = RunLoggers(cfg, out)
     results: dict[str, Any] = {}
     ugv_checkpoint: Optional[str] = cfg.ugv_model
     try:
         models = {}
         for group in stages:
             if group == "mission":
+                sinks = [loggers.sink(loggers.stage(group))]
                 results["mission"] = evaluate_mission(cfg, out, models, cfg.env, cfg.algo.name, sinks)
             elif group in finished:
                 models[group], results[group] = finished[group]
                 log.info("%s stage finished before the resume: keeping %s", group, out / f"{group}_model.pt")
             else:
-                stage = Stage(cfg, out, group, sinks, interrupt)
+                stage = Stage(cfg, out, group, loggers.stage(group), interrupt)
                 resume = cfg.resume if resume_group == group else None
                 extra = {"ugv_demos": _record_demos(cfg, out, ugv_checkpoint)} if group == "uav" else {}
                 models[group], results[group], _ = stage.run(resume, **extra)
@@ -168,8 +170,7 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
                 ugv_checkpoint = str(out / "ugv_model.pt")
             atomic_write_text(out / "results.json", json.dumps(results, indent=2))
     finally:
-        if wandb_run is not None:
-            wandb_run.finish()
+        loggers.close()
     return results
 
 
