@@ -317,3 +317,14 @@ def test_periodic_evaluations_reach_train_log_and_print_above_the_progress_bar(t
     # The bar (on stderr) is cleared before each log line (on stdout), which starts a line of its own.
     console = [part for part in re.split(r"[\r\n]", proc.stdout) if "eval at" in part]
     assert len(console) == 2 and all(part.startswith("[") for part in console), console
+
+
+def test_the_learner_device_is_a_config_key(tmp_path):
+    cfg = _cfg("group=ugv", "device=cpu")
+    model, _, _ = train.Stage(cfg, tmp_path, "ugv", []).run()
+    assert model.device == torch.device("cpu") and next(model.actor.parameters()).device.type == "cpu"
+    for device, message in (("quantum", "device='quantum' is not a torch device"), ("cuda:3", "asks for CUDA")):
+        if device.startswith("cuda") and torch.cuda.is_available():
+            continue
+        with pytest.raises(ValueError, match=message):
+            train.Stage(_cfg("group=ugv", f"device={device}"), tmp_path / device, "ugv", []).run()

@@ -33,6 +33,19 @@ from .episode_stats import EpisodeStats
 from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
 
 
+def learner_device(device) -> torch.device:
+    """``device`` as a ``torch.device`` the learner can use, or a ``ValueError`` saying why not."""
+    try:
+        device = torch.device(device)
+    except (RuntimeError, TypeError) as error:
+        raise ValueError(f"device={device!r} is not a torch device (cpu, cuda, cuda:1, mps, ...): {error}") from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device={device} asks for CUDA, which this torch build or machine does not have")
+    if device.type == "mps" and not torch.backends.mps.is_available():
+        raise ValueError(f"device={device} asks for Apple's MPS, which this machine does not have")
+    return device
+
+
 class FrozenPolicy(TensorDictModuleBase):
     """A fixed policy for another group: deterministic, no gradients, whatever exploration mode
     the collector sets."""
@@ -101,7 +114,7 @@ class MultiAgentAlgorithm:
             raise ValueError(f"seed must be an integer, got {seed!r}")
         self.env = None if env is None else as_torchrl_env(env)
         group = _spec.group if _spec is not None else self._default_group(group)
-        self.seed, self.device, self.verbose, self.group = seed, torch.device(device), verbose, group
+        self.seed, self.device, self.verbose, self.group = seed, learner_device(device), verbose, group
         if self.env is None and _spec is None:
             raise ValueError("an environment is needed to build a new model")
         self.spec = GroupSpec.of(self.env, group) if self.env is not None else _spec

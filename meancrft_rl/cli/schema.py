@@ -144,6 +144,7 @@ class TrainSchema:
     seed: int = 0
     total_timesteps: Optional[int] = None
     threads: int = 1
+    device: str = "cpu"  # the learner's torch device; the simulator stays numpy on the CPU
     ugv_model: Optional[str] = None
     resume: Optional[str] = None
     demo_episodes: int = 512

@@ -11,6 +11,7 @@ defaults:
 seed: 0
 total_timesteps: null   # when set, bounds the training of each stage (env frames)
 threads: 1              # torch threads; 1 is fastest on 2 shared cores (docs/benchmarks.md)
+device: cpu             # the learner's torch device (cuda, cuda:1, mps); the simulator stays numpy on the CPU
 ugv_model: null         # group=uav: a trained UGV checkpoint to record demos with
 resume: null            # a checkpoint to continue training from (its group's stage), in its run folder
 demo_episodes: 512      # UGV demo episodes recorded for the UAV stage
