@@ -227,8 +227,10 @@ CONF = Path(__file__).resolve().parents[1] / "conf"
 def config_groups(*excluded: str) -> str:
     """The config groups under ``conf/`` and their options, one line each, for ``--help``
     (Hydra's own listing would also show the ``*_schema`` entries)."""
-    groups = sorted(d for d in CONF.iterdir() if d.is_dir() and d.name not in excluded and not d.name.startswith("_"))
-    return "\n".join(f"{d.name}: {', '.join(sorted(f.stem for f in d.glob('*.yaml')))}" for d in groups)
+    groups = sorted({f.parent for f in CONF.rglob("*.yaml") if f.parent != CONF})
+    names = {d: d.relative_to(CONF).as_posix() for d in groups}
+    return "\n".join(f"{names[d]}: {', '.join(sorted(f.stem for f in d.glob('*.yaml')))}" for d in groups
+                     if names[d] not in excluded)
 
 
 def register() -> None:
