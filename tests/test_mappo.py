@@ -320,34 +320,74 @@ def test_trains_on_a_pettingzoo_parallel_env(tmp_path):
 RECURRENT = dict(TINY, recurrent=True, sequence_length=4, hidden=(16, 8))
 
 
-def test_recurrent_unroll_reproduces_what_collection_computed():
-    """The training unroll (from the hidden state stored at each sequence's start, zeroed where an
-    episode starts) gives exactly the policy outputs seen during collection, for whole batches
-    and for chunks; episodes of different lengths end and restart inside the batch."""
+def recurrent_batch(**kwargs):
+    """One collected batch [16 envs, 8 steps] in which episodes of different lengths end and restart."""
     from torchrl.collectors import Collector
-    from torchrl.modules import set_recurrent_mode
 
-    model = MAPPO(tiny_env(max_steps=3, n_targets=[1, 2]), verbose=0, **RECURRENT)
+    from meancrft_rl.algos.groups import with_group_signals
+
+    model = MAPPO(tiny_env(max_steps=3, n_targets=[1, 2]), verbose=0, **dict(RECURRENT, **kwargs))
     collector = Collector(model._collection_env(), model._collection_policy(), frames_per_batch=128, total_frames=128,
                           auto_register_policy_transforms=False)
     batch = next(iter(collector))
     collector.shutdown()
     assert batch.shape == (16, 8) and batch["is_init"][:, 1:].any() and not batch["is_init"].all()
+    return model, with_group_signals(batch, model.group)
+
+
+def test_recurrent_unroll_reproduces_what_collection_computed():
+    """The training unroll (from the hidden state stored at each sequence's start, zeroed where an
+    episode starts) gives exactly the policy outputs seen during collection, for whole batches
+    and for chunks; episodes of different lengths end and restart inside the batch. The agents
+    share the GRU but not their sequences: swapping two agents' inputs swaps their outputs."""
+    from torchrl.modules import set_recurrent_mode
+
+    model, batch = recurrent_batch()
     hidden = batch["ugv_actor_hidden"]
+    assert hidden.shape == (16, 8, 2, 1, 8)  # [envs, T, agents, GRU layers, units]
     # Hidden states are carried: the input of step t+1 is the output of step t, unless an episode starts.
     carried = ~batch["is_init"][:, 1:, 0]
     torch.testing.assert_close(hidden[:, 1:][carried], batch["next", "ugv_actor_hidden"][:, :-1][carried])
     assert not torch.equal(hidden[:, 1:][carried], torch.zeros_like(hidden[:, 1:][carried]))
     chunks = batch.reshape(16, 2, 4).flatten(0, 1)
+    inputs = ("is_init", "ugv_actor_hidden", ("ugv", "observation"))
     with torch.no_grad(), set_recurrent_mode(True):
         for data in (batch, chunks):
-            replay = model.actor_module(data.select("is_init", "ugv_actor_hidden", ("ugv", "observation")).clone())
+            replay = model.actor_module(data.select(*inputs).clone())
             torch.testing.assert_close(replay["ugv", "loc"], data["ugv", "loc"], rtol=0, atol=1e-6)
+        swapped = chunks.select(*inputs).clone()
+        for key in inputs[1:]:
+            swapped.set(key, swapped.get(key).flip(2))
+        swapped = model.actor_module(swapped)
+        torch.testing.assert_close(swapped["ugv", "loc"], chunks["ugv", "loc"].flip(2), rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("critic, value_norm", [("shared", "popart"), ("per_agent", "none")])
+def test_recurrent_gae_values_each_step_as_the_collection_did(critic, value_norm):
+    """GAE unrolls the critic over each env's steps: its values are those the critic computed
+    step by step while collecting, and the values of the "next" observations are one more step
+    from the hidden state after each step, also where the episode ended and the env reset."""
+    model, batch = recurrent_batch(critic=critic, value_norm=value_norm)
+    assert batch["next", "done"].any()
+    collected = batch["ugv", "state_value"].clone()
+    data = model._advantages(batch)
+    torch.testing.assert_close(data["ugv", "state_value"], collected, rtol=0, atol=1e-6)
+    one_step = TensorDict({("ugv", "observation"): batch["next", "ugv", "observation"],
+                           "ugv_critic_hidden": batch["next", "ugv_critic_hidden"],
+                           "is_init": torch.zeros_like(batch["is_init"])}, batch_size=batch.shape)
+    with torch.no_grad():
+        expected = model.critic(one_step)["ugv", "state_value"]
+    torch.testing.assert_close(data["next", "ugv", "state_value"], expected, rtol=0, atol=1e-6)
+    assert data["ugv", "advantage"].shape == data["ugv", "value_target"].shape == (16, 8, 2, 1)
+    if critic == "shared":
+        assert torch.equal(collected[..., 0, :], collected[..., 1, :])
+    else:
+        assert not torch.equal(collected[..., 0, :], collected[..., 1, :])
 
 
 def test_recurrent_learns_ugv_navigation():
     """GRU policy and critic, twice the MLP smoke test's budget (40k frames, ~6 s): success 0.00 ->
-    0.95-0.98 and return -55 -> +1..+2 with seeds 0-2 (model, env and eval env seeds varied together)."""
+    1.00 and return -55 -> +4.4..+5.0 with seeds 0-4 (model, env and eval env seeds varied together)."""
     env = UGVEnv(num_envs=64, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=0)
     eval_env = UGVEnv(num_envs=128, n_ugvs=1, n_targets=1, n_obstacles=0, n_terrain=0, max_steps=50, seed=4321)
     model = MAPPO(env, seed=0, verbose=0, frames_per_batch=2048, minibatch_size=512, epochs=4, lr=1e-3,
@@ -383,9 +423,11 @@ def test_recurrent_save_load_and_predict_on_tensordicts(tmp_path):
 
     with pytest.raises(ValueError, match="recurrent .* feed-forward models only"):
         ModelController(model)
-    rollout = TransformedEnv(tiny_env(seed=4), model.env_transform()).rollout(6, model.deterministic_policy())
-    assert rollout["is_init"][:, 0].all() and not rollout["is_init"][:, 1:].any()
+    # Without the transform the policy keeps its memory as with it (no episode restarts in between).
+    rollout = TransformedEnv(tiny_env(seed=9), model.env_transform()).rollout(5, model.deterministic_policy())
+    assert rollout.shape == (16, 5) and rollout["is_init"][:, 0].all() and not rollout["is_init"][:, 1:].any()
     assert rollout["ugv_actor_hidden"][:, 1:].abs().sum() > 0
+    torch.testing.assert_close(rollout["ugv", "action"].transpose(0, 1), outputs[0], rtol=0, atol=1e-6)
 
 
 def test_recurrent_batch_must_split_into_sequences():

@@ -28,7 +28,6 @@ GAE runs over the unrolled critic, and minibatches are whole sequences of
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Iterator, Tuple
 
 import torch
@@ -41,10 +40,10 @@ from torchrl.modules import (MultiAgentMLP, PopArtValueNorm, ProbabilisticActor,
 from torchrl.modules.distributions import NormalParamExtractor
 from torchrl.objectives import ValueEstimators
 from torchrl.objectives.multiagent import MAPPOLoss
-from torchrl.objectives.value.functional import vec_generalized_advantage_estimate
 
+from ..validation import check_bool, check_choice, check_layers, check_number
 from .base import MultiAgentAlgorithm
-from .recurrent import IS_INIT, RecurrentActor, RecurrentCritic, WithInitialState, hidden_keys, recurrent_env_transform
+from .recurrent import recurrent_actor, recurrent_critic, recurrent_env_transform
 
 __all__ = ["MAPPO", "MAPPOConfig"]
 
@@ -94,8 +93,8 @@ class MAPPOConfig:
     """``"shared"``: TorchRL's centralised MultiAgentMLP, one value for all agents; ``"per_agent"``:
     one trunk over all observations with one value output per agent."""
     recurrent: bool = False
-    """GRU policy and critic (the paper's pseudo-code): ``hidden[:-1]`` MLP layers, then a GRU
-    cell of ``hidden[-1]`` units. Needs ``share_params``."""
+    """GRU policy and critic (the paper's pseudo-code): ``hidden[:-1]`` MLP layers, then TorchRL's
+    ``GRUModule`` of ``hidden[-1]`` units. Needs ``share_params``."""
     sequence_length: int = 16
     """Recurrent only: steps per training sequence; must divide the steps per env in a batch
     (``frames_per_batch / num_envs``)."""
@@ -112,55 +111,28 @@ class MAPPOConfig:
             object.__setattr__(self, "hidden", tuple(self.hidden))
 
     def validate(self) -> "MAPPOConfig":
-        def number(name, low=None, high=None, low_open=True, high_open=False):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ValueError(f"MAPPO {name} must be a finite number, got {value!r}")
-            if low is not None and (value <= low if low_open else value < low):
-                raise ValueError(f"MAPPO {name} must be {'>' if low_open else '>='} {low}, got {value!r}")
-            if high is not None and (value >= high if high_open else value > high):
-                raise ValueError(f"MAPPO {name} must be {'<' if high_open else '<='} {high}, got {value!r}")
+        def field(name: str) -> str:
+            return f"MAPPO {name}"
 
-        def integer(name, low=1):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(f"MAPPO {name} must be an integer >= {low}, got {value!r}")
-
-        def boolean(name):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"MAPPO {name} must be True or False, got {getattr(self, name)!r}")
-
-        def choice(name, options):
-            if getattr(self, name) not in options:
-                raise ValueError(f"MAPPO {name} must be one of {list(options)}, got {getattr(self, name)!r}")
-
-        number("lr", 0.0)
-        number("gamma", 0.0, 1.0)
-        number("gae_lambda", 0.0, 1.0)
-        number("clip_epsilon", 0.0)
-        number("max_grad_norm", 0.0)
-        number("entropy_coeff", 0.0, low_open=False)
-        number("critic_coeff", 0.0)
-        number("policy_final_gain", 0.0)
-        number("imitation_coef", 0.0, low_open=False)
-        number("imitation_coef_end", 0.0, self.imitation_coef, low_open=False)
-        integer("imitation_frames")
-        integer("epochs")
-        integer("frames_per_batch")
-        integer("minibatch_size")
-        integer("sequence_length")
+        for name in ("lr", "clip_epsilon", "max_grad_norm", "critic_coeff", "policy_final_gain"):
+            check_number(field(name), getattr(self, name), positive=True)
+        for name in ("gamma", "gae_lambda"):
+            check_number(field(name), getattr(self, name), positive=True, maximum=1)
+        check_number(field("entropy_coeff"), self.entropy_coeff, minimum=0)
+        check_number(field("imitation_coef"), self.imitation_coef, minimum=0)
+        check_number(field("imitation_coef_end"), self.imitation_coef_end, minimum=0, maximum=self.imitation_coef)
+        for name in ("imitation_frames", "epochs", "frames_per_batch", "minibatch_size", "sequence_length"):
+            check_number(field(name), getattr(self, name), integer=True, positive=True)
         if self.minibatch_size > self.frames_per_batch:
             raise ValueError(f"MAPPO minibatch_size ({self.minibatch_size}) must not exceed frames_per_batch "
                              f"({self.frames_per_batch})")
         for name in ("clip_value", "normalize_advantage", "share_params", "recurrent"):
-            boolean(name)
-        choice("loss_critic_type", _CRITIC_LOSSES)
-        choice("value_norm", _VALUE_NORMS)
-        choice("activation", tuple(_ACTIVATIONS))
-        choice("critic", _CRITICS)
-        if (not isinstance(self.hidden, tuple) or not self.hidden
-                or not all(isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in self.hidden)):
-            raise ValueError(f"MAPPO hidden must be a non-empty tuple of positive layer sizes, got {self.hidden!r}")
+            check_bool(field(name), getattr(self, name))
+        check_choice(field("loss_critic_type"), self.loss_critic_type, _CRITIC_LOSSES)
+        check_choice(field("value_norm"), self.value_norm, _VALUE_NORMS)
+        check_choice(field("activation"), self.activation, tuple(_ACTIVATIONS))
+        check_choice(field("critic"), self.critic, _CRITICS)
+        check_layers(field("hidden"), self.hidden)
         if self.recurrent and self.imitation_coef > 0:
             raise ValueError("MAPPO imitation_coef > 0 is for feed-forward policies: use recurrent=False")
         if self.recurrent and not self.share_params:
@@ -258,13 +230,9 @@ class MAPPO(MultiAgentAlgorithm):
         mlp_kwargs = dict(depth=len(cfg.hidden), num_cells=list(cfg.hidden), activation_class=activation,
                           device=self.device)
 
-        actor_hidden, critic_hidden = hidden_keys(self.group)
         if cfg.recurrent:
-            policy_net = RecurrentActor(obs_dim, act_dim, cfg.hidden, activation).to(self.device)
-            _orthogonal_init(policy_net, hidden_gain, cfg.policy_final_gain)
-            self.actor_module = TensorDictModule(
-                policy_net, in_keys=[self.key("observation"), IS_INIT, actor_hidden],
-                out_keys=[self.key("loc"), self.key("scale"), ("next", actor_hidden)])
+            self.actor_module = recurrent_actor(self.group, n, obs_dim, act_dim, cfg.hidden, activation).to(self.device)
+            _orthogonal_init(self.actor_module, hidden_gain, cfg.policy_final_gain)
         else:
             policy_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
                                        centralized=False, share_params=cfg.share_params, **mlp_kwargs)
@@ -282,28 +250,27 @@ class MAPPO(MultiAgentAlgorithm):
             TensorDictModule(_TanhAction(spec.action_low, spec.action_high), in_keys=[self.key("loc")],
                              out_keys=[self.key("action")]))
 
+        self.value_norm = {"popart": PopArtValueNorm, "running": RunningValueNorm}.get(cfg.value_norm)
+        value_key = self.key("state_value" if self.value_norm is None else "state_value_normalized")
         if cfg.recurrent:
-            critic_net = RecurrentCritic(n, obs_dim, cfg.hidden, activation, per_agent=cfg.critic == "per_agent")
-            critic_net = critic_net.to(self.device)
-            critic_in, critic_out = [self.key("observation"), IS_INIT, critic_hidden], [("next", critic_hidden)]
+            critic_net = recurrent_critic(self.group, n, obs_dim, cfg.hidden, activation, cfg.critic == "per_agent",
+                                          value_key).to(self.device)
         elif cfg.critic == "shared":
             critic_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=1, n_agents=n, centralized=True,
                                        share_params=True, **mlp_kwargs)
-            critic_in, critic_out = [self.key("observation")], []
         else:
             critic_net = _PerAgentCritic(n, obs_dim, cfg.hidden, activation).to(self.device)
-            critic_in, critic_out = [self.key("observation")], []
         _orthogonal_init(critic_net, hidden_gain, 1.0)
         self.critic_net = critic_net
-        self.value_norm = {"popart": PopArtValueNorm, "running": RunningValueNorm}.get(cfg.value_norm)
+        critic = critic_net if cfg.recurrent else TensorDictModule(critic_net, in_keys=[self.key("observation")],
+                                                                   out_keys=[value_key])
         if self.value_norm is not None:
             self.value_norm = self.value_norm(shape=1, device=self.device)
             self.critic = TensorDictSequential(
-                TensorDictModule(critic_net, in_keys=critic_in, out_keys=[self.key("state_value_normalized"), *critic_out]),
-                TensorDictModule(_Denormalize(self.value_norm), in_keys=[self.key("state_value_normalized")],
-                                 out_keys=[self.key("state_value")]))
+                critic, TensorDictModule(_Denormalize(self.value_norm), in_keys=[value_key],
+                                         out_keys=[self.key("state_value")]))
         else:
-            self.critic = TensorDictModule(critic_net, in_keys=critic_in, out_keys=[self.key("state_value"), *critic_out])
+            self.critic = critic
 
         self.loss = MAPPOLoss(
             self.actor, self.critic, value_norm=self.value_norm, clip_epsilon=cfg.clip_epsilon,
@@ -311,13 +278,13 @@ class MAPPO(MultiAgentAlgorithm):
             normalize_advantage=cfg.normalize_advantage, normalize_advantage_exclude_dims=(-2,),
             clip_value=cfg.clip_value)
         self.loss.set_keys(**self._loss_keys())
-        self.loss.make_value_estimator(ValueEstimators.MAGAE, gamma=cfg.gamma, lmbda=cfg.gae_lambda)
+        # GAE values the root and "next" steps in one torch.vmap call by default, which
+        # GRUModule's data-dependent split at episode starts does not support.
+        self.loss.make_value_estimator(ValueEstimators.MAGAE, gamma=cfg.gamma, lmbda=cfg.gae_lambda,
+                                       deactivate_vmap=cfg.recurrent)
         self._params = list(self.loss.parameters())
         self.optimizer = torch.optim.Adam(self._params, lr=cfg.lr)
         if cfg.recurrent:
-            defaults = {actor_hidden: (n, cfg.hidden[-1]), critic_hidden: (cfg.hidden[-1],)}
-            self._deterministic = WithInitialState(self._deterministic, defaults)
-            self._recurrent_actor = WithInitialState(self.actor, defaults)
             self._recurrent_env = None
 
     def _loss_keys(self) -> dict:
@@ -330,7 +297,7 @@ class MAPPO(MultiAgentAlgorithm):
 
     # ----------------------------------------------------------------------- policies
     def _exploration_policy(self):
-        return self._recurrent_actor if self.config.recurrent else self.actor
+        return self.actor
 
     def _collection_policy(self):
         if not self.config.recurrent:
@@ -351,8 +318,7 @@ class MAPPO(MultiAgentAlgorithm):
         :func:`~meancrft_rl.algos.evaluate_policy` work without it."""
         if not self.config.recurrent:
             raise ValueError("env_transform is for recurrent models (recurrent=True)")
-        cfg = self.config
-        return recurrent_env_transform(self.group, self.spec.n_agents, cfg.hidden[-1], cfg.hidden[-1])
+        return recurrent_env_transform(self.actor_module, self.critic_net)
 
     def predict(self, observation, deterministic: bool = True):
         if self.config.recurrent and not isinstance(observation, TensorDictBase):
@@ -369,21 +335,14 @@ class MAPPO(MultiAgentAlgorithm):
     def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
         cfg, loss = self.config, self.loss
         keep = (*loss.in_keys, self.key("advantage"), self.key("value_target"), self.key("state_value"))
+        batch = self._advantages(batch)
+        data = batch.select(*keep, strict=False)
         if cfg.recurrent:
             steps = batch.shape[-1]
-            if steps % cfg.sequence_length:
-                raise ValueError(f"recurrent MAPPO: sequence_length={cfg.sequence_length} must divide the "
-                                 f"{steps} steps per env of each batch (frames_per_batch / num_envs)")
-            batch = batch.reshape(-1, steps)  # [envs, T], also for an unbatched env
-            self._sequence_advantages(batch)
-            data = batch.select(*keep, strict=False)
             data = data.reshape(data.shape[0], steps // cfg.sequence_length, cfg.sequence_length).flatten(0, 1)
             size = max(cfg.minibatch_size // cfg.sequence_length, 1)  # sequences per minibatch
         else:
-            with torch.no_grad():
-                loss.value_estimator(batch, params=loss.critic_network_params,
-                                     target_params=loss.target_critic_network_params)
-            data = batch.select(*keep, strict=False).reshape(-1)
+            data = data.reshape(-1)
             size = cfg.minibatch_size
         n = data.shape[0]
         size = min(size, n)
@@ -410,30 +369,24 @@ class MAPPO(MultiAgentAlgorithm):
                 yield losses
 
     @torch.no_grad()
-    def _sequence_advantages(self, batch: TensorDictBase) -> None:
-        """GAE over the unrolled GRU critic of a ``[envs, T]`` batch: writes the real-scale
-        ``state_value``, ``advantage`` and ``value_target`` of the group."""
-        cfg, keys = self.config, self.loss.tensor_keys
-        critic_hidden = hidden_keys(self.group)[1]
-        observation, is_init = batch.get(self.key("observation")), batch.get(IS_INIT)
-        with set_recurrent_mode(True):
-            value, hidden = self.critic_net(observation, is_init, batch.get(critic_hidden))
-        # The value of the next observation: one more step from the hidden state after this one
-        # (exact also where the episode ended and the env reset in between).
-        next_value, _ = self.critic_net(batch.get(("next", *self.key("observation"))), torch.zeros_like(is_init), hidden)
-        if self.value_norm is not None:
-            value, next_value = self.value_norm.denormalize(value), self.value_norm.denormalize(next_value)
-
-        def per_agent(key):  # team-shared signals [..., T, 1] broadcast over the agents
-            signal = batch.get(("next", *((key,) if isinstance(key, str) else key)))
-            return signal.unsqueeze(-2).expand_as(value) if signal.ndim == value.ndim - 1 else signal
-
-        advantage, target = vec_generalized_advantage_estimate(
-            cfg.gamma, cfg.gae_lambda, value, next_value, per_agent(keys.reward), per_agent(keys.done),
-            per_agent(keys.terminated), time_dim=value.ndim - 3)
-        batch.set(keys.value, value)
-        batch.set(keys.advantage, advantage)
-        batch.set(keys.value_target, target)
+    def _advantages(self, batch: TensorDictBase) -> TensorDictBase:
+        """The batch with the group's real-scale ``state_value``, ``advantage`` and ``value_target``
+        from TorchRL's multi-agent GAE; recurrent models: reshaped to ``[envs, T]``."""
+        cfg, loss = self.config, self.loss
+        if cfg.recurrent:
+            steps = batch.shape[-1]
+            if steps % cfg.sequence_length:
+                raise ValueError(f"recurrent MAPPO: sequence_length={cfg.sequence_length} must divide the "
+                                 f"{steps} steps per env of each batch (frames_per_batch / num_envs)")
+            # [envs, T], also for an unbatched env; without the values the critic wrote while
+            # stepping along (for its hidden state): GAE computes them with the "next" ones.
+            batch = batch.reshape(-1, steps).exclude(loss.tensor_keys.value)
+        # Recurrent: the critic unrolls each env's T steps, and the "next" steps from the hidden
+        # state after each step (TorchRL's GAE for RNN critics: exact where an episode ended).
+        with set_recurrent_mode(cfg.recurrent):
+            loss.value_estimator(batch, params=loss.critic_network_params,
+                                 target_params=loss.target_critic_network_params)
+        return batch
 
     # -------------------------------------------------------------------- checkpoints
     def _modules(self) -> dict[str, nn.Module]:

@@ -1,122 +1,138 @@
-"""GRU networks for recurrent MAPPO (the paper's pseudo-code): a shared per-agent GRU policy
-and a centralised GRU critic whose hidden states travel in the tensordict.
+"""GRU networks for recurrent MAPPO (the paper's pseudo-code) on TorchRL's
+:class:`~torchrl.modules.GRUModule`: a GRU policy shared by a group's agents and a centralised
+GRU critic, whose hidden states travel in the tensordict.
 
-Collection takes one step at a time: each network reads the observation, ``"is_init"`` (set
-by TorchRL's :class:`~torchrl.envs.InitTracker` on an episode's first step) and its hidden
-state, and writes the next hidden state under ``"next"``; the env's
-:class:`~torchrl.envs.TensorDictPrimer` declares the hidden keys so that the collector carries
-them to the following step and zeroes them on reset. Inside TorchRL's
-:func:`~torchrl.modules.set_recurrent_mode` the same networks unroll sequences ``[S, T]`` from
-the hidden state stored at each sequence's first step (what the collector saw), zeroing it
-wherever an episode starts.
+Each network is ``hidden[:-1]`` MLP layers, a GRUModule of ``hidden[-1]`` units and a linear
+head. GRUModule follows TorchRL's recurrent protocol: during collection it takes one step,
+zeroing the hidden state where ``"is_init"`` (TorchRL's :class:`~torchrl.envs.InitTracker`)
+marks an episode's first step, and writes the next hidden state under ``"next"``; under
+:func:`~torchrl.modules.set_recurrent_mode` it unrolls each sequence (the tensordict's last
+dim) from the hidden state stored at its first step, restarting wherever ``"is_init"`` is set
+(from the stored state there, which the env's :class:`~torchrl.envs.TensorDictPrimer` zeroed
+on reset).
 """
 
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModuleBase
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.data import Unbounded
 from torchrl.envs import Compose, InitTracker, TensorDictPrimer
-from torchrl.modules import recurrent_mode
+from torchrl.modules import GRUModule
 from torchrl.modules.distributions import NormalParamExtractor
 
 IS_INIT = "is_init"
 
 
 def hidden_keys(group: str) -> tuple[str, str]:
-    """Root keys of the actor's ``[B, n_agents, H]`` and the critic's ``[B, H]`` hidden states."""
+    """Root keys of the actor's ``[B, n_agents, 1, H]`` and the critic's ``[B, 1, H]`` hidden
+    states (the 1 is GRUModule's layer dim)."""
     return f"{group}_actor_hidden", f"{group}_critic_hidden"
 
 
-class GRUNet(nn.Module):
-    """``hidden[:-1]`` MLP layers, a GRU cell of ``hidden[-1]`` units and a linear head."""
+class MultiAgentGRUModule(GRUModule):
+    """A GRUModule shared by the agents of a group, each agent with its own hidden state.
 
-    def __init__(self, in_dim: int, hidden: tuple[int, ...], out_dim: int, activation: type):
-        super().__init__()
-        layers, width = [], in_dim
-        for size in hidden[:-1]:
-            layers += [nn.Linear(width, size), activation()]
-            width = size
-        self.encoder = nn.Sequential(*layers)
-        self.cell = nn.GRUCell(width, hidden[-1])
-        self.head = nn.Linear(hidden[-1], out_dim)
-        self.hidden_size = hidden[-1]
+    GRUModule takes the batch dims of the tensordict it is given as independent sequences, the
+    last one being time in recurrent mode. A group's input ``[*B, (T,) n_agents, F]`` has the
+    agents after the root's dims ``[*B, (T)]``, and ``"is_init"`` ``[*B, (T,) 1]`` is the team's;
+    so GRUModule runs here on a tensordict of batch ``[*B, n_agents, (T)]``, with ``"is_init"``
+    expanded over the agents. The hidden state is ``[*B, n_agents, num_layers, H]``.
 
-    def forward(self, x: torch.Tensor, is_init: torch.Tensor, h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """One step (``x [*, F]``, ``is_init`` broadcastable to ``h [*, H]``), or in recurrent
-        mode an unroll over dim 1 of ``x [S, T, *, F]`` from ``h[:, 0]``. Returns (output, next hidden)."""
-        if not recurrent_mode():
-            return self._step(x, is_init, h)
-        h_t, outputs, hiddens = h[:, 0], [], []
-        for t in range(x.shape[1]):
-            out, h_t = self._step(x[:, t], is_init[:, t], h_t)
-            outputs.append(out)
-            hiddens.append(h_t)
-        return torch.stack(outputs, 1), torch.stack(hiddens, 1)
+    Without ``"is_init"`` (an env without the recurrent transform) no episode starts: the
+    hidden state, when missing from the tensordict, starts at zero (GRUModule's default).
+    """
 
-    def _step(self, x, is_init, h):
-        h = torch.where(is_init, torch.zeros_like(h), h)
-        lead = x.shape[:-1]
-        h_next = self.cell(self.encoder(x).reshape(-1, self.cell.input_size), h.reshape(-1, self.hidden_size))
-        h_next = h_next.reshape(*lead, self.hidden_size)
-        return self.head(h_next), h_next
-
-
-class RecurrentActor(nn.Module):
-    """Per-agent GRU policy with shared parameters: ``obs [*, n, F]`` -> ``loc, scale [*, n, A]``."""
-
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], activation: type):
-        super().__init__()
-        self.net = GRUNet(obs_dim, hidden, 2 * act_dim, activation)
-        self.params = NormalParamExtractor()  # the same loc/scale split as the MLP policy
-
-    def forward(self, observation, is_init, h):
-        out, h_next = self.net(observation, is_init.unsqueeze(-2), h)
-        loc, scale = self.params(out)
-        return loc, scale, h_next
-
-
-class RecurrentCritic(nn.Module):
-    """Centralised GRU critic over every agent's observation: ``obs [*, n, F]`` -> values
-    ``[*, n, 1]`` (one per agent with ``per_agent``, else one team value broadcast)."""
-
-    def __init__(self, n_agents: int, obs_dim: int, hidden: tuple[int, ...], activation: type, per_agent: bool):
-        super().__init__()
+    def __init__(self, n_agents: int, *args, **kwargs):
+        super().__init__(*args, **kwargs)
         self.n_agents = n_agents
-        self.net = GRUNet(n_agents * obs_dim, hidden, n_agents if per_agent else 1, activation)
-
-    def forward(self, observation, is_init, h):
-        value, h_next = self.net(observation.flatten(-2, -1), is_init, h)
-        return value.unsqueeze(-1).expand(*value.shape[:-1], self.n_agents, 1), h_next
-
-
-def recurrent_env_transform(group: str, n_agents: int, actor_hidden: int, critic_hidden: int) -> Compose:
-    """What an environment needs for a recurrent policy: ``"is_init"`` and zeroed hidden states."""
-    actor_key, critic_key = hidden_keys(group)
-    primer = TensorDictPrimer({actor_key: Unbounded(shape=(n_agents, actor_hidden)),
-                               critic_key: Unbounded(shape=(critic_hidden,))}, reset_key="_reset", expand_specs=True)
-    return Compose(InitTracker(), primer)
-
-
-class WithInitialState(TensorDictModuleBase):
-    """Runs a recurrent policy on a tensordict from an environment without the recurrent
-    transform (e.g. ``predict`` on an env's first output): missing hidden states start at zero
-    and a missing ``"is_init"`` is True exactly where the hidden state was missing."""
-
-    def __init__(self, policy: TensorDictModuleBase, defaults: dict[str, tuple[int, ...]]):
-        super().__init__()
-        self.policy = policy
-        self.defaults = defaults
-        self.in_keys = [k for k in policy.in_keys if k != IS_INIT and k not in defaults]
-        self.out_keys = list(policy.out_keys)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        batch = tensordict.batch_size
-        missing = [k for k in self.defaults if k not in tensordict.keys()]
-        for key in missing:
-            tensordict.set(key, torch.zeros(*batch, *self.defaults[key], device=tensordict.device))
-        if IS_INIT not in tensordict.keys():
-            tensordict.set(IS_INIT, torch.full((*batch, 1), bool(missing), dtype=torch.bool, device=tensordict.device))
-        return self.policy(tensordict)
+        value_key, hidden_key, init_key = self.in_keys
+        value = tensordict.get(value_key)
+        agents_shape = value.shape[:-1]
+        is_init = tensordict.get(init_key, None)
+        if is_init is None:
+            is_init = torch.zeros(*agents_shape[:-1], 1, dtype=torch.bool, device=value.device)
+        agents = TensorDict({value_key: value, init_key: is_init.unsqueeze(-2).expand(*agents_shape, 1)},
+                            batch_size=agents_shape)
+        hidden = tensordict.get(hidden_key, None)
+        if hidden is not None:
+            agents.set(hidden_key, hidden)
+        if self.recurrent_mode:  # GRUModule unrolls the last dim: time, not the agents
+            agents = agents.transpose(-1, -2)
+        agents = super().forward(agents)
+        if self.recurrent_mode:
+            agents = agents.transpose(-1, -2)
+        for key in self.out_keys:
+            tensordict.set(key, agents.get(key))
+        return tensordict
+
+    def make_tensordict_primer(self) -> TensorDictPrimer:
+        """GRUModule's primer with the agent dim (the primer expands a spec to the env's batch
+        dims only)."""
+        shape = (self.n_agents, self.gru.num_layers, self.gru.hidden_size)
+        return TensorDictPrimer({self.in_keys[1]: Unbounded(shape=shape)}, expand_specs=True)
+
+
+class _Values(nn.Module):
+    """Linear head to one value per agent (``per_agent``) or one team value, as ``[*, n_agents, 1]``."""
+
+    def __init__(self, in_dim: int, n_agents: int, per_agent: bool):
+        super().__init__()
+        self.n_agents = n_agents
+        self.linear = nn.Linear(in_dim, n_agents if per_agent else 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        value = self.linear(x).unsqueeze(-1)
+        return value.expand(*value.shape[:-2], self.n_agents, 1)
+
+
+def _mlp(in_dim: int, hidden: tuple[int, ...], activation: type) -> tuple[nn.Sequential, int]:
+    """Linear layers of sizes ``hidden``, each followed by ``activation``, and the output width."""
+    layers = []
+    for size in hidden:
+        layers += [nn.Linear(in_dim, size), activation()]
+        in_dim = size
+    return nn.Sequential(*layers), in_dim
+
+
+def recurrent_actor(group: str, n_agents: int, obs_dim: int, act_dim: int, hidden: tuple[int, ...],
+                    activation: type) -> TensorDictSequential:
+    """``(group, "observation")`` -> ``(group, "loc")``, ``(group, "scale")`` (TanhNormal's) and the
+    next hidden state, with one GRU shared by the agents."""
+    features, out = (group, "actor_features"), (group, "actor_gru")
+    actor_hidden = hidden_keys(group)[0]
+    encoder, width = _mlp(obs_dim, hidden[:-1], activation)
+    return TensorDictSequential(
+        TensorDictModule(encoder, in_keys=[(group, "observation")], out_keys=[features]),
+        MultiAgentGRUModule(n_agents, width, hidden[-1], in_keys=[features, actor_hidden, IS_INIT],
+                            out_keys=[out, ("next", actor_hidden)]),
+        TensorDictModule(nn.Sequential(nn.Linear(hidden[-1], 2 * act_dim), NormalParamExtractor()), in_keys=[out],
+                         out_keys=[(group, "loc"), (group, "scale")]))
+
+
+def recurrent_critic(group: str, n_agents: int, obs_dim: int, hidden: tuple[int, ...], activation: type,
+                     per_agent: bool, value_key) -> TensorDictSequential:
+    """Centralised: all agents' observations -> ``value_key`` ``[*, n_agents, 1]`` and the next
+    hidden state."""
+    features, out = f"{group}_critic_features", f"{group}_critic_gru"
+    critic_hidden = hidden_keys(group)[1]
+    encoder, width = _mlp(n_agents * obs_dim, hidden[:-1], activation)
+    return TensorDictSequential(
+        TensorDictModule(nn.Sequential(nn.Flatten(-2), encoder), in_keys=[(group, "observation")], out_keys=[features]),
+        GRUModule(width, hidden[-1], in_keys=[features, critic_hidden, IS_INIT],
+                  out_keys=[out, ("next", critic_hidden)]),
+        TensorDictModule(_Values(hidden[-1], n_agents, per_agent), in_keys=[out], out_keys=[value_key]))
+
+
+def recurrent_env_transform(*networks: nn.Module) -> Compose:
+    """What an environment needs for rollouts of the networks: ``"is_init"`` and the primers of
+    their GRUs, which declare the hidden states (so the collector carries them from step to
+    step) and zero them on reset."""
+    primers = [m.make_tensordict_primer() for net in networks for m in net.modules() if isinstance(m, GRUModule)]
+    for primer in primers:
+        primer.reset_key = "_reset"  # the env also has one reset key per group
+    return Compose(InitTracker(), *primers)
