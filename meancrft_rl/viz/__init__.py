@@ -8,12 +8,12 @@ and ``zones``); the world, envs and algorithms do not import it.
 """
 
 from .media import EpisodeRecorder, save_figure, save_gif, save_png, trails_from_frames
-from .plots import EXPERIMENT_PANELS, experiment_figure, experiment_panels, training_curves, training_figure
+from .plots import EXPERIMENT_PANELS, band_figure, experiment_figure, experiment_panels, training_curves, training_figure
 from .scene import (ARTIST_KINDS, DEFAULT_FIGSIZE, FrameRenderer, ZoneCircles, arena_zone, infer_half_size, new_figure,
                     render_state, rgb_array, select_env)
 
 __all__ = [
-    "ARTIST_KINDS", "DEFAULT_FIGSIZE", "EXPERIMENT_PANELS", "EpisodeRecorder", "FrameRenderer", "ZoneCircles", "arena_zone",
+    "ARTIST_KINDS", "DEFAULT_FIGSIZE", "EXPERIMENT_PANELS", "EpisodeRecorder", "band_figure", "FrameRenderer", "ZoneCircles", "arena_zone",
     "experiment_figure", "experiment_panels", "infer_half_size", "new_figure", "render_state", "rgb_array", "save_figure",
     "save_gif", "save_png", "select_env", "trails_from_frames", "training_curves", "training_figure",
 ]

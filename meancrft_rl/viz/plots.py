@@ -17,7 +17,8 @@ from . import intervals
 from .media import save_figure
 from .scene import new_figure
 
-__all__ = ["EXPERIMENT_PANELS", "experiment_figure", "experiment_panels", "training_curves", "training_figure"]
+__all__ = ["EXPERIMENT_PANELS", "band_figure", "experiment_figure", "experiment_panels", "training_curves",
+           "training_figure"]
 
 Rows = Sequence[Mapping[str, Any]]
 Evaluations = Sequence[tuple[int, Mapping[str, Any]]]
@@ -216,3 +217,21 @@ def _is_number(x: str) -> bool:
         return True
     except ValueError:
         return False
+
+
+# ------------------------------------------------------------------------------ sweep curves
+def band_figure(path: PathType, curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]], xlabel: str,
+                ylabel: str, title: str) -> Path:
+    """One line per setting (``{label: (x, mean, half-width)}``) with its 95% band over seeds, as a PNG."""
+    fig = new_figure(figsize=(8, 4.8), dpi=110)
+    ax = fig.subplots()
+    for i, (label, (x, mean, half)) in enumerate(curves.items()):
+        ax.plot(x, mean, color=f"C{i % 10}", linestyle=LINESTYLES[i % len(LINESTYLES)], label=label,
+                marker=MARKERS[i % len(MARKERS)] if len(x) < FEW_POINTS else None, markersize=4)
+        ax.fill_between(x, mean - half, mean + half, color=f"C{i % 10}", alpha=0.2, linewidth=0)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"{title}: mean over seeds, 95% t-band", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return save_figure(path, fig, dpi=110)
