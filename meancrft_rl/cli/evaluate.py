@@ -22,6 +22,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from .. import zoo
 from ..algos import load_model
 from ..algos.checkpoint import layout_blocks, layout_difference
 from ..envs import UAVEnv, UGVEnv
@@ -81,8 +82,10 @@ def _resolve_models(cfg: DictConfig) -> tuple[Optional[str], Optional[str], Dict
     """Model paths and the training env config (of ``run=`` when given)."""
     env_cfg = cfg.env
     ugv_model, uav_model = cfg.ugv_model, cfg.uav_model
-    if cfg.run is not None:
-        run = Path(cfg.run)
+    if cfg.pretrained is not None and cfg.run is not None:
+        raise ValueError("pass run=<train.py run> or pretrained=<name>, not both")
+    run = Path(cfg.run) if cfg.run is not None else (zoo.path(cfg.pretrained) if cfg.pretrained is not None else None)
+    if run is not None:
         if not (run / "config.yaml").is_file():
             raise ValueError(f"run={run} is not a train.py run directory (no config.yaml)")
         env_cfg = OmegaConf.load(run / "config.yaml").env
@@ -152,7 +155,7 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
     if {"learned", "recovering"} & set(cfg.mission.controllers):
         if ugv_model is None or uav_model is None:
             raise ValueError("controllers include trained models ('learned' or 'recovering'): pass run=<train.py run "
-                             "directory> or both ugv_model= and uav_model= (or mission.controllers=[scripted])")
+                             "directory>, pretrained=<name> or both ugv_model= and uav_model= (or mission.controllers=[scripted])")
         models = {"ugv": load_model(ugv_model), "uav": load_model(uav_model)}
         for group, model in models.items():
             if model.group != group:

@@ -161,6 +161,7 @@ class EvaluateSchema:
     mission: MissionEvalSchema = field(default_factory=MissionEvalSchema)
     experiment: Optional[str] = None  # set by +experiment=<name> (conf/experiment/): a paper-figure sweep
     run: Optional[str] = None  # a train.py group=all run directory: its models and training config
+    pretrained: Optional[str] = None  # a model shipped with the package (meancrft_rl.zoo.names()), as run=
     ugv_model: Optional[str] = None
     uav_model: Optional[str] = None
     seed: int = 0

@@ -8,6 +8,7 @@ defaults:
   - _self_
 
 run: null          # models and training config of a train.py run (ugv_model.pt, uav_model.pt, config.yaml)
+pretrained: null   # or a model shipped with the package: meancrft_rl.zoo.names(), e.g. mappo
 ugv_model: null    # or the two checkpoints
 uav_model: null
 seed: 0
@@ -34,6 +35,7 @@ hydra:
       sweep and draws its figure. docs/configuration.md explains every group and key.
 
         python evaluate.py run=runs/<date>/<time> mission.episodes=1000
+        python evaluate.py pretrained=mappo mission.episodes=200             # a shipped model, no training
         python evaluate.py mission.controllers=[scripted] mission.episodes=200
         python evaluate.py +experiment=targets run=runs/<date>/<time> hydra/launcher=joblib
 

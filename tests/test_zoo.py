@@ -1,0 +1,38 @@
+"""Pretrained models: every shipped entry loads and reproduces its recorded evaluation; entries are
+made from train.py runs; evaluate.py flies them with no training."""
+
+import json
+
+import pytest
+
+from meancrft_rl import zoo
+from meancrft_rl.cli import evaluate
+
+from test_evaluate_cli import QUICK, _cfg, trained_run  # noqa: F401 (a fixture)
+
+
+@pytest.mark.parametrize("name", zoo.names())
+def test_every_shipped_model_reproduces_its_recorded_evaluation(name):
+    models = zoo.load(name)
+    assert {m.group for m in models.values()} == {"ugv", "uav"}
+    assert zoo.reference_evaluation(models) == zoo.meta(name)["reference"]["metrics"]
+    assert zoo.meta(name)["command"].startswith("python train.py")
+
+
+def test_a_run_becomes_an_entry_that_evaluate_flies_without_training(trained_run, tmp_path, monkeypatch):
+    monkeypatch.setattr(zoo, "ROOT", tmp_path / "zoo")
+    (tmp_path / "zoo").mkdir()
+    folder = zoo.package(trained_run, "tiny", command="python train.py group=uav total_timesteps=512")
+    assert zoo.names() == ["tiny"] and sorted(p.name for p in folder.iterdir()) == sorted([*zoo.FILES, "meta.json"])
+    assert zoo.reference_evaluation(zoo.load("tiny")) == json.loads((folder / "meta.json").read_text())["reference"]["metrics"]
+    results = evaluate.run(_cfg("evaluate", "pretrained=tiny", *QUICK, "mission.controllers=[learned]"), tmp_path / "eval")
+    assert set(results) == {f"{m}/mappo" for m in ("meancrft", "iadrl", "no_zones")}
+
+
+def test_unknown_names_and_half_runs_are_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match="no pretrained model 'nope'"):
+        zoo.load("nope")
+    with pytest.raises(ValueError, match="is not a finished train.py run"):
+        zoo.package(tmp_path, "empty", command="python train.py")
+    with pytest.raises(ValueError, match="not both"):
+        evaluate.run(_cfg("evaluate", "pretrained=x", f"run={tmp_path}", *QUICK), tmp_path / "eval")
