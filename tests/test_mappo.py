@@ -299,8 +299,9 @@ def test_other_policies_act_for_the_other_group():
     expected = ugv.predict(b["ugv", "observation"].reshape(-1, 2, 4).numpy()).reshape(b["ugv", "action"].shape)
     np.testing.assert_allclose(b["ugv", "action"].numpy(), expected, atol=1e-6)
     assert uav.num_updates == 4
-    result = evaluate_policy(uav, TwoGroupEnv(num_envs=4), 4)
-    assert set(result) >= {"ugv", "uav"}
+    with pytest.warns(UserWarning, match=r"reports no \('info', 'success'\) entry: success_rate is nan"):
+        result = evaluate_policy(uav, TwoGroupEnv(num_envs=4), 4)
+    assert set(result) >= {"ugv", "uav"} and np.isnan(result["success_rate"])
 
 
 # ---------------------------------------------------------------------------------- pettingzoo

@@ -8,6 +8,7 @@ group(s); a model's ``other_policies`` (``{group: module}``) act for the other g
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, Protocol, Union
 
 import numpy as np
@@ -46,7 +47,12 @@ def evaluate_policy(model: Predictor, env, n_eval_episodes: int = 100, determini
     for key, value in episodes.items():
         if key.startswith("return_"):
             result[key[len("return_"):]] = {"mean_reward": float(value.mean()), "std_reward": float(value.std())}
-    result["success_rate"] = float(episodes["success"].mean()) if "success" in episodes else float("nan")
+    if "success" in episodes:
+        result["success_rate"] = float(episodes["success"].mean())
+    else:
+        warnings.warn("the environment reports no ('info', 'success') entry: success_rate is nan (returns and info "
+                      "means are still reported)", stacklevel=2)
+        result["success_rate"] = float("nan")
     result["episodes"] = n_eval_episodes
     result["info"] = {k: float(v.mean()) for k, v in episodes.items() if not k.startswith("return_") and k != "success"}
     return (result, episodes) if return_episodes else result
