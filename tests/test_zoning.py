@@ -523,3 +523,10 @@ def test_module_does_not_import_torch():
 
     code = "import sys, meancrft_rl.zoning; assert 'torch' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_density_order_ignores_targets_no_zone_holds():
+    # A target outside every zone used to keep the greedy looking for a zone to serve it, forever.
+    assert order_zones([[0, 0]], order="density", points=[[100, 100]], radius=1.0).tolist() == [0]
+    perm = order_zones([[0, 0], [10, 0]], order="density", points=[[10, 0], [10, 1], [0, 0], [500, 500]], radius=2.0)
+    assert perm.tolist() == [1, 0]  # two targets beat one; the far one counts for neither

@@ -212,7 +212,8 @@ def _segment_max(values: np.ndarray, indptr: np.ndarray, empty) -> np.ndarray:
 
 def _greedy(a: sparse.csr_matrix, w: np.ndarray) -> np.ndarray:
     """Greedy maximum coverage: repeatedly take the candidate covering the most
-    uncovered target weight (ties: lowest index) until all are covered.
+    uncovered target weight (ties: lowest index) until all are covered, or until no
+    candidate covers any target left (targets that lie in no candidate's disc).
 
     Vectorised exactly: a candidate whose (gain, -index) beats every candidate
     sharing an uncovered target with it is taken by the sequential greedy with
@@ -229,6 +230,8 @@ def _greedy(a: sparse.csr_matrix, w: np.ndarray) -> np.ndarray:
     while a.shape[1]:
         gain = a @ wl
         live = gain > 0
+        if not live.any():  # the targets left lie in no candidate's disc
+            break
         if not live.all():
             a, cand, gain = a[live], cand[live], gain[live]
         key = gain * n_cand + (n_cand - 1 - cand)  # unique, orders (gain, -index)
