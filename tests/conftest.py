@@ -47,3 +47,19 @@ def offline_wandb_record(out) -> bytes:
     records = list((out / "wandb").glob("offline-run-*/run-*.wandb"))
     assert len(records) == 1
     return records[0].read_bytes()
+
+
+def assert_same(a, b, path="state"):
+    """Recursive exact equality of state dicts (tensors, dicts, lists, scalars)."""
+    if isinstance(a, torch.Tensor):
+        assert isinstance(b, torch.Tensor) and a.shape == b.shape and torch.equal(a, b), path
+    elif isinstance(a, dict):
+        assert set(a) == set(b), f"{path}: keys {set(a) ^ set(b)}"
+        for k in a:
+            assert_same(a[k], b[k], f"{path}/{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{path}[{i}]")
+    else:
+        assert a == b, f"{path}: {a!r} != {b!r}"

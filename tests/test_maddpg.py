@@ -17,6 +17,8 @@ from meancrft_rl.algos.maddpg import MADDPG, AgentCentricCritic, CentralisedCrit
 from meancrft_rl.envs import UGVEnv
 from meancrft_rl.envs.pettingzoo import ugv_parallel_env
 
+from conftest import assert_same
+
 torch.set_num_threads(1)
 
 # small and fast: a few hundred frames, a few updates
@@ -30,22 +32,6 @@ def small_env(seed=0, num_envs=16, n_ugvs=2, n_obstacles=1, max_steps=20):
 
 def model(env=None, seed=0, **kw):
     return MADDPG(env if env is not None else small_env(), "ugv", seed=seed, verbose=0, **{**TINY, **kw})
-
-
-def assert_same(a, b, path="state"):
-    """Recursive exact equality of state dicts (tensors, dicts, lists, scalars)."""
-    if isinstance(a, torch.Tensor):
-        assert isinstance(b, torch.Tensor) and a.shape == b.shape and torch.equal(a, b), path
-    elif isinstance(a, dict):
-        assert set(a) == set(b), f"{path}: keys {set(a) ^ set(b)}"
-        for k in a:
-            assert_same(a[k], b[k], f"{path}/{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b)):
-            assert_same(x, y, f"{path}[{i}]")
-    else:
-        assert a == b, f"{path}: {a!r} != {b!r}"
 
 
 def flat_params(m):

@@ -8,6 +8,8 @@ from meancrft_rl.algos import MADDPG, MAPPO, LambdaCallback
 from meancrft_rl.algos.checkpoint import env_random_state
 from meancrft_rl.envs import UAVEnv, UGVEnv
 
+from conftest import assert_same
+
 torch.set_num_threads(1)
 MAPPO_TINY = dict(frames_per_batch=128, minibatch_size=64, epochs=2, hidden=(16,))
 MAPPO_GRU = dict(MAPPO_TINY, recurrent=True, sequence_length=4)
@@ -32,21 +34,6 @@ def state_of(model) -> dict:
     return state
 
 
-def assert_equal(a, b, path="state"):
-    if torch.is_tensor(a):
-        assert torch.is_tensor(b) and a.shape == b.shape and torch.equal(a, b), path
-    elif isinstance(a, dict):
-        assert set(a) == set(b), f"{path}: {set(a) ^ set(b)}"
-        for k in a:
-            assert_equal(a[k], b[k], f"{path}/{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), path
-        for i, (x, y) in enumerate(zip(a, b)):
-            assert_equal(x, y, f"{path}[{i}]")
-    else:
-        assert a == b, f"{path}: {a!r} != {b!r}"
-
-
 @pytest.mark.parametrize("cls, hyper", CASES, ids=IDS)
 def test_save_load_learn_equals_learning_on(tmp_path, cls, hyper):
     straight = cls(ugv_env(), "ugv", seed=4, verbose=0, **hyper).learn(256)
@@ -57,14 +44,14 @@ def test_save_load_learn_equals_learning_on(tmp_path, cls, hyper):
     resumed = cls.load(tmp_path / "model.pt", env=ugv_env(), verbose=0)  # a fresh env of the same config
     if cls is MADDPG:
         resumed.load_replay_buffer(tmp_path / "buffer.pt")
-    assert_equal(state_of(straight), state_of(resumed))
+    assert_same(state_of(straight), state_of(resumed))
 
     torch.manual_seed(99)  # neither depends on torch's global generator
     straight.learn(192)
     torch.manual_seed(7)
     resumed.learn(192)
     assert straight.num_timesteps == 448 + (64 if cls is MAPPO else 0)  # whole batches
-    assert_equal(state_of(straight), state_of(resumed))
+    assert_same(state_of(straight), state_of(resumed))
 
 
 def test_the_environment_random_state_is_part_of_the_checkpoint(tmp_path):
@@ -87,7 +74,7 @@ def test_a_uav_model_resumes_exactly_too(tmp_path):
     resumed.load_replay_buffer(tmp_path / "b.pt")
     for m in (straight, resumed):
         m.learn(128)
-    assert_equal(state_of(straight), state_of(resumed))
+    assert_same(state_of(straight), state_of(resumed))
 
 
 # ------------------------------------------------------------------------------ stopping
