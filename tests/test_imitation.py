@@ -5,6 +5,7 @@ hand-computed numbers, that it pulls the policy to the teacher, and its errors."
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 
 torch.set_num_threads(1)
 
@@ -59,10 +60,12 @@ def test_loss_is_the_weighted_mean_squared_distance_to_the_teacher(cls):
     model.num_timesteps = 500  # weight 1.0
     observation = torch.zeros(3, 2, model.spec.observation_dim)
     action = torch.tensor([[0.6, -0.3], [0.0, 0.0]]).expand(3, 2, 2)
+    acted = TensorDict({"ugv": TensorDict({"observation": observation, "action": action}, batch_size=[3, 2])}, [3])
     # Agent 0 matches the teacher; agent 1 is 0.6^2 + 0.3^2 = 0.45 away; mean over 6 = 0.225.
-    assert float(model._imitation_loss(observation, action)) == pytest.approx(0.225)
+    assert float(model.imitation(acted, model.imitation_weight())["loss_imitation"]) == pytest.approx(0.225)
     model.num_timesteps = 1000
-    assert model._imitation_loss(observation, action) is None
+    assert model.imitation_weight() == 0.0 and "loss_imitation" not in model.imitation(acted, 0.0).keys()
+    assert list(model.imitation.parameters()) == []  # the teacher's are not the learner's
 
 
 @pytest.mark.parametrize("cls", [MAPPO, MADDPG])

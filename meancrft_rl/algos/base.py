@@ -31,6 +31,7 @@ from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, lay
                          set_env_random_state)
 from .episode_stats import EpisodeStats
 from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
+from .imitation import ImitationLoss
 
 
 def learner_device(device) -> torch.device:
@@ -121,6 +122,7 @@ class MultiAgentAlgorithm:
         self.observation_layout = layout_signature(self.env, group)
         self.other_policies = {g: _frozen(p) for g, p in (other_policies or {}).items()}
         self.teacher = None if teacher is None else _frozen(teacher)
+        self.imitation = None if self.teacher is None else ImitationLoss(self.teacher, group)
         if self.teacher is not None and self.key("action") not in self.teacher.out_keys:
             raise ValueError(f"the teacher must write {self.key('action')}, it writes {self.teacher.out_keys}")
         if self.env is not None:
@@ -283,18 +285,6 @@ class MultiAgentAlgorithm:
         c = self.config
         fraction = min(self.num_timesteps / c.imitation_frames, 1.0)
         return c.imitation_coef + (c.imitation_coef_end - c.imitation_coef) * fraction
-
-    def _imitation_loss(self, observation: torch.Tensor, action: torch.Tensor) -> Optional[torch.Tensor]:
-        """``imitation_weight() * mean ||action - teacher(observation)||^2`` (squared distance
-        summed over the action dimensions, averaged over frames and agents), or ``None`` once
-        the weight is zero."""
-        weight = self.imitation_weight()
-        if weight == 0.0:
-            return None
-        group = TensorDict({"observation": observation}, batch_size=observation.shape[:-1])
-        td = TensorDict({self.group: group}, batch_size=observation.shape[:-2], device=observation.device)
-        target = self.teacher(td).get(self.key("action")).to(action.dtype)
-        return weight * (action - target).pow(2).sum(-1).mean()
 
     # ------------------------------------------------------------------------ predict
     @torch.no_grad()

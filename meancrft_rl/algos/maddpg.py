@@ -332,7 +332,7 @@ class MADDPG(MultiAgentAlgorithm):
         if penalty:
             losses["loss_actor_param_penalty"] = penalty * acted[self.key("param")].pow(2).mean()
         if imitating:
-            losses["loss_imitation"] = self._imitation_loss(acted[self.key("observation")], acted[self.key("action")])
+            losses.update(self.imitation(acted, self.imitation_weight()))
         return losses
 
     def _update(self, sample: TensorDictBase) -> dict[str, float]:

@@ -357,7 +357,7 @@ class MAPPO(MultiAgentAlgorithm):
                 if self.imitation_weight():
                     # The deterministic policy (squashed mean action), here with its gradient.
                     acted = self._deterministic(sub.select(self.key("observation")))
-                    out["loss_imitation"] = self._imitation_loss(acted[self.key("observation")], acted[self.key("action")])
+                    out.update(self.imitation(acted, self.imitation_weight()))
                     total = total + out["loss_imitation"]
                 self.optimizer.zero_grad(set_to_none=True)
                 total.backward()
