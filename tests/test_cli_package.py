@@ -32,6 +32,7 @@ def test_the_wheel_carries_the_configs(tmp_path):
     names = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).namelist()
     assert "meancrft_rl/conf/config.yaml" in names and "meancrft_rl/conf/algo/maddpg_paper.yaml" in names
     assert "meancrft_rl/conf/hydra/launcher/slurm.yaml" in names
+    assert {f"meancrft_rl/zoo/mappo/{f}" for f in ("ugv_model.pt", "uav_model.pt", "meta.json")} <= set(names)
     entry_points = next(n for n in names if n.endswith("entry_points.txt"))
     text = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).read(entry_points).decode()
     assert all(f"{script} = meancrft_rl.cli.{program}:main" in text for program, script in PROGRAMS.items())
