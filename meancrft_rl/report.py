@@ -118,7 +118,7 @@ def curves(sweep: Path, group: str, metric: str = "success") -> dict[str, tuple[
         frames = series[0][:, 0]
         ys = np.stack([np.interp(frames, s[:, 0], s[:, 1]) for s in series])
         half = np.zeros(len(frames)) if len(ys) < 2 else np.array(
-            [(intervals.t_interval(column)[1] - intervals.t_interval(column)[0]) / 2 for column in ys.T])
+            [(hi - lo) / 2 for lo, hi in map(intervals.t_interval, ys.T)])
         out[setting] = (frames, ys.mean(0), half)
     return out
 

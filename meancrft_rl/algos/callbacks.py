@@ -17,6 +17,8 @@ bar is up, console logging handlers write through ``tqdm.write`` too, so the bar
 
 from __future__ import annotations
 
+import csv
+import io
 import logging
 import math
 import numbers
@@ -26,7 +28,7 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Sequence, Un
 
 from tensordict import TensorDictBase
 
-from ..io import PathType
+from ..io import PathType, atomic_write_text
 from .evaluation import evaluate_policy
 
 if TYPE_CHECKING:
@@ -395,11 +397,6 @@ def _ends_with_newline(path: Path) -> bool:
 def write_csv(path: Path, rows: list[dict], columns: Optional[Sequence[str]] = None) -> None:
     """Rows with possibly different keys, as one CSV (``columns``, by default the union of the
     rows' keys in order of appearance), written atomically."""
-    import csv
-    import io
-
-    from ..io import atomic_write_text
-
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=list(columns if columns is not None else _columns(rows)),
                             lineterminator="\n")
@@ -410,8 +407,6 @@ def write_csv(path: Path, rows: list[dict], columns: Optional[Sequence[str]] = N
 
 def append_csv(path: Path, row: dict, columns: Sequence[str]) -> None:
     """Append ``row`` as one line to a file written by :func:`write_csv` with these ``columns``."""
-    import csv
-
     with open(path, "a", newline="") as f:
         csv.DictWriter(f, fieldnames=list(columns), lineterminator="\n").writerow(row)
 
@@ -425,9 +420,6 @@ def read_csv(path: Path) -> list[dict]:
 def read_csv_table(path: Path) -> tuple[list[str], list[dict]]:
     """The header and the rows (as :func:`read_csv`) of a file written by :func:`write_csv`; a
     last line without its newline (a write cut short) is left out."""
-    import csv
-    import io
-
     text = Path(path).read_text()
     if text and not text.endswith("\n"):
         text = text[:text.rfind("\n") + 1]
