@@ -30,7 +30,7 @@ def test_the_wheel_carries_the_configs(tmp_path):
                 str(ROOT)], cwd=tmp_path, timeout=300)
     assert proc.returncode == 0, proc.stderr
     names = zipfile.ZipFile(next(tmp_path.glob("*.whl"))).namelist()
-    assert "meancrft_rl/conf/config.yaml" in names and "meancrft_rl/conf/algo/maddpg_paper.yaml" in names
+    assert "meancrft_rl/conf/config.yaml" in names and "meancrft_rl/conf/algo_preset/maddpg_paper.yaml" in names
     assert "meancrft_rl/conf/hydra/launcher/slurm.yaml" in names
     assert {f"meancrft_rl/zoo/mappo/{f}" for f in ("ugv_model.pt", "uav_model.pt", "meta.json")} <= set(names)
     entry_points = next(n for n in names if n.endswith("entry_points.txt"))

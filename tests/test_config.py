@@ -1,5 +1,6 @@
 """Hydra composition of every config group, typed errors, and a tiny end-to-end train.py run."""
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -7,6 +8,7 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 
 
+from meancrft_rl.algos import MADDPGConfig, MAPPOConfig, algorithm_class
 from meancrft_rl.cli import schema
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
@@ -32,11 +34,44 @@ def test_every_group_composes(algo, group, env, logger):
     assert (cfg.coalition.n_ugvs, cfg.coalition.n_uavs, cfg.coalition.zone_radius) == (2, 8, 25.0)
 
 
-def test_paper_presets_are_the_papers_hyperparameters():
-    maddpg = _compose("algo=maddpg_paper").algo.hyperparameters
-    assert (maddpg.actor_lr, maddpg.critic_lr, maddpg.tau, maddpg.batch_size, maddpg.buffer_size) == (0.01, 0.01, 0.01, 1024, 1_000_000)
-    mappo = _compose("algo=mappo_paper").algo.hyperparameters
-    assert (mappo.lr, mappo.epochs, mappo.gae_lambda, mappo.max_grad_norm) == (7e-4, 10, 0.95, 10)
+def _stage_config(algo_cfg, group):
+    """The algorithm config one stage trains with, as a dict (hidden as a tuple)."""
+    config_cls = algorithm_class(algo_cfg.name).Config
+    return dataclasses.asdict(config_cls(**schema.group_hyperparameters(algo_cfg, group)))
+
+
+@pytest.mark.parametrize("algo, storage", [("maddpg", {"replay_observation_dtype": "float16"}), ("mappo", {})])
+def test_preset_paper_gives_every_stage_the_papers_hyperparameters(algo, storage):
+    cfg = _compose(f"algo={algo}", "preset=paper").algo
+    paper = dataclasses.asdict(algorithm_class(algo).Config.paper())
+    for group in ("ugv", "uav"):  # storage only: the float16 observations of the 10^6-transition buffer
+        assert _stage_config(cfg, group) == {**paper, **storage}, group
+
+
+@pytest.mark.parametrize("algo, on_purpose", [("maddpg", {"uav": {"batch_size": 512}}),
+                                              ("mappo", {"uav": {"critic": "per_agent"}})])
+def test_the_learn_settings_are_the_defaults_but_for_their_stage_changes(algo, on_purpose):
+    for overrides in ([], ["preset=learn"]):
+        cfg = _compose(f"algo={algo}", *overrides).algo
+        defaults = dataclasses.asdict(algorithm_class(algo).Config())
+        for group in ("ugv", "uav"):
+            assert _stage_config(cfg, group) == {**defaults, **on_purpose.get(group, {})}, group
+
+
+def test_the_papers_values_are_not_the_defaults():
+    maddpg, paper = MADDPGConfig(), MADDPGConfig.paper()
+    assert (maddpg.actor_lr, maddpg.critic_lr, maddpg.critic, maddpg.hidden, maddpg.actor_param_penalty) == \
+        (0.001, 0.001, "agent_centric", (128, 128), 0.001)
+    assert (paper.actor_lr, paper.critic_lr, paper.gamma, paper.tau, paper.batch_size, paper.buffer_size, paper.hidden,
+            paper.critic, paper.actor_param_penalty) == (0.01, 0.01, 0.99, 0.01, 1024, 10**6, (64, 64), "per_agent", 0.0)
+    mappo, paper = MAPPOConfig(), MAPPOConfig.paper()
+    assert (mappo.lr, mappo.epochs, mappo.recurrent) == (0.001, 4, False)
+    assert (paper.lr, paper.gamma, paper.gae_lambda, paper.epochs, paper.max_grad_norm, paper.activation,
+            paper.policy_final_gain, paper.recurrent, paper.sequence_length) == (7e-4, 0.99, 0.95, 10, 10.0, "tanh", 0.01,
+                                                                                  True, 10)
+    assert paper.hidden == (64, 64, 64) and paper.minibatch_size == paper.frames_per_batch == 256 * 30
+    assert MAPPOConfig.paper(epochs=5) == dataclasses.replace(paper, epochs=5)
+    assert MADDPGConfig.paper(hidden=[32]).hidden == (32,)
 
 
 def test_misspelt_key_fails_naming_it():

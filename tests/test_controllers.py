@@ -91,8 +91,9 @@ SMALL_MISSION = MissionConfig(MissionScenarioConfig(world_size=120.0, n_ugvs=2, 
 
 def _small_missions(num_envs: int, faulty: dict, recover):
     """Records of ``num_envs`` small missions driven by the scripted controller, except that
-    ``faulty`` maps a group to ``(task, scripted controllers) -> controller`` replacing it."""
-    task = MissionTask(SMALL_MISSION, "meancrft", num_envs=num_envs, seed=0)
+    ``faulty`` maps a group to ``(task, scripted controllers) -> controller`` replacing it
+    (``meancrft_plus`` without the stall takeover, which would hand a frozen coalition's zone on)."""
+    task = MissionTask(SMALL_MISSION, "meancrft+zoning+zone_order+split+carry_to_reach", num_envs=num_envs, seed=0)
     scripted = make_controllers("scripted", task)
     controllers = {g: faulty[g](task, scripted) if g in faulty else scripted[g] for g in task.groups}
     return rollout(task, make_controllers(controllers, task, recover))

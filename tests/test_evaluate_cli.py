@@ -39,7 +39,7 @@ def trained_run(tmp_path_factory):
 
 def test_evaluate_a_run_directory(trained_run, tmp_path):
     results = evaluate.run(_cfg("evaluate", f"run={trained_run}", *QUICK), tmp_path)
-    assert set(results) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones")
+    assert set(results) == {f"{m}/{c}" for m in ("meancrft", "meancrft_plus", "iadrl", "no_zones")
                             for c in ("mappo", "mappo+recovery", "scripted")}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 4 for m in results.values())
     assert json.loads((tmp_path / "metrics.json").read_text()) == results
@@ -113,7 +113,7 @@ def test_experiment_presets_compose(experiment, key, values):
     assert cfg.hydra.sweeper.params[key] == values
     assert cfg.hydra.callbacks.experiment_figure.name == experiment
     assert cfg.env.mission.world_size == 2000.0  # the paper preset
-    assert list(cfg.mission.methods) == ["meancrft", "meancrft_k1", "iadrl", "no_zones"]
+    assert list(cfg.mission.methods) == ["meancrft", "meancrft_plus", "iadrl", "no_zones"]
 
 
 @pytest.mark.parametrize("mix, ugvs, uavs", [("mix_1_1", 1, 1), ("mix_3_6", 3, 6), ("mix_4_8", 4, 8)])
@@ -132,7 +132,7 @@ def test_radius_sweep_with_two_joblib_jobs(tmp_path):
     assert "Joblib.Parallel(n_jobs=2" in done.stdout + done.stderr
     rows = list(csv.DictReader((sweep / "radius.csv").open()))
     assert sorted({float(r["x"]) for r in rows}) == [10.0, 15.0, 20.0, 25.0]
-    assert {r["method"] for r in rows} == {f"{m}/scripted" for m in ("meancrft", "meancrft_k1", "iadrl", "no_zones")}
+    assert {r["method"] for r in rows} == {f"{m}/scripted" for m in ("meancrft", "meancrft_plus", "iadrl", "no_zones")}
     assert all(r["episodes"] == "3" for r in rows)
     assert (sweep / "radius.png").stat().st_size > 0
 
@@ -170,18 +170,17 @@ def test_battery_margin_sets_the_return_trigger_and_the_launch_reach():
                     num_envs=1, seed=0)
 
 
-def test_launch_reach_override_reaches_the_meancrft_methods_only():
-    cfg = _cfg("evaluate", "mission.launch_reach=12", "mission.zoning=meanshift",
-               "mission.methods=[meancrft,meancrft_k1,iadrl]")
+def test_launch_reach_override_reaches_the_meancrft_methods_that_carry_to_reach():
+    cfg = _cfg("evaluate", "mission.launch_reach=9", "mission.methods=[meancrft,meancrft_plus,meancrft+carry_to_reach,iadrl]")
     resolved = {m.name: m for m in evaluate.methods(cfg)}
-    assert resolved["meancrft"].launch_reach == 12.0 and resolved["meancrft"].zoning == "meanshift"
-    assert resolved["meancrft_k1"].launch_reach == 12.0 and resolved["meancrft_k1"].zoning == "cover"
+    assert resolved["meancrft_plus"].launch_reach == 9.0 and resolved["meancrft+carry_to_reach"].launch_reach == 9.0
+    assert resolved["meancrft"].launch_reach is None, "the paper's MEANCRFT deploys at the zone: no reach"
     assert resolved["iadrl"].launch_reach is None
 
 
-def test_stall_takeover_override_reaches_the_meancrft_methods_only():
-    methods = "mission.methods=[meancrft,meancrft_k1,iadrl]"
-    assert not any(m.stall_takeover for m in evaluate.methods(_cfg("evaluate", methods)))
-    resolved = {m.name: m for m in evaluate.methods(_cfg("evaluate", "mission.stall_takeover=true", methods))}
-    assert resolved["meancrft"].stall_takeover and resolved["meancrft_k1"].stall_takeover
-    assert not resolved["iadrl"].stall_takeover
+def test_methods_with_switches_resolve_from_the_command_line():
+    resolved = evaluate.methods(_cfg("evaluate", "mission.methods=[meancrft+zoning+stall_takeover]"))
+    assert [m.name for m in resolved] == ["meancrft+zoning+stall_takeover"]
+    assert resolved[0].zoning == "cover" and resolved[0].stall_takeover and resolved[0].zone_order == "density"
+    with pytest.raises(ValueError, match="unknown switch 'zonning'"):
+        evaluate.methods(_cfg("evaluate", "mission.methods=[meancrft+zonning]"))

@@ -1,6 +1,7 @@
 """MADDPG: learning smoke test, determinism, save/load (exact resume), predict, config errors,
 exploration noise, PettingZoo and other_policies."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,6 +15,7 @@ from torchrl.envs import EnvBase
 from meancrft_rl.algos.callbacks import LambdaCallback
 from meancrft_rl.algos.evaluation import evaluate_policy
 from meancrft_rl.algos.maddpg import MADDPG, AgentCentricCritic, CentralisedCritic, MADDPGConfig
+from meancrft_rl.algos.maddpg_networks import PerAgentCritic
 from meancrft_rl.envs import UGVEnv
 from meancrft_rl.envs.pettingzoo import ugv_parallel_env
 
@@ -191,7 +193,7 @@ def test_predict_shapes_and_errors():
     (dict(storage="disk"), "storage"),
     (dict(policy_gradient="mine"), "policy_gradient"),
     (dict(actor_param_penalty=-1e-3), "actor_param_penalty"),
-    (dict(critic="per_agent"), "critic"),
+    (dict(critic="per_head"), "critic"),
     (dict(actor_lr=float("nan")), "actor_lr"),
     (dict(batch_size=32.0), "batch_size"),
     (dict(lerning_rate=0.1), "unknown hyperparameter"),
@@ -201,10 +203,18 @@ def test_bad_hyperparameters(kwargs, match):
         MADDPG(small_env(num_envs=2), "ugv", verbose=0, **kwargs)
 
 
-def test_paper_defaults():
+def test_defaults_learn_and_paper_gives_the_papers_values():
     c = MADDPGConfig().validate()
-    assert (c.actor_lr, c.critic_lr, c.gamma, c.tau, c.batch_size, c.buffer_size, c.hidden) == \
-        (0.01, 0.01, 0.99, 0.01, 1024, 1_000_000, (64, 64))
+    assert (c.actor_lr, c.critic_lr, c.gamma, c.tau, c.batch_size, c.buffer_size, c.hidden, c.critic,
+            c.actor_param_penalty) == (1e-3, 1e-3, 0.99, 0.01, 1024, 1_000_000, (128, 128), "agent_centric", 1e-3)
+    p = MADDPGConfig.paper().validate()
+    assert (p.actor_lr, p.critic_lr, p.gamma, p.tau, p.batch_size, p.buffer_size, p.hidden, p.critic,
+            p.actor_param_penalty) == (0.01, 0.01, 0.99, 0.01, 1024, 1_000_000, (64, 64), "per_agent", 0.0)
+    changed = {"actor_lr", "critic_lr", "hidden", "critic", "actor_param_penalty"}
+    assert {f: getattr(p, f) for f in c.__dataclass_fields__ if f not in changed} == \
+        {f: getattr(c, f) for f in c.__dataclass_fields__ if f not in changed}  # the rest: the defaults
+    assert MADDPGConfig.paper(batch_size=64, hidden=[8]) == dataclasses.replace(p, batch_size=64, hidden=(8,))
+    assert type(MADDPG(small_env(num_envs=2), "ugv", verbose=0, **dataclasses.asdict(p)).critic.module) is PerAgentCritic
 
 
 # ---------------------------------------------------------------------------- networks
@@ -246,10 +256,61 @@ def test_agent_centric_critic_reads_each_agent_first():
         torch.testing.assert_close(grad[:, j], g[:, j])
 
 
-def test_agent_centric_critic_trains():
-    m = model(critic="agent_centric")
+def test_per_agent_critic_is_a_network_per_agent_over_all_observations_and_actions():
+    torch.manual_seed(0)
+    critic = PerAgentCritic(3, 4, 2, (16, 16), torch.nn.ReLU, own_action_grad=True)
+    obs, act = torch.randn(5, 3, 4), torch.randn(5, 3, 2)
+    q = critic(obs, act)
+    assert q.shape == (5, 3, 1) and critic(obs[0], act[0]).shape == (3, 1)
+    assert critic(obs.expand(7, 5, 3, 4), act.expand(7, 5, 3, 2)).shape == (7, 5, 3, 1)
+    assert sum(p.numel() for p in critic.parameters()) == 3 * ((3 * 6 + 1) * 16 + 17 * 16 + 17)  # 3 networks
+    x = torch.cat([obs.flatten(-2), act.flatten(-2)], -1)  # every agent's observation, then every action
+    for i in range(3):  # Q_i is network i (its own parameters) on the joint input
+        with critic.net.params[i].to_module(critic.net._empty_net):
+            torch.testing.assert_close(q[:, i], critic.net._empty_net(x))
+    assert not torch.allclose(q[:, 0], q[:, 1])
+    for i in range(3):  # perturbing network i changes Q_i only
+        perturbed = PerAgentCritic(3, 4, 2, (16, 16), torch.nn.ReLU)
+        perturbed.load_state_dict(critic.state_dict())
+        with torch.no_grad():
+            for w in perturbed.net.params.values(True, True):
+                w[i] += 0.1
+        changed = (perturbed(obs, act) - q).abs().amax(dim=(0, 2)) > 1e-4
+        assert changed.tolist() == [j == i for j in range(3)], i
+
+
+def test_per_agent_critic_own_action_gradient():
+    """With own_action_grad, dQ_i/da_j = 0 for j != i and dQ_i/da_i is the plain critic's;
+    the values are unchanged; without it every Q_i reaches every action."""
+    torch.manual_seed(0)
+    critic = PerAgentCritic(3, 4, 2, (16,), torch.nn.ReLU, own_action_grad=True)
+    plain = PerAgentCritic(3, 4, 2, (16,), torch.nn.ReLU, own_action_grad=False)
+    plain.load_state_dict(critic.state_dict())
+    obs, act = torch.randn(5, 3, 4), torch.randn(5, 3, 2, requires_grad=True)
+    torch.testing.assert_close(critic(obs, act), plain(obs, act))
+    for i in range(3):
+        (own,) = torch.autograd.grad(critic(obs, act)[:, i].sum(), act)
+        (full,) = torch.autograd.grad(plain(obs, act)[:, i].sum(), act)
+        for j in range(3):
+            if j == i:
+                assert own[:, j].abs().sum() > 0
+                torch.testing.assert_close(own[:, j], full[:, j])
+            else:
+                assert torch.equal(own[:, j], torch.zeros_like(own[:, j])) and full[:, j].abs().sum() > 0
+
+
+@pytest.mark.parametrize("critic", ["agent_centric", "per_agent", "multi_head"])
+def test_each_critic_trains_and_round_trips(critic, tmp_path):
+    m = model(critic=critic)
     m.learn(256)
     assert m.num_updates > 0 and math.isfinite(m.last_losses["loss_value"])
+    loaded = MADDPG.load(m.save(tmp_path / "m.pt"), env=small_env(seed=99))
+    assert type(loaded.critic.module) is type(m.critic.module) and loaded.config.critic == critic
+    assert_same(m.get_parameters(), loaded.get_parameters())  # actor, critic, both targets, both optimizers
+    td = small_env(seed=5).reset()
+    td["ugv", "action"] = torch.rand(*td["ugv", "observation"].shape[:-1], 2) * 2 - 1
+    torch.testing.assert_close(m.critic(td.clone())["ugv", "state_action_value"],
+                               loaded.critic(td.clone())["ugv", "state_action_value"])
 
 
 def test_shared_actor_with_agent_id():
@@ -271,7 +332,7 @@ def test_actor_param_penalty_is_the_mean_squared_pre_tanh_output():
     sample = m.replay_buffer.sample()
     param = m.actor[0](sample.select(("ugv", "observation")))["ugv", "param"]
     torch.testing.assert_close(m._losses(sample)["loss_actor_param_penalty"], 0.5 * param.pow(2).mean())
-    assert "loss_actor_param_penalty" not in model()._losses(sample)
+    assert "loss_actor_param_penalty" not in model(actor_param_penalty=0.0)._losses(sample)
 
 
 def test_actor_param_penalty_keeps_the_actor_off_the_tanh_bounds():
@@ -285,15 +346,19 @@ def test_actor_param_penalty_keeps_the_actor_off_the_tanh_bounds():
     assert mean_abs_param(10.0) < 0.5 * mean_abs_param(0.0)
 
 
-def test_soft_target_update():
-    m = model(tau=0.25)
+@pytest.mark.parametrize("critic", ["multi_head", "agent_centric", "per_agent"])
+def test_soft_target_update(critic):
+    m = model(tau=0.25, critic=critic)
     m.learn(64)  # warm-up batch only: fills the buffer
     before = {k: v.clone() for k, v in m.loss.target_value_network_params.flatten_keys(".").items()}
     m._update(m.replay_buffer.sample())
     after = m.loss.target_value_network_params.flatten_keys(".")
     online = m.loss.value_network_params.flatten_keys(".")
     for k in before:
-        torch.testing.assert_close(after[k], 0.75 * before[k] + 0.25 * online[k].detach())
+        if before[k].is_floating_point():
+            torch.testing.assert_close(after[k], 0.75 * before[k] + 0.25 * online[k].detach())
+        else:  # agent_centric's agent order, a buffer
+            assert torch.equal(after[k], before[k]) and torch.equal(after[k], online[k])
 
 
 # ------------------------------------------------------------------------------- noise

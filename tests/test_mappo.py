@@ -181,14 +181,40 @@ def test_bad_hyperparameters(kwargs, field):
         MAPPO(tiny_env(num_envs=2), verbose=0, **kwargs)
 
 
-def test_config_defaults_follow_the_paper():
+def test_config_defaults_learn_and_paper_gives_the_papers_values():
     c = MAPPOConfig().validate()
-    assert (c.lr, c.gamma, c.gae_lambda, c.clip_epsilon, c.epochs, c.max_grad_norm) == (7e-4, 0.99, 0.95, 0.2, 10, 10.0)
+    assert (c.lr, c.gamma, c.gae_lambda, c.clip_epsilon, c.epochs, c.max_grad_norm) == (1e-3, 0.99, 0.95, 0.2, 4, 10.0)
     assert c.hidden == (64, 64) and c.activation == "tanh" and c.policy_final_gain == 0.01
     assert c.share_params and c.value_norm == "popart" and c.normalize_advantage and not c.recurrent
+    assert (c.frames_per_batch, c.minibatch_size, c.critic) == (8192, 2048, "shared")
     assert dataclasses.replace(c, hidden=[32]).hidden == (32,)
     with pytest.raises(dataclasses.FrozenInstanceError):
         c.lr = 1.0
+    p = MAPPOConfig.paper().validate()
+    assert (p.lr, p.gamma, p.gae_lambda, p.epochs, p.max_grad_norm, p.activation, p.policy_final_gain) == \
+        (7e-4, 0.99, 0.95, 10, 10.0, "tanh", 0.01)
+    assert p.recurrent and p.sequence_length == 10 and p.hidden == (64, 64, 64)  # fc 64, fc 64, GRU 64
+    assert p.frames_per_batch == p.minibatch_size == 7680 and (p.frames_per_batch // 256) % p.sequence_length == 0
+    changed = {"lr", "epochs", "hidden", "recurrent", "sequence_length", "frames_per_batch", "minibatch_size"}
+    assert {f: getattr(p, f) for f in c.__dataclass_fields__ if f not in changed} == \
+        {f: getattr(c, f) for f in c.__dataclass_fields__ if f not in changed}  # the rest: the defaults
+    assert MAPPOConfig.paper(epochs=2, hidden=[8, 8]) == dataclasses.replace(p, epochs=2, hidden=(8, 8))
+
+
+def test_the_papers_config_builds_algorithm_4s_gru_networks_and_trains():
+    from torchrl.modules import GRUModule
+
+    config = MAPPOConfig.paper(frames_per_batch=160, minibatch_size=160, epochs=2)  # 16 envs x 10 steps
+    model = MAPPO(tiny_env(), verbose=0, **dataclasses.asdict(config))
+    for net, inputs in ((model.actor_module, model.spec.observation_dim),
+                        (model.critic_net, model.spec.n_agents * model.spec.observation_dim)):
+        linears = [m for m in net.modules() if isinstance(m, torch.nn.Linear)]
+        assert [(m.in_features, m.out_features) for m in linears[:2]] == [(inputs, 64), (64, 64)]
+        (gru,) = [m.gru for m in net.modules() if isinstance(m, GRUModule)]
+        assert (gru.input_size, gru.hidden_size, gru.num_layers) == (64, 64, 1)
+        assert len(linears) == 3  # and the head
+    model.learn(320)
+    assert model.num_updates == 2 * 2 and np.isfinite(model.last_losses["loss"])  # one minibatch per epoch
 
 
 @pytest.mark.parametrize("kwargs", [
@@ -420,15 +446,22 @@ def test_recurrent_save_load_and_predict_on_tensordicts(tmp_path):
     torch.testing.assert_close(outputs[0], outputs[1], rtol=0, atol=1e-6)
     with pytest.raises(ValueError, match="recurrent MAPPO carries a hidden state"):
         model.predict(np.zeros((2, model.spec.observation_dim), np.float32))
-    from meancrft_rl.mission.controllers import ModelController
-
-    with pytest.raises(ValueError, match="recurrent .* feed-forward models only"):
-        ModelController(model)
     # Without the transform the policy keeps its memory as with it (no episode restarts in between).
     rollout = TransformedEnv(tiny_env(seed=9), model.env_transform()).rollout(5, model.deterministic_policy())
     assert rollout.shape == (16, 5) and rollout["is_init"][:, 0].all() and not rollout["is_init"][:, 1:].any()
     assert rollout["ugv_actor_hidden"][:, 1:].abs().sum() > 0
     torch.testing.assert_close(rollout["ugv", "action"].transpose(0, 1), outputs[0], rtol=0, atol=1e-6)
+    # The mission's controller carries the hidden state the same way, and drops finished episodes' states.
+    from meancrft_rl.mission.controllers import ModelController
+
+    controller = ModelController(model)
+    observations, actions = rollout["ugv", "observation"].detach().numpy(), rollout["ugv", "action"].detach().numpy()
+    for t in range(5):
+        np.testing.assert_allclose(controller(observations[:, t]), actions[:, t], atol=1e-6)
+    keep = np.arange(16) % 2 == 0
+    before = controller.hidden[torch.as_tensor(keep)].clone()
+    controller.keep(keep)
+    torch.testing.assert_close(controller.hidden, before)
 
 
 def test_recurrent_batch_must_split_into_sequences():

@@ -22,6 +22,9 @@ from meancrft_rl.mission.orchestrator import (CLEAR, DONE, GOAL_NONE, GOAL_TARGE
 from meancrft_rl.world import CARRIED, FLYING, LOST, PhysicsConfig
 from meancrft_rl.mission.scenario import MissionScenarioConfig
 
+BEFORE_TAKEOVER = "meancrft+zoning+zone_order+split+carry_to_reach"
+"""``meancrft_plus`` without the stall takeover: the zone-to-zone behaviour most tests here pin."""
+
 from conftest import scene, world_from
 
 # One tight cluster (radius 8 m, so every target lies within 16 m of every other): a zone of
@@ -36,7 +39,7 @@ HAND = dict(world_size=120.0, n_ugvs=1, n_targets=2, aerial_fraction=1.0, n_clus
             obstacles_per_cluster=0, terrain_per_cluster=0)
 
 
-def _run_scripted(config, method="meancrft", num_envs=8, seed=0):
+def _run_scripted(config, method=BEFORE_TAKEOVER, num_envs=8, seed=0):
     task = MissionTask(config, method, num_envs=num_envs, seed=seed)
     zones = task.info()["zones_total"].copy()
     np.testing.assert_array_equal(zones, task.orchestrator.zone_count)
@@ -79,7 +82,7 @@ def test_several_zone_scripted_mission_completes(k):
 
 
 def test_k1_splits_the_fleet_into_groups_that_work_different_zones():
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), num_envs=8, seed=0)
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), BEFORE_TAKEOVER, num_envs=8, seed=0)
     o = task.orchestrator
     assert o.n_groups == 2
     assert o.ugv_group[0].tolist() == [0, 1]
@@ -88,13 +91,13 @@ def test_k1_splits_the_fleet_into_groups_that_work_different_zones():
     # Two groups at the start: each took a zone of its own, and they are different zones.
     assert (o.group_zone[:, 0] != o.group_zone[:, 1]).all() and (o.group_zone >= 0).all()
     assert (o.ugv_phase == TRAVEL).all()
-    everyone = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=None), num_envs=8, seed=0)
+    everyone = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=None), BEFORE_TAKEOVER, num_envs=8, seed=0)
     assert everyone.orchestrator.n_groups == 1
     # One group: both UGVs head for the same zone.
     assert (everyone.orchestrator.ugv_zone[:, 0] == everyone.orchestrator.ugv_zone[:, 1]).all()
 
 
-@pytest.mark.parametrize("name", ["meancrft_meanshift", "iadrl"])
+@pytest.mark.parametrize("name", ["meancrft", "iadrl"])
 def test_other_zoned_methods_complete_the_several_zone_missions(name):
     config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=1500)
     zones, records = _run_scripted(config, name, num_envs=8, seed=0)
@@ -110,7 +113,7 @@ def _hand_mission(n_uavs, max_steps=300, seed=0, aerial_fraction=1.0):
     the world's centre (offsets along ``u`` stay inside the world, and whole-metre positions
     moved by whole-metre steps keep the hand-computed distances exact)."""
     scenario = MissionScenarioConfig(n_uavs=n_uavs, **{**HAND, "aerial_fraction": aerial_fraction})
-    task = MissionTask(MissionConfig(scenario, max_steps=max_steps), num_envs=1, seed=seed)
+    task = MissionTask(MissionConfig(scenario, max_steps=max_steps), BEFORE_TAKEOVER, num_envs=1, seed=seed)
     o = task.orchestrator
     assert o.zone_count.tolist() == [1]
     P = np.round(o.zone_stage[0, 0])
@@ -138,7 +141,7 @@ def _settle(task):
 
 # ------------------------------------------------------------------- 2. the zone-clear rule
 def _several_zone_task(k, seed=0):
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=k), num_envs=1, seed=seed)
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=k), BEFORE_TAKEOVER, num_envs=1, seed=seed)
     assert task.orchestrator.zone_count[0] == 3
     return task
 
@@ -229,7 +232,7 @@ def test_only_the_groups_own_airborne_uavs_keep_its_zone_open():
     (2, [0, 0, 1, 1], [0, 1, 0, 1]),  # two groups: one stretch each, the second entered at its nearer end
 ])
 def test_tour_is_cut_where_the_longest_job_is_shortest(groups, owners, ranks):
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=None if groups == 1 else 1),
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=None if groups == 1 else 1), BEFORE_TAKEOVER,
                        num_envs=1, seed=0)
     o = task.orchestrator
     # Depot at the origin; service order 100 -> 110 -> -100 -> -120 along x (legs 10, 210, 20).
@@ -244,7 +247,7 @@ def test_tour_is_cut_where_the_longest_job_is_shortest(groups, owners, ranks):
 
 @pytest.mark.parametrize("last_zone_x, helps", [(60.0, True), (-170.0, False)])
 def test_a_group_done_with_its_stretch_takes_another_groups_last_zone_only_when_it_gets_there_first(last_zone_x, helps):
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), num_envs=1, seed=0)
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), BEFORE_TAKEOVER, num_envs=1, seed=0)
     o, s = task.orchestrator, task.state
     # Group 0 (UGV 0 at x = 100) has cleared its only zone 0. Group 1 (UGV 1 at x = -90) holds
     # zone 1 at x = -100 and still has zones 2 (x = -150) then 3 (x = last_zone_x) to serve.
@@ -275,7 +278,7 @@ def _stall_scene(group_zone, status):
     """Two groups of one coalition (K = 1) on the SEVERAL_ZONES world with stall takeover on; group
     1 owns zones 1 and 2 (ranks 0, 1) and heads for a target in zone 1 without having moved for
     STALL_STEPS steps."""
-    method = dataclasses.replace(resolve_method("meancrft"), stall_takeover=True)
+    method = resolve_method("meancrft_plus")
     task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=1), method, num_envs=1, seed=0)
     o, s = task.orchestrator, task.state
     o.zone_centre[0, :3] = [[100.0, 0.0], [-100.0, 0.0], [-150.0, 0.0]]
@@ -540,13 +543,13 @@ def test_records_from_info_and_bad_records():
 # ------------------------------------------------------------------------- 7. determinism
 def test_evaluation_is_deterministic_for_a_fixed_seed():
     config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=600)
-    a = evaluate_methods(config, ["meancrft", "iadrl"], "scripted", episodes=8, seed=3)
-    b = evaluate_methods(config, ["meancrft", "iadrl"], "scripted", episodes=8, seed=3)
+    a = evaluate_methods(config, [BEFORE_TAKEOVER, "iadrl"], "scripted", episodes=8, seed=3)
+    b = evaluate_methods(config, [BEFORE_TAKEOVER, "iadrl"], "scripted", episodes=8, seed=3)
     assert a == b
-    assert list(a) == ["meancrft", "iadrl"]
+    assert list(a) == [BEFORE_TAKEOVER, "iadrl"]
     for metrics in a.values():
         assert tuple(metrics) == METRIC_KEYS and metrics["episodes"] == 8
-    c = evaluate_methods(config, ["meancrft", "iadrl"], "scripted", episodes=8, seed=4)
+    c = evaluate_methods(config, [BEFORE_TAKEOVER, "iadrl"], "scripted", episodes=8, seed=4)
     assert any(a[m][k] != c[m][k] for m in a for k in METRIC_KEYS), "another seed gives other episodes"
 
 
@@ -578,7 +581,7 @@ def test_every_method_validates_and_builds_a_task(name):
 
 def test_iadrl_uses_one_ugv_and_one_uav_on_the_same_map():
     config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0)
-    full = MissionTask(config, "meancrft", num_envs=4, seed=5)
+    full = MissionTask(config, BEFORE_TAKEOVER, num_envs=4, seed=5)
     iadrl = MissionTask(config, "iadrl", num_envs=4, seed=5)
     assert (full.state.n_ugvs, full.state.n_uavs) == (2, 4)
     assert (iadrl.state.n_ugvs, iadrl.state.n_uavs) == (1, 1)
@@ -692,7 +695,7 @@ def test_orchestrator_invariants_under_scripted_control(seed, k, name):
 @given(seed=st.integers(0, 2**31 - 1), k=st.sampled_from([1, None]))
 def test_orchestrator_invariants_hold_while_stalled_groups_hand_over_their_zones(seed, k):
     # UGVs that never move stall every STALL_STEPS steps: zones keep changing hands.
-    method = dataclasses.replace(resolve_method("meancrft"), stall_takeover=True)
+    method = resolve_method("meancrft_plus")
     task = MissionTask(MissionConfig(INVARIANT_WORLD, zone_radius=12.0, coalitions_per_zone=k, max_steps=400), method,
                        num_envs=4, seed=seed)
     uav = make_controllers("scripted", task)["uav"]
@@ -776,7 +779,7 @@ def test_world_and_mission_orchestration_do_not_import_torch():
 def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_computation():
     from meancrft_rl.world.observation import vehicle_observation
 
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), num_envs=12, seed=2)
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), BEFORE_TAKEOVER, num_envs=12, seed=2)
     controllers = make_controllers("scripted", task)
     observation = task.observe()
     checked = 0
@@ -796,7 +799,7 @@ def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_comput
 def test_launch_reach_of_a_method_is_capped_by_the_battery(reach, expected):
     from dataclasses import replace
 
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), replace(METHODS["meancrft"], launch_reach=reach),
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), replace(resolve_method(BEFORE_TAKEOVER), launch_reach=reach),
                        num_envs=1, seed=0)
     s, p = task.state, task.physics
     s.uav_target[0, 0] = 0
@@ -835,7 +838,7 @@ def test_a_ugv_heading_for_its_target_sees_the_targets_as_in_training():
     from meancrft_rl.mission.orchestrator import GOAL_TARGET
     from meancrft_rl.world.observation import vehicle_observation
 
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), num_envs=8, seed=0)
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), BEFORE_TAKEOVER, num_envs=8, seed=0)
     controllers = make_controllers("scripted", task)
     observation, checked = task.observe(), 0
     for _ in range(300):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from meancrft_rl.world import RewardConfig, ScenarioConfig, UAVTask, UGVTask
+from meancrft_rl.world import FLYING, LOST, NO_TEAM, RewardConfig, ScenarioConfig, UAVTask, UGVTask
 from meancrft_rl.world import rewards
 
 from conftest import scene, world_from
@@ -178,3 +178,102 @@ def test_uav_lost_when_battery_empties_in_the_air():
     assert task.state.uav_status[0, 0] == 2 and out.info["uavs_lost"][0] == 1
     assert out.reward["uav"][0, 0] < -CFG.lost_penalty + 1.0
     assert out.terminated[0], "every UAV lost: nothing left to do"
+
+
+# -- r4: "assigned" (the default) and "closest" (the paper's) ---------------------------------------------------
+
+def _two_uav_world(**reward):
+    """UAV 0 at (0, 0), UAV 1 at (20, 0), both flying; targets 0 at (3, 4) and 1 at (0, -6), both
+    closest to UAV 0 (5 and 6 m), assigned by hand to UAV 0 and UAV 1 (hypot(20, 6) m away)."""
+    world = world_from(scene(n_ugvs=1, n_uavs=2, aerial=[[3, 4], [0, -6]], obstacles=[[-40, -40]], ugv_pos=[[0, 30]]))
+    s = world.state
+    s.uav_status[:] = FLYING
+    s.uav_pos[0] = [[0.0, 0.0], [20.0, 0.0]]
+    s.uav_target[0] = [0, 1]
+    world.refresh()
+    return world
+
+
+def test_r4_closest_differs_from_assigned_on_a_two_uav_layout():
+    world = _two_uav_world()
+    assigned = rewards.uav_target_term(world, RewardConfig())
+    np.testing.assert_allclose(assigned, [[-0.05 * 5.0, -0.05 * math.hypot(20.0, 6.0)]], rtol=1e-6)
+    closest = rewards.uav_target_term(world, RewardConfig(uav_target_term="closest"))
+    np.testing.assert_allclose(closest, [[-0.05 * 11.0, -0.05 * 11.0]], rtol=1e-6)  # 5 + 6, both from UAV 0, shared
+
+
+def test_r4_closest_is_zero_for_a_uav_that_reached_its_target_and_ignores_returning_and_lost_uavs():
+    world = _two_uav_world()
+    s = world.state
+    s.aerial_reached[0, 0] = True  # UAV 0 reached target 0 and flies back
+    s.uav_target[0, 0] = -1
+    s.uav_returning[0, 0] = True
+    closest = rewards.uav_target_term(world, RewardConfig(uav_target_term="closest"))
+    # UAV 0: zero. UAV 1: target 1 only, and UAV 0 (returning, 6 m from it) no longer counts.
+    np.testing.assert_allclose(closest, [[0.0, -0.05 * math.hypot(20.0, 6.0)]], rtol=1e-6)
+    s.uav_returning[0, 0] = False
+    s.uav_status[0, 0] = LOST  # a lost UAV near a target does not make that target count as covered
+    np.testing.assert_allclose(rewards.uav_target_term(world, RewardConfig(uav_target_term="closest")), closest, rtol=1e-6)
+    s.uav_status[0, 0] = FLYING
+    s.uav_pos[0, 0] = [0.0, -4.0]  # seeking again (no target of its own): covers target 1 for UAV 1
+    world.refresh()
+    np.testing.assert_allclose(rewards.uav_target_term(world, RewardConfig(uav_target_term="closest")), [[0.0, -0.1]], rtol=1e-6)
+
+
+def test_r4_closest_counts_only_the_targets_and_uavs_of_a_team():
+    world = _two_uav_world()
+    s = world.state
+    s.aerial_team[0] = [0, 1]
+    s.uav_team[0] = [0, 1]
+    closest = rewards.uav_target_term(world, RewardConfig(uav_target_term="closest"))
+    # Team 0: target 0 from UAV 0 (5 m). Team 1: target 1 from UAV 1, UAV 0 being of the other team.
+    np.testing.assert_allclose(closest, [[-0.05 * 5.0, -0.05 * math.hypot(20.0, 6.0)]], rtol=1e-6)
+    s.aerial_team[0, 1] = NO_TEAM  # a target in no team's zone counts for nobody
+    np.testing.assert_allclose(rewards.uav_target_term(world, RewardConfig(uav_target_term="closest")), [[-0.25, 0.0]], rtol=1e-6)
+
+
+def test_closest_target_term_without_agents_or_targets_is_zero():
+    got = rewards.closest_target_term(np.zeros((2, 3, 0)), np.zeros((2, 0), bool), np.zeros((2, 0), int),
+                                      np.ones((2, 3), bool), np.zeros((2, 3), int), np.ones((2, 3), bool), 0.05)
+    np.testing.assert_array_equal(got, np.zeros((2, 3)))
+
+
+def test_uav_reward_uses_the_chosen_r4():
+    # Take-off onto the pad at (2, 0), then to (3, 0); targets 20 m and 30 m east of the UGV.
+    state = scene(n_ugvs=1, n_uavs=1, aerial=[[20, 0], [0, 30]], obstacles=[[-30, -30]], ugv_pos=[[0, 0]])
+    got = {}
+    for term in ("assigned", "closest"):
+        task = UAVTask(ScenarioConfig(n_ugvs=1, n_uavs=1, n_ground_targets=0, n_aerial_targets=2, n_obstacles=1, n_terrain=0),
+                       RewardConfig.paper(uav_target_term=term), num_envs=1)
+        task.world = world_from(state)
+        task.routes[:] = state.ugv_pos[:, None]
+        assert task.state.uav_target[0, 0] == 0
+        got[term] = task.step({"uav": np.array([[[1.0, 0.0]]])}).reward["uav"][0, 0]
+    r7 = -0.1
+    np.testing.assert_allclose(got["assigned"], -0.05 * 17.0 + r7, atol=1e-6)
+    np.testing.assert_allclose(got["closest"], -0.05 * (17.0 + math.hypot(3.0, 30.0)) + r7, atol=1e-6)
+
+
+def test_paper_preset_keeps_only_the_papers_terms():
+    paper = RewardConfig.paper()
+    assert (paper.progress_coef, paper.lost_penalty, paper.collision_penalty, paper.uav_target_term) == (0.0, 0.0, 0.0, "closest")
+    default = RewardConfig()
+    for name in ("distance_coef", "vehicle_danger_coef", "vehicle_danger_width", "obstacle_danger_coef",
+                 "obstacle_danger_width", "unreached_penalty", "progress_around_obstacles"):
+        assert getattr(paper, name) == getattr(default, name)
+    # A real collision pays the maximum danger penalty coef * sigma and nothing more.
+    dist = np.array([[[0.0, 1.5], [1.5, 0.0]]])
+    contact = np.array([[[False, True], [True, False]]])
+    np.testing.assert_allclose(rewards.vehicle_danger_term(dist, contact, np.ones((1, 2), bool), 2.0, paper), [[-2.0, -2.0]])
+    changed = RewardConfig.paper(progress_coef=0.5, uav_target_term="assigned")
+    assert (changed.progress_coef, changed.uav_target_term, changed.lost_penalty) == (0.5, "assigned", 0.0)
+    with pytest.raises(TypeError):
+        RewardConfig.paper(no_such_field=1.0)
+
+
+@pytest.mark.parametrize("value", ["nearest", "", None, 1.0])
+def test_uav_target_term_must_be_a_known_form(value):
+    with pytest.raises(ValueError, match=r"RewardConfig.uav_target_term must be one of \['assigned', 'closest'\]"):
+        RewardConfig(uav_target_term=value)
+    with pytest.raises(ValueError, match="uav_target_term"):
+        RewardConfig.paper(uav_target_term=value)

@@ -12,8 +12,8 @@ from meancrft_rl.envs import MissionEnv, UAVEnv, UGVEnv
 from meancrft_rl.mission import MissionConfig
 from meancrft_rl.world import COLLISION_KINDS, ScenarioConfig
 from meancrft_rl.world.geometry import pairwise
-from meancrft_rl.mission.scenario import MissionScenarioConfig
-from meancrft_rl.world.scenario import generate
+from meancrft_rl.mission.scenario import MissionScenarioConfig, generate_mission
+from meancrft_rl.world.scenario import generate, ugv_footprint
 
 REFUSALS = re.compile("too crowded|do not fit|too small to hold|no room")
 """The errors of a configuration that cannot be drawn (the property test accepts them)."""
@@ -88,7 +88,9 @@ def test_nothing_starts_in_contact(data, kind, n_ugvs, n_targets, n_obstacles, z
     lambda: UAVEnv(num_envs=16, n_ugvs=4, n_uavs=16, n_targets=20, n_obstacles=6),
     lambda: MissionEnv(MissionConfig(MissionScenarioConfig(world_size=2000.0, n_ugvs=4, n_uavs=8, n_targets=12,
                                                            n_clusters=(2, 4), cluster_radius=40.0)), num_envs=16),
-], ids=["ugv-paper", "uav-paper", "uav-maxima", "mission-paper-4x8"])
+    lambda: MissionEnv(MissionConfig(MissionScenarioConfig(world_size=2000.0, n_ugvs=4, n_uavs=8, n_targets=12,
+                                                           target_placement="uniform")), num_envs=16),
+], ids=["ugv-paper", "uav-paper", "uav-maxima", "mission-paper-4x8", "mission-paper-uniform"])
 def test_the_papers_settings_are_drawn_without_contact(make):
     assert_nothing_in_contact(make())
 
@@ -190,3 +192,72 @@ def test_mission_scenario_fields_are_checked_before_use(name, value, need):
     """Before: ``aerial_fraction=None`` raised an unrelated TypeError from a comparison."""
     with pytest.raises(ValueError, match=rf"^{name} must be {need}, got {re.escape(repr(value))}$"):
         MissionScenarioConfig(**{name: value}).validate()
+
+
+# -------------------------------------------------------------- mission targets placed uniformly (the paper's)
+def _targets(state):
+    pos = np.concatenate([state.ground_pos, state.aerial_pos], axis=1)
+    return pos, np.concatenate([state.ground_valid, state.aerial_valid], axis=1)
+
+
+def _mean_pairwise_distance(state) -> float:
+    pos, valid = _targets(state)
+    pair = valid[:, :, None] & valid[:, None, :] & ~np.eye(pos.shape[1], dtype=bool)
+    return float(pairwise(pos, pos)[1][pair].mean())
+
+
+def test_uniform_targets_spread_over_the_world_inside_the_walls_and_off_the_depot():
+    config = MissionScenarioConfig(n_targets=20, target_placement="uniform").validate()  # a 300 m world
+    state = generate_mission(config, np.random.default_rng(0), 32)
+    pos, valid = _targets(state)
+    assert valid.all(), "every target placed"
+    clustered = generate_mission(MissionScenarioConfig(n_targets=20, n_clusters=1).validate(), np.random.default_rng(0), 32)
+    # One cluster of radius 30: mean pairwise distance about 0.9 * 30 m; uniform over a square of
+    # side 2 * reach it is about 0.52 * 2 * reach (226 m here).
+    reach = config.half_size - config.cluster_margin
+    assert _mean_pairwise_distance(state) > 0.9 * 0.5214 * 2 * reach > 3 * _mean_pairwise_distance(clustered)
+    # Each quadrant holds about a quarter of the 640 targets.
+    share = [np.mean((np.sign(pos[..., 0]) == sx) & (np.sign(pos[..., 1]) == sy)) for sx in (-1, 1) for sy in (-1, 1)]
+    np.testing.assert_allclose(share, 0.25, atol=0.05)
+    # Inside the world with the clusters' wall margin; clear of the UGVs at the depot.
+    assert np.abs(pos).max() <= reach + config.cluster_radius
+    p = config.physics
+    gap = pairwise(state.ugv_pos, pos)[1]
+    assert gap.min() >= ugv_footprint(p, config.n_uavs) + p.target_radius
+
+
+def test_uniform_placement_puts_each_targets_obstacles_and_terrain_around_it():
+    config = MissionScenarioConfig(n_targets=(3, 8), cluster_radius=10.0, obstacles_per_cluster=2, terrain_per_cluster=1,
+                                   target_placement="uniform").validate()
+    state = generate_mission(config, np.random.default_rng(1), 32)
+    pos, valid = _targets(state)
+    p = config.physics
+    n_targets = valid.sum(axis=1)
+    assert n_targets.min() == 3 and n_targets.max() == 8
+    for kind, per_target, radius in (("obstacle", 2, p.obstacle_radius), ("terrain", 1, p.terrain_radius)):
+        disc, disc_valid = getattr(state, f"{kind}_pos"), getattr(state, f"{kind}_valid")
+        count = disc_valid.sum(axis=1)
+        assert (count <= per_target * n_targets).all() and count.sum() >= 0.9 * per_target * n_targets.sum()
+        # Slot j belongs to cluster j // per_target, whose target is the (j // per_target)-th target
+        # (ground ones first): within cluster_radius + radius of the cluster's centre, as its target
+        # lies within cluster_radius of it.
+        for b in range(state.batch_size):
+            own = pos[b][valid[b]][np.flatnonzero(disc_valid[b]) // per_target]
+            assert (np.linalg.norm(disc[b][disc_valid[b]] - own, axis=1) <= 2 * config.cluster_radius + radius + 1e-9).all()
+
+
+def test_uniform_placement_is_seeded_and_ignores_n_clusters():
+    config = MissionScenarioConfig(n_targets=(4, 12), target_placement="uniform")
+    first, second = (generate_mission(config, np.random.default_rng(5), 8) for _ in range(2))
+    assert _states_equal(first, second)
+    assert not np.array_equal(generate_mission(config, np.random.default_rng(6), 8).aerial_pos, first.aerial_pos)
+    other = MissionScenarioConfig(n_targets=(4, 12), n_clusters=1, target_placement="uniform")
+    assert _states_equal(generate_mission(other, np.random.default_rng(5), 8), first)
+    env = MissionEnv(MissionConfig(config), num_envs=4, seed=2)
+    assert _states_equal(env.task.state, MissionEnv(MissionConfig(config), num_envs=4, seed=2).task.state)
+
+
+@pytest.mark.parametrize("value", ["scattered", "", None, 1])
+def test_target_placement_must_be_clustered_or_uniform(value):
+    with pytest.raises(ValueError, match=rf"^target_placement must be one of \['clustered', 'uniform'\], got {re.escape(repr(value))}$"):
+        MissionScenarioConfig(target_placement=value).validate()

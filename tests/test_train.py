@@ -45,7 +45,7 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
     assert set(results) == {"ugv", "uav", "mission"} and 0.0 <= results["uav"]["success_rate"] <= 1.0
     # The mission stage: every method with the trained models, with them and the stall recovery,
     # and with the scripted controller.
-    assert set(results["mission"]) == {f"{m}/{c}" for m in ("meancrft", "iadrl", "no_zones")
+    assert set(results["mission"]) == {f"{m}/{c}" for m in ("meancrft", "meancrft_plus", "iadrl", "no_zones")
                                        for c in ("mappo", "mappo+recovery", "scripted")}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 6 for m in results["mission"].values())
     assert json.loads((tmp_path / "metrics.json").read_text()) == results["mission"]
@@ -269,7 +269,7 @@ def test_a_finished_stage_releases_its_replay_buffer(tmp_path):
 
 
 def test_the_paper_presets_replay_buffer_of_8_uavs_fits_in_3_gb():
-    cfg = _cfg("algo=maddpg_paper", "env=paper", base=[])
+    cfg = _cfg("algo=maddpg", "preset=paper", base=[])
     assert cfg.env.uav.n_uavs == 8 and cfg.algo.hyperparameters.buffer_size == 10**6
     env = train.Stage(cfg, ROOT, "uav", []).make_env(0, num_envs=cfg.env.uav.num_envs)
     model = train.algorithm_class("maddpg")(env, "uav", verbose=0, **train.group_hyperparameters(cfg.algo, "uav"))

@@ -26,7 +26,7 @@ def test_a_run_becomes_an_entry_that_evaluate_flies_without_training(trained_run
     assert zoo.names() == ["tiny"] and sorted(p.name for p in folder.iterdir()) == sorted([*zoo.FILES, "meta.json"])
     assert zoo.reference_evaluation(zoo.load("tiny")) == json.loads((folder / "meta.json").read_text())["reference"]["metrics"]
     results = evaluate.run(_cfg("evaluate", "pretrained=tiny", *QUICK, "mission.controllers=[learned]"), tmp_path / "eval")
-    assert set(results) == {f"{m}/mappo" for m in ("meancrft", "iadrl", "no_zones")}
+    assert set(results) == {f"{m}/mappo" for m in ("meancrft", "meancrft_plus", "iadrl", "no_zones")}
 
 
 def test_unknown_names_and_half_runs_are_clear_errors(tmp_path):

@@ -1,6 +1,6 @@
-"""MADDPG (paper Algorithm 3) on TorchRL: deterministic per-agent actors, one centralised critic
-with one output per agent, ``DDPGLoss`` with target actor and critic, a replay buffer, soft target
-updates.
+"""MADDPG (paper Algorithm 3) on TorchRL: deterministic per-agent actors, a centralised critic
+that gives every agent its own ``Q_i``, ``DDPGLoss`` with target actor and critic, a replay
+buffer, soft target updates.
 
 Wiring (TorchRL 0.14)
 ---------------------
@@ -12,9 +12,12 @@ Wiring (TorchRL 0.14)
   action, flattened over the agents, through one MLP trunk with ``n_agents`` outputs:
   ``Q_i(x, a_1..a_N)`` written to ``(group, "state_action_value")`` ``[..., n_agents, 1]``.
   TorchRL's centralised ``MultiAgentMLP`` would give every agent the same value although
-  rewards are individual. ``critic="agent_centric"``: :class:`AgentCentricCritic`, one network
-  shared by the agents that reads agent i's own observation and action first and the others'
-  after them, so that every agent's experience teaches the same "my action here" weights.
+  rewards are individual. ``critic="agent_centric"`` (the default): :class:`AgentCentricCritic`,
+  one network shared by the agents that reads agent i's own observation and action first and the
+  others' after them, so that every agent's experience teaches the same "my action here" weights.
+  ``critic="per_agent"`` (the paper's, :meth:`MADDPGConfig.paper`): :class:`PerAgentCritic`, a
+  network per agent (``MultiAgentMLP(share_params=False)``), network i reading every agent's
+  observation and action and giving ``Q_i``.
 - ``DDPGLoss(actor, critic, delay_actor=True, delay_value=True)`` with the group's
   ``state_action_value``, ``reward``, ``done``, ``terminated`` keys, a ``TD0`` value estimator
   (``y = r_i + gamma * (1 - terminated) * Q'_i(x', mu'(o'))``, bootstrapping through truncation),
@@ -72,10 +75,10 @@ from ..io import PathType, atomic_path
 from ..validation import check_bool, check_choice, check_layers, check_number, check_optional
 from .base import MultiAgentAlgorithm
 from .checkpoint import read_torch_file
-from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic
+from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic, PerAgentCritic
 from .replay import CompactReplayBuffer
 
-__all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic"]
+__all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic", "PerAgentCritic"]
 
 _ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 _OU_IS_INIT = "is_init"
@@ -85,18 +88,23 @@ BUFFER_FORMAT_VERSION = 2
 
 @dataclasses.dataclass(frozen=True)
 class MADDPGConfig:
-    """MADDPG hyperparameters (paper defaults where the paper gives one).
+    """MADDPG hyperparameters. The defaults are settings that learn the library's tasks
+    (``docs/benchmarks.md``); :meth:`paper` gives the paper's values (Table "Training parameters":
+    lr 0.01 for actor and critic, gamma 0.99, tau 0.01, batch 1024, buffer 10^6, hidden 64-64,
+    a critic per agent), which do not learn them.
 
-    Learning: ``actor_lr`` 0.01, ``critic_lr`` 0.01, ``gamma`` 0.99, ``tau`` 0.01 (soft target
-    update per gradient step), ``batch_size`` 1024, ``buffer_size`` 10^6, ``hidden`` (64, 64)
-    for actor and critic, ``activation``, ``max_grad_norm`` (``None``: no clipping),
-    ``actor_param_penalty`` (weight of the mean squared pre-tanh actor output in the loss).
+    Learning: ``actor_lr``, ``critic_lr`` (the paper's 0.01 saturates the tanh actor here),
+    ``gamma``, ``tau`` (soft target update per gradient step), ``batch_size``, ``buffer_size``,
+    ``hidden`` (actor and critic), ``activation``, ``max_grad_norm`` (``None``: no clipping),
+    ``actor_param_penalty`` (weight of the mean squared pre-tanh actor output in the loss; 0.001
+    as the MADDPG reference code, 0 in the paper).
     Cadence: ``frames_per_batch`` env frames per collected batch, then ``gradient_steps``
     updates; none before ``warmup_frames`` frames (and before the buffer holds ``batch_size``).
     Exploration: ``noise`` ("gaussian" | "ou"), ``sigma_init`` -> ``sigma_end`` over
     ``annealing_frames``, ``ou_theta``; ``warmup_actions`` ("random" | "policy").
-    Networks: ``share_actor_params``, ``actor_agent_id``, ``critic`` ("multi_head" |
-    "agent_centric"), ``policy_gradient`` ("own" | "all").
+    Networks: ``share_actor_params``, ``actor_agent_id``, ``critic`` ("agent_centric": one network
+    shared by the agents, own observation and action first | "per_agent": a network per agent,
+    the paper's | "multi_head": one trunk, one output per agent), ``policy_gradient`` ("own" | "all").
     Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``, ``replay_observation_dtype``
     ("float32" | "float16": how observations are stored; they are sampled as float32).
     Imitation: ``imitation_coef`` weighs the squared distance between the actor's action and a
@@ -105,16 +113,16 @@ class MADDPGConfig:
     plain MADDPG.
     """
 
-    actor_lr: float = 0.01
-    critic_lr: float = 0.01
+    actor_lr: float = 0.001
+    critic_lr: float = 0.001
     gamma: float = 0.99
     tau: float = 0.01
     batch_size: int = 1024
     buffer_size: int = 1_000_000
-    hidden: tuple[int, ...] = (64, 64)
+    hidden: tuple[int, ...] = (128, 128)
     activation: str = "relu"
     max_grad_norm: Optional[float] = None
-    actor_param_penalty: float = 0.0
+    actor_param_penalty: float = 0.001
     frames_per_batch: int = 1024
     gradient_steps: int = 8
     warmup_frames: int = 10_000
@@ -126,7 +134,7 @@ class MADDPGConfig:
     ou_theta: float = 0.15
     share_actor_params: bool = False
     actor_agent_id: bool = True
-    critic: str = "multi_head"
+    critic: str = "agent_centric"
     policy_gradient: str = "own"
     storage: str = "memory"
     memmap_dir: Optional[str] = None
@@ -134,6 +142,20 @@ class MADDPGConfig:
     imitation_coef: float = 0.0
     imitation_coef_end: float = 0.0
     imitation_frames: int = 1_000_000
+
+    def __post_init__(self):
+        if not isinstance(self.hidden, (tuple, str)) and hasattr(self.hidden, "__iter__"):  # list, ListConfig
+            object.__setattr__(self, "hidden", tuple(self.hidden))
+
+    @classmethod
+    def paper(cls, **changes) -> "MADDPGConfig":
+        """The paper's hyperparameters (``python train.py algo=maddpg preset=paper``): actor and
+        critic lr 0.01, gamma 0.99, tau 0.01, batch 1024, buffer 10^6, hidden 64-64, one critic
+        per agent (``critic="per_agent"``), no pre-tanh penalty; the fields the paper does not give
+        keep their defaults. ``changes`` are applied on top."""
+        paper = dict(actor_lr=0.01, critic_lr=0.01, gamma=0.99, tau=0.01, batch_size=1024, buffer_size=1_000_000,
+                     hidden=(64, 64), critic="per_agent", actor_param_penalty=0.0)
+        return cls(**{**paper, **changes})
 
     def validate(self) -> "MADDPGConfig":
         def field(name: str) -> str:

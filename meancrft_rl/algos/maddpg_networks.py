@@ -1,5 +1,5 @@
-"""MADDPG's networks: the deterministic per-agent actor and the two centralised critics that
-give every agent its own ``Q_i(x, a_1..a_N)``."""
+"""MADDPG's networks: the deterministic per-agent actor and the centralised critics that give
+every agent its own ``Q_i(x, a_1..a_N)``."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import torch
 from torch import nn
 from torchrl.modules import MLP, MultiAgentMLP
 
-__all__ = ["Actor", "AgentCentricCritic", "CentralisedCritic", "CRITICS"]
+__all__ = ["Actor", "AgentCentricCritic", "CentralisedCritic", "PerAgentCritic", "CRITICS"]
 
 
 class CentralisedCritic(nn.Module):
@@ -66,7 +66,41 @@ class AgentCentricCritic(nn.Module):
         return self.net(torch.cat([obs.flatten(-2), joint.flatten(-2)], -1))
 
 
-CRITICS = {"multi_head": CentralisedCritic, "agent_centric": AgentCentricCritic}
+class PerAgentCritic(nn.Module):
+    """``Q_i(x, a_1..a_N)`` for every agent i from a network of its own (paper Algorithm 3: an
+    actor and a critic per agent): network i reads every agent's observation and action
+    (flattened over the agents, observations first) and gives ``Q_i``. Returns
+    ``[..., n_agents, 1]``.
+
+    The networks are TorchRL's ``MultiAgentMLP(share_params=False)``, one parameter set per agent,
+    run together (``vmap``). It is built ``centralized=False`` over the joint input, which gives
+    the networks of ``centralized=True`` but lets network i read an input of its own: with
+    ``own_action_grad`` and actions that require a gradient, network i reads a joint action where
+    only ``a_i`` carries the gradient (paper eq. 3), in the same single pass. The values are
+    unchanged.
+    """
+
+    def __init__(self, n_agents: int, observation_dim: int, action_dim: int, hidden, activation: type[nn.Module],
+                 own_action_grad: bool = True):
+        super().__init__()
+        self.n_agents = n_agents
+        self.own_action_grad = own_action_grad
+        self.net = MultiAgentMLP(n_agents * (observation_dim + action_dim), 1, n_agents, centralized=False,
+                                 share_params=False, depth=len(hidden), num_cells=list(hidden),
+                                 activation_class=activation)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        n = self.n_agents
+        obs = observation.flatten(-2).unsqueeze(-2).expand(*observation.shape[:-2], n, -1)  # [..., net, n * D]
+        if self.own_action_grad and n > 1 and action.requires_grad:
+            own = torch.eye(n, dtype=torch.bool, device=action.device).unsqueeze(-1)  # [net, agent, 1]
+            joint = torch.where(own, action.unsqueeze(-3), action.detach().unsqueeze(-3)).flatten(-2)  # [..., net, n * A]
+        else:
+            joint = action.flatten(-2).unsqueeze(-2).expand(*action.shape[:-2], n, -1)
+        return self.net(torch.cat([obs, joint], -1))
+
+
+CRITICS = {"multi_head": CentralisedCritic, "agent_centric": AgentCentricCritic, "per_agent": PerAgentCritic}
 
 
 class Actor(nn.Module):

@@ -55,22 +55,24 @@ _CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
 
 @dataclasses.dataclass(frozen=True)
 class MAPPOConfig:
-    """Hyperparameters of :class:`MAPPO` (paper defaults where the paper gives one).
+    """Hyperparameters of :class:`MAPPO`. The defaults are settings that learn the library's
+    tasks (``docs/benchmarks.md``); :meth:`paper` gives the paper's values (Table "Training
+    parameters" and Algorithm 4's GRU policy), which learn slower here.
 
     ``frames_per_batch`` and ``minibatch_size`` count *environment frames* (one step of one env
     of the batch, all its agents together), like ``learn``'s ``total_timesteps``. With a
     batched env the collector rounds ``frames_per_batch`` up to a multiple of ``num_envs``
     (8192 = 256 envs x 32 steps).
 
-    ``lr`` is the paper's 7e-4; the presets of ``conf/algo/`` hold the settings that learn the
-    library's tasks (``docs/algorithms.md``).
+    ``lr`` 0.001 (the paper's 7e-4 learned slower) and ``epochs`` 4 (the paper's 10 cost 2.5x the
+    time per frame for no gain here) are the two defaults that differ from the paper's table.
     """
 
-    lr: float = 7e-4
+    lr: float = 0.001
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_epsilon: float = 0.2
-    epochs: int = 10
+    epochs: int = 4
     frames_per_batch: int = 8192
     minibatch_size: int = 2048
     max_grad_norm: float = 10.0
@@ -109,6 +111,21 @@ class MAPPOConfig:
     def __post_init__(self):
         if not isinstance(self.hidden, (tuple, str)) and hasattr(self.hidden, "__iter__"):  # list, ListConfig
             object.__setattr__(self, "hidden", tuple(self.hidden))
+
+    @classmethod
+    def paper(cls, **changes) -> "MAPPOConfig":
+        """The paper's hyperparameters (``python train.py algo=mappo preset=paper``): lr 7e-4,
+        gamma 0.99, GAE lambda 0.95, 10 epochs, gradient clip norm 10, tanh, final-layer gain
+        0.01, and Algorithm 4's recurrent policy and critic: two fully connected layers of 64,
+        then one GRU layer of 64 (``hidden=(64, 64, 64)``, ``recurrent=True``) trained on
+        chunks of 10 steps (``sequence_length``). The paper's rollout of 25 steps and single
+        minibatch become ``frames_per_batch`` 7680 (256 envs x 30 steps, a multiple of the
+        10-step chunks) in one minibatch (``minibatch_size`` 7680). The fields the paper does not
+        give keep their defaults; ``changes`` are applied on top."""
+        paper = dict(lr=7e-4, gamma=0.99, gae_lambda=0.95, epochs=10, max_grad_norm=10.0, activation="tanh",
+                     policy_final_gain=0.01, hidden=(64, 64, 64), recurrent=True, sequence_length=10,
+                     frames_per_batch=7680, minibatch_size=7680)
+        return cls(**{**paper, **changes})
 
     def validate(self) -> "MAPPOConfig":
         def field(name: str) -> str:

@@ -27,8 +27,8 @@ from ..algos import load_model
 from ..algos.checkpoint import layout_blocks, layout_difference
 from ..envs import UAVEnv, UGVEnv
 from ..io import atomic_write_text
-from ..mission import METHODS, MissionConfig
-from ..mission.config import with_meancrft_overrides
+from ..mission import MissionConfig
+from ..mission.config import method as resolve_method
 from ..mission.evaluate import evaluate_controllers
 from ..mission.report import flat_metrics, mission_media, report_markdown, write_metrics
 from ..world import PhysicsConfig, UAVTask, UGVTask
@@ -61,19 +61,14 @@ def training_layouts(env_cfg: DictConfig) -> dict:
 
 
 def methods(cfg: DictConfig) -> list:
-    """The configured methods; ``mission.zoning`` overrides the zoning of the MEANCRFT method,
-    ``mission.launch_reach`` the take-off distance and ``mission.stall_takeover`` the takeover
-    of stalled zones of the MEANCRFT methods."""
+    """The configured methods (names of :data:`~meancrft_rl.mission.METHODS` or
+    ``meancrft+<switch>+...``); ``mission.launch_reach`` sets the take-off distance of the
+    MEANCRFT methods that carry their UAVs to reach."""
     out = []
     for name in cfg.mission.methods:
-        if name not in METHODS:
-            raise ValueError(f"unknown method {name!r}; choose from {sorted(METHODS)}")
-        m = METHODS[name]
-        if cfg.mission.zoning is not None and name == "meancrft":
-            m = replace(m, zoning=cfg.mission.zoning)
-        reach, takeover = cfg.mission.launch_reach, cfg.mission.stall_takeover
-        m = with_meancrft_overrides(m, launch_reach=None if reach is None else float(reach),
-                                    stall_takeover=None if takeover is None else bool(takeover))
+        m = resolve_method(name)
+        if cfg.mission.launch_reach is not None and m.name.startswith("meancrft") and m.carry_to_reach:
+            m = replace(m, launch_reach=float(cfg.mission.launch_reach))
         out.append(m.validate())
     return out
 

@@ -67,6 +67,7 @@ class MissionWorldSchema:
     obstacles_per_cluster: Any = MISSING
     terrain_per_cluster: Any = MISSING
     depot_radius: float = MISSING
+    target_placement: str = "clustered"  # clustered | uniform (the paper's)
     max_steps: int = MISSING
 
 
@@ -123,13 +124,11 @@ class MissionEvalSchema:
     """The mission evaluation of ``evaluate.py`` and of ``train.py group=all``."""
 
     episodes: int = 1000
-    methods: List[str] = field(default_factory=lambda: ["meancrft", "iadrl", "no_zones"])
+    methods: List[str] = field(default_factory=lambda: ["meancrft", "meancrft_plus", "iadrl", "no_zones"])
     controllers: List[str] = field(default_factory=lambda: ["learned", "recovering", "scripted"])
     recovered_groups: List[str] = field(default_factory=lambda: ["ugv", "uav"])  # the groups ``recovering`` takes over when they stall
-    zoning: Optional[str] = None  # overrides the zoning of the meancrft method: cover | meanshift | exact
-    launch_reach: Optional[float] = None  # overrides the take-off distance of the MEANCRFT methods (metres)
+    launch_reach: Optional[float] = None  # take-off distance (metres) of the MEANCRFT methods that carry UAVs to reach
     battery_margin: Optional[float] = None  # metres a UAV keeps when it turns back (None: PhysicsConfig's 5 m)
-    stall_takeover: Optional[bool] = None  # overrides MethodConfig.stall_takeover of the MEANCRFT methods
     media: bool = True  # zones picture and mission GIF
 
 

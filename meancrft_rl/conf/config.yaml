@@ -1,4 +1,4 @@
-# python train.py [algo=mappo|maddpg|mappo_imitation|maddpg_imitation|mappo_paper|maddpg_paper] [group=ugv|uav|all] [env=fast|paper] [coalition.n_uavs=8] [logger=csv|wandb|tensorboard] [seed=0] ...
+# python train.py [preset=learn|paper] [algo=mappo|maddpg|mappo_imitation|maddpg_imitation] [group=ugv|uav|all] [env=fast|paper] [coalition.n_uavs=8] [logger=csv|wandb|tensorboard] [seed=0] ...
 defaults:
   - train_schema
   - algo: mappo
@@ -6,7 +6,9 @@ defaults:
   - env: fast
   - coalition: default
   - logger: csv
-  - _self_
+  - _self_               # before the preset, so that preset=paper can change the keys below
+  - preset: learn        # learn | paper: the paper's whole system (docs/paper.md)
+  - optional algo_preset@algo: ${algo}_${preset}   # preset=paper: conf/algo_preset/<algo>_paper.yaml
 
 seed: 0
 total_timesteps: null   # when set, bounds the training of each stage (env frames)
@@ -20,12 +22,10 @@ eval_freq: 250000        # frames between evaluations during training (best mode
 progress_bar: true
 mission:                # stage "mission" of group=all (see evaluate.yaml)
   episodes: 200
-  methods: [meancrft, iadrl, no_zones]
+  methods: [meancrft, meancrft_plus, iadrl, no_zones]   # the paper's MEANCRFT, the improved one, the baselines
   controllers: [learned, recovering, scripted]
   recovered_groups: [ugv, uav]   # the groups `recovering` hands to the scripted controller when they stall
-  zoning: null          # null: the method's own (cover); or meanshift | exact
-  launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
-  stall_takeover: null  # true: a done coalition group takes over the zone of a stalled one (MethodConfig.stall_takeover)
+  launch_reach: null    # metres; null: meancrft_plus takes off 12 m from its targets (MEANCRFT_LAUNCH_REACH)
   media: true
 
 hydra:

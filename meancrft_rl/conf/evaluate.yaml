@@ -5,7 +5,8 @@ defaults:
   - env: fast
   - coalition: default
   - logger: csv
-  - _self_
+  - _self_               # before the preset, so that preset=paper can change the keys below
+  - preset: learn        # learn | paper: the paper's mission world and 1,000 episodes (docs/paper.md)
 
 run: null          # models and training config of a train.py run (ugv_model.pt, uav_model.pt, config.yaml)
 pretrained: null   # or a model shipped with the package: meancrft_rl.zoo.names(), e.g. mappo
@@ -16,12 +17,10 @@ threads: 1
 progress_bar: true
 mission:
   episodes: 1000
-  methods: [meancrft, iadrl, no_zones]
+  methods: [meancrft, meancrft_plus, iadrl, no_zones]   # the paper's MEANCRFT, the improved one, the baselines
   controllers: [learned, recovering, scripted]
   recovered_groups: [ugv, uav]   # the groups `recovering` hands to the scripted controller when they stall
-  zoning: null
-  launch_reach: null    # metres; null: the MEANCRFT methods take off 12 m from their targets (MEANCRFT_LAUNCH_REACH)
-  stall_takeover: null  # true: a done coalition group takes over the zone of a stalled one (MethodConfig.stall_takeover)
+  launch_reach: null    # metres; null: meancrft_plus takes off 12 m from its targets (MEANCRFT_LAUNCH_REACH)
   media: true
 
 hydra:

@@ -23,7 +23,7 @@ class MissionEnv(MultiGroupEnv):
     Parameters
     ----------
     config: world preset, zone radius, ``K`` coalitions per zone, step limit.
-    method: ``"meancrft"``, ``"meancrft_meanshift"``, ``"iadrl"``, ``"no_zones"`` or a :class:`MethodConfig`.
+    method: a name of :data:`~meancrft_rl.mission.METHODS` (``"meancrft"``, ``"meancrft_plus"``, ``"iadrl"``, ``"no_zones"``), ``"meancrft+<switch>+..."`` or a :class:`MethodConfig`.
     num_envs, seed: batch size and seed of the scenario generator.
     """
 

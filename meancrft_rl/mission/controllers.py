@@ -14,7 +14,10 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
+import torch
+from tensordict import TensorDict
 
+from ..algos.recurrent import hidden_keys
 from ..policies.scripted import scripted_actions
 from ..world.observation import ObservationLayout
 
@@ -85,6 +88,9 @@ class StallRecovery:
         """Keep the state of the envs in ``mask`` only (finished episodes left the batch)."""
         if self.moves is not None:
             self.moves, self.seen, self.left = self.moves[:, mask], self.seen[mask], self.left[mask]
+        for controller in (self.primary, self.fallback):
+            if hasattr(controller, "keep"):
+                controller.keep(mask)
 
 
 class ModelController:
@@ -93,16 +99,16 @@ class ModelController:
     The model was trained with ``n`` agents; the mission's agents are fed in blocks of ``n``
     (the last block padded by repeating agents), so agent ``i`` acts through the model's agent
     slot ``i mod n``: exact for a shared policy, and per-agent actors keep their own weights.
+    A recurrent (GRU) model keeps each block's hidden state from call to call, starting at zero
+    on the first; ``keep(mask)`` drops the states of finished episodes with them.
     """
 
     def __init__(self, model):
-        if getattr(model.config, "recurrent", False):
-            # The mission feeds policies arrays, which cannot carry a GRU's hidden state.
-            raise ValueError(f"the {model.group} model is recurrent (GRU MAPPO); the mission controllers run "
-                             "feed-forward models only")
         self.model = model
         self.n_agents = model.spec.n_agents
         self.observation_dim = model.spec.observation_dim
+        self.hidden_key = hidden_keys(model.group)[0] if getattr(model.config, "recurrent", False) else None
+        self.hidden = None  # [B, blocks, n, layers, H] of a recurrent model once it has acted
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
         B, n, dim = observation.shape
@@ -112,5 +118,27 @@ class ModelController:
         blocks = -(-n // self.n_agents)
         index = np.arange(blocks * self.n_agents) % n
         batch = observation[:, index].reshape(B * blocks, self.n_agents, dim)
-        action = self.model.predict(batch, deterministic=True)
+        if self.hidden_key is None:
+            action = self.model.predict(batch, deterministic=True)
+        else:
+            action = self._recurrent_actions(batch, B, blocks)
         return action.reshape(B, blocks * self.n_agents, -1)[:, :n]
+
+    def _recurrent_actions(self, batch: np.ndarray, B: int, blocks: int) -> np.ndarray:
+        model, group = self.model, self.model.group
+        device = model.device
+        obs = torch.as_tensor(batch, dtype=torch.float32, device=device)
+        td = TensorDict({group: TensorDict({"observation": obs}, batch_size=obs.shape[:2])}, batch_size=obs.shape[:1],
+                        device=device)
+        if self.hidden is not None:
+            td.set(self.hidden_key, self.hidden.flatten(0, 1))
+        with torch.no_grad():
+            out = model.predict(td, deterministic=True)
+        hidden = out.get(("next", self.hidden_key))
+        self.hidden = hidden.reshape(B, blocks, *hidden.shape[1:])
+        return out.get((group, "action")).cpu().numpy()
+
+    def keep(self, mask: np.ndarray) -> None:
+        """Keep the hidden states of the envs in ``mask`` only (finished episodes left the batch)."""
+        if self.hidden is not None:
+            self.hidden = self.hidden[torch.as_tensor(mask, device=self.hidden.device)]

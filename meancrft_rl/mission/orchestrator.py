@@ -4,14 +4,15 @@ Plain numpy over the batched :class:`~meancrft_rl.world.WorldState`; nothing her
 A *coalition* is a UGV and the UAVs it carries; coalitions are split into *groups* of ``K``
 that serve one zone together. Per group:
 
-1. ``TRAVEL``: the group takes its next zone (its own stretch of the service order, then
-   another group's last open zone where it gets there first); its UGVs drive to the zone's staging point (its centre, moved out of
-   any obstacle) with the UGV policy, UAVs carried.
+1. ``TRAVEL``: the group takes its next zone (``MethodConfig.next_zone``: the first open zone of
+   the service order, its own stretch of that order, or the nearest); its UGVs drive to the
+   zone's staging point (its centre, moved out of any obstacle) with the UGV policy, UAVs carried.
 2. ``WORK`` (per coalition, from its UGV's arrival): its UAVs get the zone's aerial targets,
-   one each at a time, re-assigned as targets are reached, and take off once the target is
-   within a round trip (the UGV carries them closer first); its UGV takes the zone's ground
-   targets. UAVs land on the UGV that promised them a place (that UGV pauses; battery rules
-   included: :mod:`meancrft_rl.world.simulator`).
+   one each at a time, re-assigned as targets are reached, and take off at once (the paper's
+   deployment at the zone) or, with ``carry_to_reach``, once the target is within reach (the
+   UGV carries them closer first); its UGV takes the zone's ground targets. UAVs land on the
+   UGV that promised them a place (that UGV pauses; battery rules included:
+   :mod:`meancrft_rl.world.simulator`).
 3. The zone is clear when its targets are reached and no UAV of the group is airborne; the
    group takes the next zone, or is ``DONE``. With ``stall_takeover``, a group whose UGVs have
    stalled (:data:`STALL_STEPS`) hands its zone to a ``DONE`` group, or with none puts it back
@@ -143,8 +144,6 @@ class Orchestrator:
         self.uav_group[rows] = np.take_along_axis(self.ugv_group, carrier, axis=1)[rows]
         for g in range(self.n_groups):
             self._take_next_zone(g, rows)
-        if self.method.zoning == "none":  # worked where the vehicles stand: no travel
-            self.ugv_arrived[rows] = True
         self.update(rows)
 
     def _zone_episode(self, b: int) -> None:
@@ -153,8 +152,8 @@ class Orchestrator:
         aerial = np.flatnonzero(s.aerial_valid[b])
         points = np.concatenate([s.ground_pos[b, ground], s.aerial_pos[b, aerial]])
         depot = s.ugv_pos[b].mean(axis=0)
-        if m.zoning == "none":
-            centres, labels = depot[None], np.zeros(len(points), dtype=np.int64)
+        if m.zoning == "single":
+            centres, labels = points.mean(axis=0, keepdims=True), np.zeros(len(points), dtype=np.int64)
         elif m.zoning == "per_target":
             centres, labels = points, np.arange(len(points))
         else:
@@ -250,8 +249,8 @@ class Orchestrator:
     def _plan_moves(self, active: np.ndarray, working: np.ndarray, carried: np.ndarray, flying: np.ndarray) -> None:
         """Take-offs and UGV goals once targets are assigned.
 
-        A carried UAV takes off when its target is within a round trip of its UGV (with
-        ``carry_to_reach``; otherwise at once). A working UGV goes, in this order of priority,
+        A carried UAV takes off at once, or with ``carry_to_reach`` when its target is within
+        ``launch_reach`` of its UGV. A working UGV goes, in this order of priority,
         to its ground target; toward the target of a UAV it carries that is out of reach; stays
         where it is while UAVs of its group are airborne; back to the staging point.
         """
@@ -306,7 +305,8 @@ class Orchestrator:
     def _take_next_zone(self, g: int, rows: np.ndarray) -> None:
         """Group ``g`` takes, in ``rows``, its next zone.
 
-        ``next_zone="nearest"``: the open zone nearest to it. ``next_zone="order"``: its next own
+        ``next_zone="queue"``: the first open zone of the service order. ``next_zone="nearest"``:
+        the open zone nearest to it. ``next_zone="split"``: its next own
         open zone in service order; with none left, it helps the group whose stretch it would
         shorten most: it takes that group's *last* open zone if it can be there sooner than
         the owner, which would first serve the zones before it (:meth:`_eta_to_last_zone`).
@@ -315,7 +315,9 @@ class Orchestrator:
         """
         open_ = (self.zone_status == OPEN) & rows[:, None]
         distance = norm(self.zone_centre - self._group_position(g)[:, None, :])
-        if self.method.next_zone == "order":
+        if self.method.next_zone == "queue":
+            key = np.where(open_, np.arange(open_.shape[1], dtype=float), np.inf)
+        elif self.method.next_zone == "split":
             own = open_ & (self.zone_owner == g)
             key = np.where(own, self.zone_rank, np.inf)
             best_saving = np.zeros(len(rows))
@@ -336,8 +338,7 @@ class Orchestrator:
         self.group_zone[rows, g] = np.where(has_open[rows], nxt[rows], NO_ZONE)
         took = rows & has_open
         self.zone_status[took, nxt[took]] = TAKEN
-        if self.method.zoning != "none":
-            self.ugv_arrived[rows[:, None] & (self.ugv_group == g)] = False
+        self.ugv_arrived[rows[:, None] & (self.ugv_group == g)] = False
 
     def _track_stalls(self) -> np.ndarray:
         """Move each UGV's last-moved mark where it has moved ``STALL_METRES`` (or has nowhere to

@@ -2,11 +2,12 @@
 targets, obstacles and rough terrain around each cluster, and every vehicle starting at a depot.
 
 The paper draws positions "following a uniform random distribution" in a 2000 m square but
-its zone-radius experiment only changes anything when several targets share a zone, so the
-targets here are uniform within clusters whose centres are uniform in the world (the paper's
-"target clusters"); ``n_clusters=n_targets`` with a tiny ``cluster_radius`` gives the
-scattered reading back. Obstacles are placed per cluster (the paper's "1-6 obstacles per
-zone").
+its zone-radius experiment only changes anything when several targets share a zone, so by
+default (``target_placement="clustered"``) the targets are uniform within clusters whose
+centres are uniform in the world (the paper's "target clusters"). ``target_placement="uniform"``
+is the paper's literal reading: every target is a cluster of its own, so the targets are
+spread uniformly over the world. Obstacles and rough terrain are placed per cluster (the
+paper's "1-6 obstacles per zone"), hence per target with ``"uniform"``.
 """
 
 from __future__ import annotations
@@ -15,13 +16,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..validation import check_number
+from ..validation import check_choice, check_number
 from ..world.config import PhysicsConfig, CountSpec, count_range, MAX_TARGETS, MAX_UAVS, MAX_UGVS
 from ..world.scenario import (PLACEMENT_TRIES, RETRY_TRIES, START_GAP, Placer, check_room, draw_placed, fresh_state,
                               place_ugvs, sample_counts, ugv_footprint)
 from ..world.state import WorldState
 
 MAX_CLUSTERS = 20
+TARGET_PLACEMENTS = ("clustered", "uniform")
+"""The values of :attr:`MissionScenarioConfig.target_placement`."""
 
 
 @dataclass(frozen=True)
@@ -35,11 +38,20 @@ class MissionScenarioConfig:
     n_targets: CountSpec = 10
     aerial_fraction: float = 0.5
     """Share of the targets that are aerial (rounded per episode); the rest are ground targets."""
+    target_placement: str = "clustered"
+    """``"clustered"``: the targets are shared out among ``n_clusters`` clusters. ``"uniform"``
+    (the paper's placement): every target is a cluster of its own, its centre uniform in the
+    world (keeping the clusters' wall margin), so the targets are spread uniformly over the
+    world and ``obstacles_per_cluster`` and ``terrain_per_cluster`` count per target."""
     n_clusters: CountSpec = (2, 3)
+    """Number of target clusters (``"clustered"`` only; ignored with ``target_placement="uniform"``,
+    where there are as many clusters as targets)."""
     cluster_radius: float = 30.0
     """Targets lie uniformly within this distance of their cluster's centre."""
     obstacles_per_cluster: CountSpec = (1, 6)
+    """Obstacles around each cluster (each target with ``target_placement="uniform"``)."""
     terrain_per_cluster: CountSpec = (0, 2)
+    """Rough-terrain discs around each cluster (each target with ``target_placement="uniform"``)."""
     depot_radius: float = 10.0
     """Vehicles start within this distance of the world's centre."""
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
@@ -49,6 +61,7 @@ class MissionScenarioConfig:
         if not isinstance(self.physics, PhysicsConfig):
             raise ValueError(f"physics must be a PhysicsConfig, got {self.physics!r}")
         self.physics.validate()
+        check_choice("target_placement", self.target_placement, TARGET_PLACEMENTS)
         for name in ("world_size", "cluster_radius", "depot_radius"):
             check_number(name, getattr(self, name), positive=True)
         check_number("aerial_fraction", self.aerial_fraction)
@@ -100,7 +113,10 @@ def generate_mission(config: MissionScenarioConfig, rng: np.random.Generator, ba
     Episodes where a UGV start or a target found no place are drawn again (``draw_placed``);
     :meth:`MissionScenarioConfig.validate` refuses UGVs that cannot fit in the depot at all.
     """
-    targets = "use fewer targets, more clusters (n_clusters) or a larger cluster_radius"
+    if config.target_placement == "uniform":
+        targets = "use fewer targets or a larger cluster_radius"
+    else:
+        targets = "use fewer targets, more clusters (n_clusters) or a larger cluster_radius"
     advice = {"UGV starts": f"use fewer UGVs (n_ugvs={config.n_ugvs}) or a larger depot_radius",
               "ground targets": targets, "aerial targets": targets}
     return draw_placed(lambda gen, rows, retry: _draw_mission(config, gen, len(rows), retry), rng, batch, advice)
@@ -116,22 +132,32 @@ def _draw_mission(config: MissionScenarioConfig, rng: np.random.Generator, batch
 
     ugv_pos, ugv_ok = place_ugvs(placer, G, ugv_footprint(phys, A), config.depot_radius, retry)
 
-    n_clusters = sample_counts(rng, B, config.n_clusters, "n_clusters", 1, MAX_CLUSTERS)
-    max_clusters = count_range("n_clusters", config.n_clusters, 1, MAX_CLUSTERS)[1]
+    uniform = config.target_placement == "uniform"
+    if uniform:  # one cluster per target: ground targets first, then aerial ones
+        n_targets = sample_counts(rng, B, config.n_targets, "n_targets", 1, MAX_TARGETS)
+        n_clusters = n_targets
+        max_clusters = count_range("n_targets", config.n_targets, 1, MAX_TARGETS)[1]
+    else:
+        n_clusters = sample_counts(rng, B, config.n_clusters, "n_clusters", 1, MAX_CLUSTERS)
+        max_clusters = count_range("n_clusters", config.n_clusters, 1, MAX_CLUSTERS)[1]
     reach = config.half_size - config.cluster_margin
     centres = rng.uniform(-reach, reach, size=(B, max_clusters, 2))
     cluster_valid = np.arange(max_clusters) < n_clusters[:, None]
 
-    n_targets = sample_counts(rng, B, config.n_targets, "n_targets", 1, MAX_TARGETS)
+    if not uniform:
+        n_targets = sample_counts(rng, B, config.n_targets, "n_targets", 1, MAX_TARGETS)
     n_aerial = np.round(n_targets * config.aerial_fraction).astype(int)
     slots = 0
 
     def gap_target(kind):
         return {"ugv": START_GAP, "ground": 0.0, "aerial": 0.0}.get(kind)
 
-    def place_targets(kind, counts, max_count):
+    def place_targets(kind, counts, max_count, first_cluster):
         nonlocal slots
-        cluster = (rng.random((B, max_count)) * n_clusters[:, None]).astype(int)
+        if uniform:  # target i of this kind in cluster first_cluster + i (clusters past the last hold no target)
+            cluster = np.minimum(first_cluster[:, None] + np.arange(max_count), max_clusters - 1)
+        else:
+            cluster = (rng.random((B, max_count)) * n_clusters[:, None]).astype(int)
         around = np.take_along_axis(centres, cluster[..., None], axis=1)
         pos, ok = placer.place(max_count, phys.target_radius, config.cluster_radius, kind, gap_target, centre=around,
                                tries=RETRY_TRIES if retry else PLACEMENT_TRIES)
@@ -141,8 +167,10 @@ def _draw_mission(config: MissionScenarioConfig, rng: np.random.Generator, batch
         return pos, valid, (valid & ~ok).any(axis=1)
 
     slots = G
-    ground_pos, ground_valid, ground_failed = place_targets("ground", n_targets - n_aerial, config.max_ground_targets)
-    aerial_pos, aerial_valid, aerial_failed = place_targets("aerial", n_aerial, config.max_aerial_targets)
+    n_ground = n_targets - n_aerial
+    ground_pos, ground_valid, ground_failed = place_targets("ground", n_ground, config.max_ground_targets,
+                                                            np.zeros(B, dtype=int))
+    aerial_pos, aerial_valid, aerial_failed = place_targets("aerial", n_aerial, config.max_aerial_targets, n_ground)
 
     def gap_static(kind):
         return {"ugv": START_GAP, "ground": 2 * vehicle, "aerial": 2 * vehicle}.get(kind, 2 * vehicle + START_GAP)

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Tuple, Union
 
-from ..validation import check_number
+from ..validation import check_choice, check_number
 
 CountSpec = Union[int, Tuple[int, int]]
 """A count fixed for every episode (``3``) or sampled per episode from an inclusive range (``(1, 6)``)."""
@@ -87,6 +87,10 @@ class PhysicsConfig:
         return self
 
 
+UAV_TARGET_TERMS = ("assigned", "closest")
+"""The forms of the UAVs' r4 (:attr:`RewardConfig.uav_target_term`)."""
+
+
 @dataclass(frozen=True)
 class RewardConfig:
     """Coefficients of the paper's reward terms r1-r7 (paper section 4) and of optional shaping.
@@ -98,6 +102,12 @@ class RewardConfig:
     is 0 in :meth:`paper`. ``progress_around_obstacles`` measures that gain along the way around
     the obstacles (for UGVs also rough terrain) grown by ``obstacle_danger_width``, instead of
     straight, so that going around an obstacle in the way pays as progress.
+
+    ``uav_target_term`` picks the form of r4: ``"assigned"`` (minus ``distance_coef`` times the
+    UAV's distance to its own assigned target) or ``"closest"`` (the paper's: minus
+    ``distance_coef`` times the sum over the open aerial targets of the distance to their
+    closest UAV, like the UGVs' r1); both are zero for a UAV that has reached its target. See
+    :func:`meancrft_rl.world.rewards.closest_target_term` for which targets and UAVs count.
     """
 
     distance_coef: float = 0.05
@@ -113,11 +123,16 @@ class RewardConfig:
     """Paid once when a UAV's battery empties in the air (the paper leaves this implicit)."""
     progress_coef: float = 1.0
     progress_around_obstacles: bool = False
+    uav_target_term: str = "assigned"
+    """The form of r4: ``"assigned"`` (distance to the UAV's own target) or ``"closest"`` (the paper's)."""
 
     @classmethod
-    def paper(cls) -> "RewardConfig":
-        """Only the paper's terms: no progress shaping."""
-        return cls(progress_coef=0.0)
+    def paper(cls, **changes) -> "RewardConfig":
+        """Only the paper's terms, with ``changes`` (field values) on top: no progress shaping, no
+        lost-UAV penalty, no extra collision penalty (a real collision pays the maximum danger
+        penalty ``coef * sigma`` and nothing more) and the paper's r4 (``"closest"``)."""
+        values = dict(progress_coef=0.0, lost_penalty=0.0, collision_penalty=0.0, uav_target_term="closest")
+        return cls(**{**values, **changes})
 
     def __post_init__(self):
         self.validate()
@@ -128,6 +143,8 @@ class RewardConfig:
             if isinstance(f.default, bool):  # a switch
                 if not isinstance(value, bool):
                     raise ValueError(f"RewardConfig.{f.name} must be True or False, got {value!r}")
+            elif isinstance(f.default, str):  # a choice: only uav_target_term
+                check_choice(f"RewardConfig.{f.name}", value, UAV_TARGET_TERMS)
             else:
                 check_number(f"RewardConfig.{f.name}", value, minimum=0)
         for name in ("vehicle_danger_width", "obstacle_danger_width"):

@@ -26,7 +26,7 @@ from ..io import atomic_write_text
 
 ROOT = Path(__file__).resolve().parent
 FILES = ("ugv_model.pt", "uav_model.pt", "config.yaml", "results.json")
-REFERENCE = {"methods": ["meancrft"], "episodes": 16, "seed": 77_000}
+REFERENCE = {"methods": ["meancrft", "meancrft_plus"], "episodes": 16, "seed": 77_000}
 """The reference evaluation: these methods on these mission episodes of the default world."""
 
 

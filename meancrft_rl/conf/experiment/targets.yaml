@@ -7,7 +7,7 @@ defaults:
 
 experiment: targets   # evaluate.py only: train.py has no such key and refuses the preset
 mission:
-  methods: [meancrft, meancrft_k1, iadrl, no_zones]   # MEANCRFT with K = all and with K = 1
+  methods: [meancrft, meancrft_plus, iadrl, no_zones]
 
 hydra:
   mode: MULTIRUN

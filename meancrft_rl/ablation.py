@@ -1,0 +1,169 @@
+"""From the paper's system to ``meancrft_plus``, one improvement at a time (``docs/paper.md``).
+
+    python -m meancrft_rl.ablation --paper-runs runs/p0 runs/p1 runs/p2 --learn-runs runs/l0 runs/l1 runs/l2
+
+Every step adds one improvement to the step before, in this order: the mission switches of
+``meancrft_plus`` (:data:`~meancrft_rl.mission.config.SWITCHES`; no retraining), the scripted
+recovery controller, the training (the models of ``preset=learn`` runs instead of
+``preset=paper`` runs), and last the world's target placement (clustered instead of the
+paper's uniform; that changes the task, not the method). Each step flies the models of every
+run (one per training seed) on the same paper-world episodes (``preset=paper``: 2000 m, 10
+targets, 2 UGVs + 8 UAVs, R = 25 m); ``--scripted`` adds the scripted navigation as a second
+series of the mission steps. Writes ``ablation.csv`` (one row per step and run),
+``ablation.md`` (mean and 95% interval per step: over the runs when there are several, over
+the episodes for one) and ``ablation.png`` (the paper's four panels as bars).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence
+
+from .io import atomic_write_text
+from .mission.config import SWITCHES
+
+__all__ = ["Step", "STEPS", "run_ablation", "main"]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One row of the ablation: what it adds, the method it flies, and with what."""
+
+    label: str
+    method: str
+    models: str  # "paper" | "learn": whose runs' models drive
+    recovering: bool = False
+    placement: str = "uniform"
+
+
+def _steps() -> tuple[Step, ...]:
+    method, steps = "meancrft", [Step("paper (preset=paper)", "meancrft", "paper")]
+    for s in SWITCHES:
+        method += f"+{s.name}"
+        steps.append(Step(f"+ {s.name}", method, "paper"))
+    plus = "meancrft_plus"
+    steps += [Step("+ recovery controller", plus, "paper", recovering=True),
+              Step("+ project training (preset=learn)", plus, "learn", recovering=True),
+              Step("+ clustered targets (another world)", plus, "learn", recovering=True, placement="clustered")]
+    return tuple(steps)
+
+
+STEPS = _steps()
+"""The ablation's steps, in order; the mission steps need no retraining."""
+
+METRICS = ("completion_rate", "accuracy", "steps_per_episode", "completion_time", "collisions_per_1k", "uavs_lost")
+
+
+def mission_world(placement: str):
+    """The paper's mission world of ``python evaluate.py preset=paper`` with ``placement`` targets,
+    and that config (composed from the packaged configs, so the preset is the one source)."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from .cli import schema
+    from .cli.evaluate import mission_config
+
+    schema.register()
+    GlobalHydra.instance().clear()
+    with initialize_config_module("meancrft_rl.conf", version_base="1.3"):
+        cfg = compose("evaluate", overrides=["preset=paper", f"env.mission.target_placement={placement}"])
+    return mission_config(cfg), cfg
+
+
+def _models(run: Path):
+    from omegaconf import OmegaConf
+
+    from .algos import load_model
+    from .cli.evaluate import training_layouts
+
+    if not (run / "config.yaml").is_file():
+        raise ValueError(f"{run} is not a train.py run (no config.yaml)")
+    models = {g: load_model(run / f"{g}_model.pt", verbose=0) for g in ("ugv", "uav")}
+    return models, training_layouts(OmegaConf.load(run / "config.yaml").env)
+
+
+def run_ablation(paper_runs: Sequence[Path], learn_runs: Sequence[Path], episodes: int = 1000, seed: int = 50_000,
+                 scripted: bool = False, out: Optional[Path] = None) -> list[dict]:
+    """One row per step, run and series (``series``: the runs' algorithm, or ``scripted``)."""
+    from .mission.evaluate import evaluate_methods
+
+    if not paper_runs and not learn_runs and not scripted:
+        raise ValueError("nothing to evaluate: give --paper-runs, --learn-runs or --scripted")
+    worlds, rows = {}, []
+    runs = {"paper": [Path(r) for r in paper_runs], "learn": [Path(r) for r in learn_runs]}
+    for i, step in enumerate(STEPS):
+        if step.placement not in worlds:
+            worlds[step.placement] = mission_world(step.placement)[0]
+        world = worlds[step.placement]
+        jobs = [(str(run), *_models(run)) for run in runs[step.models]]
+        if scripted and step.models == "paper" and not step.recovering:
+            jobs.append(("scripted", "scripted", None))
+        for name, controllers, layouts in jobs:
+            started = time.perf_counter()
+            recover = ("ugv", "uav") if step.recovering and controllers != "scripted" else ()
+            metrics = evaluate_methods(world, [step.method], controllers, episodes=episodes, seed=seed, layouts=layouts,
+                                       recover=recover)[step.method]
+            series = "scripted" if controllers == "scripted" else type(controllers["ugv"]).__name__.lower()
+            rows.append({"step": i, "x": step.label, "method": series, "run": name, "episodes": metrics["episodes"],
+                         "seconds": round(time.perf_counter() - started, 1),
+                         **{k: metrics[k]["total"] if k == "collisions_per_1k" else metrics[k] for k in METRICS}})
+        if out is not None:
+            write(out, rows)
+    return rows
+
+
+def write(out: Path, rows: list[dict]) -> None:
+    """``ablation.csv``, ``ablation.md`` and ``ablation.png`` of ``rows`` in ``out``."""
+    from .viz.plots import experiment_figure
+
+    out.mkdir(parents=True, exist_ok=True)
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(out / "ablation.csv", buffer.getvalue())
+    atomic_write_text(out / "ablation.md", markdown(rows))
+    experiment_figure(rows, out / "ablation.png", "", "From preset=paper to meancrft_plus, one improvement at a time")
+
+
+def markdown(rows: list[dict]) -> str:
+    """The table: one line per step and series, each metric as mean [95% interval]."""
+    from .viz.plots import _point
+
+    names = {"completion_rate": "completion", "accuracy": "accuracy", "steps_per_episode": "steps (completed)",
+             "completion_time": "completion time", "collisions_per_1k": "collisions / 1K", "uavs_lost": "UAVs lost"}
+    lines = ["| step | series | runs | " + " | ".join(names[k] for k in METRICS) + " |",
+             "|---|---|---|" + "---|" * len(METRICS)]
+    keys = list(dict.fromkeys((r["step"], r["x"], r["method"]) for r in rows))
+    for step, label, series in keys:
+        group = [r for r in rows if r["step"] == step and r["method"] == series]
+        cells = []
+        for k in METRICS:
+            mean, lo, hi, kind = _point(k, group)
+            digits = 3 if k in ("completion_rate", "accuracy", "uavs_lost") else 0
+            cells.append("—" if mean != mean else f"{mean:.{digits}f}" + ("" if lo != lo else f" [{lo:.{digits}f}, {hi:.{digits}f}]"))
+        lines.append(f"| {step}. {label} | {series} | {len(group)} × {group[0]['episodes']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Optional[list[str]] = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m meancrft_rl.ablation", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--paper-runs", nargs="*", default=[], help="train.py preset=paper run folders, one per seed")
+    parser.add_argument("--learn-runs", nargs="*", default=[], help="train.py (preset=learn) run folders, one per seed")
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=50_000, help="seed of the mission episodes (the same for every step)")
+    parser.add_argument("--scripted", action="store_true", help="also fly the mission steps with scripted navigation")
+    parser.add_argument("--out", type=Path, default=Path("runs/ablation"))
+    args = parser.parse_args(argv)
+    rows = run_ablation(args.paper_runs, args.learn_runs, args.episodes, args.seed, args.scripted, args.out)
+    print(markdown(rows))
+    print(f"wrote {args.out}/ablation.csv, ablation.md and ablation.png")
+
+
+if __name__ == "__main__":
+    main()

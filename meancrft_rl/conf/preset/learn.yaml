@@ -1,0 +1,2 @@
+# @package _global_
+# The project's settings (the default): what the configs of every group say, nothing changed.
