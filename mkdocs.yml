@@ -47,6 +47,7 @@ nav:
       - Mission: mission.md
       - Algorithms: algorithms.md
       - Configuration: configuration.md
+  - The paper and this project: paper.md
   - Results: results.md
   - Benchmarks: benchmarks.md
   - API reference:

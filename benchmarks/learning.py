@@ -48,9 +48,10 @@ ALGORITHMS = {"mappo": MAPPO, "maddpg": MADDPG}
 
 def presets(algo: str, task: str) -> tuple[dict, dict]:
     """What ``train.py`` uses for the ``task`` stage with ``algo=<algo>`` (any preset of
-    conf/algo/) on ``env=fast``: the hyperparameters that differ from the class defaults
-    (conf/algo/<algo>.yaml, with the group's ``group_hyperparameters``) and the reward
-    coefficients (conf/env/fast.yaml)."""
+    conf/algo/, ``preset=learn``) on ``env=fast``: the hyperparameters that differ from the class
+    defaults (conf/algo/<algo>.yaml, with the group's ``group_hyperparameters``; the defaults are
+    the settings that learn, so these are the stage's few changes) and the reward coefficients
+    (conf/env/fast.yaml). :func:`paper_changes` gives the differences from the paper's values."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
@@ -64,6 +65,20 @@ def presets(algo: str, task: str) -> tuple[dict, dict]:
     return ({k: v for k, v in chosen.items() if v != defaults[k]},
             OmegaConf.to_container(cfg.env[task].reward, resolve=True))
 
+
+
+def paper_changes(algo: str, task: str) -> dict:
+    """The hyperparameters of :func:`presets` that differ from the paper's (``<Config>.paper()``,
+    what ``preset=paper`` trains with)."""
+    from meancrft_rl.cli import schema
+    from hydra import compose, initialize_config_dir
+
+    schema.register()
+    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+        name = compose(config_name="config", overrides=[f"algo={algo}", "env=fast"]).algo.name
+    config = ALGORITHMS[name].Config
+    chosen, paper = dataclasses.asdict(config(**presets(algo, task)[0])), dataclasses.asdict(config.paper())
+    return {k: v for k, v in chosen.items() if v != paper[k]}
 
 
 def reward_changes(task: str) -> dict:
@@ -192,7 +207,7 @@ def table() -> None:
             "and at the end of the budget; the interval is the 95% Wilson interval over the fresh episodes. "
             "Hyperparameters and rewards: the "
             "`train.py` presets (`env=fast`); changes from the paper's values and the reward defaults: "
-            + "; ".join(f"{algo.upper()} {task.upper()} `{presets(algo, task)[0]}`, reward `{reward_changes(task)}`"
+            + "; ".join(f"{algo.upper()} {task.upper()} `{paper_changes(algo, task)}`, reward `{reward_changes(task)}`"
                         for algo in ("maddpg", "mappo") for task in ("ugv", "uav")) + ".\n\n"
             + "\n".join(rows) + "\n\nCurves: `docs/figures/training_curves_ugv.png`, `docs/figures/training_curves_uav.png` (the presets' "
                "methods: each seed's return per iteration as a moving average over 25 iterations, then the mean over seeds "

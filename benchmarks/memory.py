@@ -4,9 +4,10 @@ Usage:
     python benchmarks/memory.py                    # buffer sizes (seconds)
     python benchmarks/memory.py --runs 200000      # also each preset's run, 200K frames per stage
 
-Buffer sizes come from ``MADDPG.replay_buffer_nbytes`` (tests pin it to what the storages
+Presets are the algos of ``conf/algo/`` and ``maddpg``, ``mappo`` with ``preset=paper`` (the
+paper's values, rows ``maddpg preset=paper``). Buffer sizes come from ``MADDPG.replay_buffer_nbytes`` (tests pin it to what the storages
 allocate) for the envs of ``conf/env/{fast,paper}.yaml`` and the paper's 8 and 16 UAVs. Runs are
-``train.py algo=<preset> env=<env> group=uav total_timesteps=<frames>`` (both training stages and
+``train.py algo=<algo> [preset=paper] env=<env> group=uav total_timesteps=<frames>`` (both training stages and
 the demos, no mission stage) in a child process whose peak RSS is read from
 ``resource.getrusage(RUSAGE_CHILDREN)``. Writes its section of docs/benchmarks.md.
 """
@@ -32,13 +33,21 @@ from meancrft_rl.cli import schema  # noqa: E402
 from meancrft_rl.cli.schema import group_hyperparameters, kwargs_of  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 
-PRESETS = [p.stem for p in sorted((ROOT / "conf" / "algo").glob("*.yaml"))]
+PRESETS = [p.stem for p in sorted((ROOT / "conf" / "algo").glob("*.yaml"))] + ["maddpg preset=paper", "mappo preset=paper"]
+"""``<algo>`` (``preset=learn``) or ``<algo> preset=paper``: the train.py overrides of a row."""
 ENVS = {"ugv": UGVEnv, "uav": UAVEnv}
+
+
+def _overrides(preset: str) -> list[str]:
+    """The train.py overrides of a :data:`PRESETS` entry: ``maddpg preset=paper`` ->
+    ``["algo=maddpg", "preset=paper"]``."""
+    algo, *rest = preset.split()
+    return [f"algo={algo}", *rest]
 
 
 def _config(algo: str, env: str):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        return compose(config_name="config", overrides=[f"algo={algo}", f"env={env}"])
+        return compose(config_name="config", overrides=[*_overrides(algo), f"env={env}"])  # env= wins over preset=paper's
 
 
 def _plain_nbytes(spec) -> int:
@@ -73,14 +82,14 @@ def run_rows(frames: int) -> list[str]:
     for algo in PRESETS:
         for env in ("fast", "paper"):
             start = time.perf_counter()
-            child = subprocess.Popen([sys.executable, "train.py", f"algo={algo}", f"env={env}", "group=uav",
+            child = subprocess.Popen([sys.executable, "train.py", *_overrides(algo), f"env={env}", "group=uav",
                                       f"total_timesteps={frames}", "progress_bar=false",
                                       "hydra.run.dir=runs/memory_benchmark"],
                                      cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             _, status, usage = os.wait4(child.pid, 0)  # this child's own peak, in KB
             child.returncode = os.waitstatus_to_exitcode(status)
             if child.returncode:
-                raise SystemExit(f"train.py algo={algo} env={env} failed with exit code {child.returncode}")
+                raise SystemExit(f"train.py {' '.join(_overrides(algo))} env={env} failed with exit code {child.returncode}")
             rows.append(f"| {algo} | {env} | {usage.ru_maxrss / 1024:,.0f} MB | {(time.perf_counter() - start) / 60:.1f} min |")
             print(rows[-1], flush=True)
     return rows
@@ -104,7 +113,7 @@ def main() -> None:
     if args.runs is not None:
         runs = "\n".join(run_rows(args.runs))
         text += (f"\nPeak RSS of each preset's training run, `python benchmarks/memory.py --runs {args.runs}`: "
-                 f"`train.py algo=<preset> env=<env> group=uav total_timesteps={args.runs}` (both training stages "
+                 f"`train.py algo=<algo> [preset=paper] env=<env> group=uav total_timesteps={args.runs}` (both training stages "
                  f"and the demos, {args.runs:,} frames each; no mission stage), one run at a time. A MADDPG run of "
                  "more frames grows by its buffer's pages up to the size above.\n\n" + runs + "\n")
     text += f"\nMachine: {machine()}.\n"

@@ -1,11 +1,17 @@
 """Mission evaluation speed and quality with the scripted controller (SPEC section 9:
 1,000 paper-preset episodes per method in under 2 minutes on 2 CPU cores).
 
-    python benchmarks/mission_eval.py [--episodes 1000] [--methods meancrft,iadrl,no_zones] [--k all,1] [--docs]
-    python benchmarks/mission_eval.py --methods meancrft --stall-takeover     # MethodConfig.stall_takeover on (prints)
+    python benchmarks/mission_eval.py [--episodes 1000] [--methods meancrft,meancrft_plus,iadrl,no_zones] [--k all,1] [--docs]
+    python benchmarks/mission_eval.py --methods meancrft+zoning+zone_order+split+carry_to_reach --stall-takeover   # prints
 
-Each method runs its episodes as one batched rollout (``evaluate_methods``), on the paper
-preset (2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000).
+Methods are names of ``meancrft_rl.mission.METHODS`` or ``meancrft+<switch>+...`` (the paper's
+MEANCRFT with some of ``meancrft_rl.mission.config.SWITCHES`` on; ``meancrft_plus`` has them all).
+``--k`` sets K (coalitions per zone) of the MEANCRFT methods; ``--stall-takeover`` adds the
+``stall_takeover`` switch to every MEANCRFT method that lacks it (``meancrft`` ->
+``meancrft+stall_takeover``). Each method runs its episodes as one batched rollout
+(``evaluate_methods``), on the paper's world with clustered targets (2000 m world, 10 targets in
+2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000; ``preset=paper`` of ``evaluate.py``
+places its targets uniformly instead).
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.report import machine, rate_with_ci, update_section  # noqa: E402
 from meancrft_rl.io import atomic_write_text  # noqa: E402
 from meancrft_rl.mission import MissionConfig  # noqa: E402
-from meancrft_rl.mission.config import method, with_meancrft_overrides  # noqa: E402
+from meancrft_rl.mission.config import method  # noqa: E402
 from meancrft_rl.mission.evaluate import evaluate_methods  # noqa: E402
 from meancrft_rl.mission.scenario import MissionScenarioConfig  # noqa: E402
 
@@ -29,14 +35,28 @@ PAPER = MissionScenarioConfig(world_size=2000.0, n_targets=10, n_clusters=(2, 4)
 RESULTS = Path(__file__).resolve().parent / "results" / "mission" / "paper_scripted.json"
 
 
+def with_stall_takeover(name: str) -> str:
+    """The method ``name`` with the ``stall_takeover`` switch on: ``meancrft`` ->
+    ``meancrft+stall_takeover``, ``meancrft+<switches>`` -> ``meancrft+<switches>+stall_takeover``;
+    ``meancrft_plus`` (which has it) and the baselines unchanged."""
+    if name == "meancrft":
+        return "meancrft+stall_takeover"
+    if name.startswith("meancrft+") and "stall_takeover" not in name.split("+")[1:]:
+        return name + "+stall_takeover"
+    return name
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=1000)
-    parser.add_argument("--methods", default="meancrft,iadrl,no_zones")
-    parser.add_argument("--k", default="all,1", help="coalitions per zone for meancrft: 'all' and/or integers")
+    parser.add_argument("--methods", default="meancrft,meancrft_plus,iadrl,no_zones",
+                        help="comma-separated methods: names of METHODS or meancrft+<switch>+...")
+    parser.add_argument("--k", default="all,1",
+                        help="coalitions per zone (K) for the MEANCRFT methods: 'all' and/or integers")
     parser.add_argument("--docs", action="store_true", help="write the table into docs/benchmarks.md")
     parser.add_argument("--stall-takeover", action="store_true",
-                        help="the MEANCRFT methods with MethodConfig.stall_takeover (results file *_takeover.json; no --docs)")
+                        help="the MEANCRFT methods with the stall_takeover switch added (meancrft -> meancrft+stall_takeover; "
+                             "results file *_takeover.json; no --docs)")
     args = parser.parse_args()
     if args.docs and args.stall_takeover:
         parser.error("--docs writes the default methods' table; run --stall-takeover without it")
@@ -45,11 +65,14 @@ def main() -> None:
     torch.set_num_threads(1)
     rows = []
     for name in args.methods.split(","):
+        if args.stall_takeover:
+            name = with_stall_takeover(name)
+        method(name)  # an unknown name fails before any episode runs
         for k in (args.k.split(",") if name.startswith("meancrft") else ["all"]):
             config = MissionConfig(scenario=PAPER, coalitions_per_zone=None if k == "all" else int(k), max_steps=6000)
             started = time.perf_counter()
-            chosen = with_meancrft_overrides(method(name), stall_takeover=args.stall_takeover or None)
-            metrics = evaluate_methods(config, [chosen], "scripted", episodes=args.episodes, seed=0)[name]
+            chosen = method(name)
+            metrics = evaluate_methods(config, [chosen], "scripted", episodes=args.episodes, seed=0)[chosen.name]
             seconds = time.perf_counter() - started
             rows.append({"method": name, "K": k, "seconds": round(seconds, 1), **metrics})
             print(json.dumps(rows[-1]))

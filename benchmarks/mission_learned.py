@@ -3,17 +3,29 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A a preset of conf/algo/
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
-        [--battery-margin 10] [--zone-radius 10] [--stall-takeover] [--methods meancrft,meancrft_k1,iadrl]   # the default
-        [--recovery [ugv | ugv,uav]]
+        [--battery-margin 10] [--zone-radius 10] [--stall-takeover] [--methods meancrft,meancrft_plus,iadrl]   # the default
+        [--k all,1] [--recovery [ugv | ugv,uav]]
 
-Each seed runs, per method M, ``evaluate.py run=runs/results/A_seedS env=paper seed=S mission.episodes=N
-mission.methods=[M] mission.controllers=[learned]`` (``[learned,recovering]`` with ``--recovery``: the
-same models, and the same with the scripted controller taking over the stalled vehicles of the
-groups given, UGVs by default, row beside row) plus the overrides of the options given (into
-``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery[-ugv-uav]]/M``) and the table (per
-seed, then the mean over seeds) replaces the ``learned_A<same suffix>`` section of
-``docs/results.md``. An evaluation whose ``metrics.json`` is already in that folder with as many
-episodes is reused (delete it to rerun); it was computed on this machine from the same models.
+Methods are names of ``meancrft_rl.mission.METHODS`` or ``meancrft+<switch>+...`` (the paper's
+MEANCRFT with some of ``meancrft_rl.mission.config.SWITCHES`` on; ``meancrft_plus`` has them all).
+``--k`` gives K (``coalition.coalitions_per_zone``) of the MEANCRFT methods, one row per value
+(``all``: every coalition serves each zone together); the rows of the tables of docs/results.md
+named ``meancrft`` and ``meancrft_k1`` were measured before ``meancrft`` became the paper's method:
+they are ``--methods meancrft+zoning+zone_order+split+carry_to_reach --k all,1``. ``--stall-takeover``
+adds the ``stall_takeover`` switch to every MEANCRFT method that lacks it (``meancrft`` ->
+``meancrft+stall_takeover``; ``meancrft_plus`` has it).
+
+Each seed runs, per method M and K, ``evaluate.py run=runs/results/A_seedS env=paper seed=S
+mission.episodes=N mission.methods=[M] mission.controllers=[learned]`` (``coalition.coalitions_per_zone=K``
+where K is not ``all``; ``[learned,recovering]`` with ``--recovery``: the same models, and the same
+with the scripted controller taking over the stalled vehicles of the groups given, UGVs by default,
+row beside row) plus the overrides of the options given (into
+``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery[-ugv-uav]]/M[_KK]``) and the table (per
+seed, then the mean over seeds; a row of K = k names its method ``M (K=k)``) replaces the
+``learned_A<same suffix>`` section of ``docs/results.md``. An evaluation whose ``metrics.json`` is
+already in that folder with as many episodes, and whose ``method.json`` records the same method
+configuration and K, is reused (delete it to rerun); it was computed on this machine from the same
+models. A folder without ``method.json`` (evaluated before the method names changed) is evaluated again.
 
 Every number of the table comes from the run directories on this machine: a seed whose run
 directory is missing (or has not finished both training stages) is an error, naming the command
@@ -24,6 +36,7 @@ Wilson interval over the episodes, the mean over seeds the 95% Student-t interva
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import subprocess
 import sys
@@ -33,35 +46,57 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.report import mean_with_ci, rate_with_ci, update_section  # noqa: E402
+from meancrft_rl.io import atomic_write_text  # noqa: E402
 
-METHODS = ("meancrft", "meancrft_k1", "iadrl")
+METHODS = ("meancrft", "meancrft_plus", "iadrl")
 RESULTS_MD = ROOT / "docs" / "results.md"
 
 
 SETTINGS = {"launch_reach": ("mission.launch_reach", "reach", float),
             "battery_margin": ("mission.battery_margin", "margin", float),
-            "zone_radius": ("coalition.zone_radius", "r", float),
-            "stall_takeover": ("mission.stall_takeover", "takeover", bool)}
-"""Mission settings the table can vary: option name -> (Hydra override key, suffix, type): metres
-(``--zone-radius 10``) or a switch (``--stall-takeover``)."""
+            "zone_radius": ("coalition.zone_radius", "r", float)}
+"""Mission settings the table can vary: option name -> (Hydra override key, suffix, type), in
+metres (``--zone-radius 10``). ``--stall-takeover`` is a switch of the methods' names instead
+(:func:`with_stall_takeover`), suffix ``_takeover``."""
 
 
-def variant(settings: dict[str, float | bool], recovered: tuple[str, ...] = ()) -> str:
-    """Suffix naming the mission settings that differ from the defaults, and ``_recovery`` when the
-    recovering controller is evaluated too (``_recovery-ugv-uav`` when it takes over other groups
-    than the UGVs alone; of the output folder, the saved rows and the docs section)."""
+def with_stall_takeover(name: str) -> str:
+    """The method ``name`` with the ``stall_takeover`` switch on: ``meancrft`` ->
+    ``meancrft+stall_takeover``, ``meancrft+<switches>`` -> ``meancrft+<switches>+stall_takeover``;
+    ``meancrft_plus`` (which has it) and the baselines unchanged."""
+    if name == "meancrft":
+        return "meancrft+stall_takeover"
+    if name.startswith("meancrft+") and "stall_takeover" not in name.split("+")[1:]:
+        return name + "+stall_takeover"
+    return name
+
+
+def variant(settings: dict[str, float], recovered: tuple[str, ...] = (), takeover: bool = False) -> str:
+    """Suffix naming the mission settings that differ from the defaults, ``_takeover`` with
+    ``--stall-takeover``, and ``_recovery`` when the recovering controller is evaluated too
+    (``_recovery-ugv-uav`` when it takes over other groups than the UGVs alone; of the output
+    folder, the saved rows and the docs section)."""
     recovery = "" if not recovered else "_recovery" + ("" if recovered == ("ugv",) else "-" + "-".join(recovered))
-    return "".join(f"_{SETTINGS[k][1]}" + ("" if isinstance(v, bool) else f"{v:g}") for k, v in settings.items()) + recovery
+    return ("".join(f"_{SETTINGS[k][1]}{v:g}" for k, v in settings.items()) + ("_takeover" if takeover else "")
+            + recovery)
+
+
+def method_record(name: str, k: str) -> dict:
+    """What ``method.json`` of an evaluation folder holds: the method's full configuration and K,
+    so that a folder evaluated under another meaning of the same name is not reused."""
+    from meancrft_rl.mission.config import method
+
+    return {"method": dataclasses.asdict(method(name)), "K": k}
 
 
 def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], methods=METHODS,
-             recovered: tuple[str, ...] = ()) -> tuple[dict, dict]:
-    """Metrics per method (keys ``<method>/<algo>[+recovery]``) and the run's training results.
-    Each method is evaluated on its own into ``<out>/<method>`` (every method runs the same
+             recovered: tuple[str, ...] = (), ks: tuple[str, ...] = ("all",), takeover: bool = False) -> tuple[dict, dict]:
+    """Metrics per method (keys ``<method>[ (K=<K>)]/<algo>[+recovery]``) and the run's training results.
+    Each method and K is evaluated on its own into ``<out>/<method>[_K<K>]`` (every method runs the same
     episodes whether evaluated alone or together), so adding a method to the table reruns only
-    that method."""
+    that method. ``ks`` apply to the MEANCRFT methods; the baselines run with K = all."""
     run = ROOT / "runs" / "results" / f"{algo}_seed{seed}"
-    suffix = "paper" + variant(settings, recovered)
+    suffix = "paper" + variant(settings, recovered, takeover)
     results = json.loads((run / "results.json").read_text())
     if not {"ugv", "uav"} <= set(results):
         sys.exit(f"{run.relative_to(ROOT)} has not finished training both groups (its results.json holds {sorted(results)})")
@@ -70,17 +105,28 @@ def evaluate(algo: str, seed: int, episodes: int, settings: dict[str, float], me
     controllers = ("learned", "recovering") if recovered else ("learned",)
     metrics = {}
     for name in methods:
-        done = out / name / "metrics.json"
-        saved = json.loads(done.read_text()) if done.exists() else {}  # one key per controller, "<method>/<controller>"
-        if len(saved) != len(controllers) or any(m["episodes"] != episodes for m in saved.values()):
-            overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
-                         f"mission.methods=[{name}]", f"mission.controllers=[{','.join(controllers)}]", "mission.media=false",
-                         "progress_bar=false", f"hydra.run.dir={out / name}"]
-            overrides += [f"{SETTINGS[k][0]}={str(v).lower()}" for k, v in settings.items()]
-            if recovered:
-                overrides.append(f"mission.recovered_groups=[{','.join(recovered)}]")
-            subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
-        metrics.update(json.loads(done.read_text()))
+        if takeover:
+            name = with_stall_takeover(name)
+        for k in (ks if name.startswith("meancrft") else ("all",)):
+            label = name if k == "all" else f"{name} (K={k})"
+            folder = out / (name if k == "all" else f"{name}_K{k}")
+            done, record = folder / "metrics.json", folder / "method.json"
+            saved = json.loads(done.read_text()) if done.exists() else {}  # one key per controller, "<method>/<controller>"
+            current = method_record(name, k)
+            if (len(saved) != len(controllers) or any(m["episodes"] != episodes for m in saved.values())
+                    or not record.exists() or json.loads(record.read_text()) != current):
+                overrides = [f"run={run}", "env=paper", f"seed={seed}", f"mission.episodes={episodes}",
+                             f"mission.methods=[{name}]", f"mission.controllers=[{','.join(controllers)}]",
+                             "mission.media=false", "progress_bar=false", f"hydra.run.dir={folder}"]
+                overrides += [f"{SETTINGS[key][0]}={v}" for key, v in settings.items()]
+                if k != "all":
+                    overrides.append(f"coalition.coalitions_per_zone={int(k)}")
+                if recovered:
+                    overrides.append(f"mission.recovered_groups=[{','.join(recovered)}]")
+                subprocess.run([sys.executable, str(ROOT / "evaluate.py"), *overrides], cwd=ROOT, check=True)
+                atomic_write_text(record, json.dumps(current, indent=2))
+            rows = json.loads(done.read_text())
+            metrics.update({label + key[len(name):]: m for key, m in rows.items()})  # "<method>/<controller>"
     return metrics, training
 
 
@@ -119,29 +165,40 @@ def main() -> None:
                         default="mappo", help="the train.py algo preset of the runs")
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--episodes", type=int, default=1000)
-    parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated mission methods")
+    parser.add_argument("--methods", default=",".join(METHODS),
+                        help="comma-separated mission methods: names of METHODS or meancrft+<switch>+...")
+    parser.add_argument("--k", default="all", help="comma-separated K (coalition.coalitions_per_zone) of the MEANCRFT "
+                                                   "methods, one row each: 'all' and/or integers, e.g. all,1")
     for name, (key, _, kind) in SETTINGS.items():
-        flag = "--" + name.replace("_", "-")
-        if kind is bool:
-            parser.add_argument(flag, action="store_true", default=None, help=f"{key}=true")
-        else:
-            parser.add_argument(flag, type=kind, default=None, help=f"{key} (metres)")
+        parser.add_argument("--" + name.replace("_", "-"), type=kind, default=None, help=f"{key} (metres)")
+    parser.add_argument("--stall-takeover", action="store_true",
+                        help="add the stall_takeover switch to the MEANCRFT methods that lack it "
+                             "(meancrft -> meancrft+stall_takeover; suffix _takeover)")
     parser.add_argument("--recovery", nargs="?", const="ugv", default=None, metavar="GROUPS",
                         help="mission.controllers=[learned,recovering]: also with the scripted controller taking over "
                              "the stalled vehicles of these comma-separated groups (mission.recovered_groups; default ugv)")
     args = parser.parse_args()
     settings = {k: getattr(args, k) for k in SETTINGS if getattr(args, k) is not None}
     recovered = tuple(args.recovery.split(",")) if args.recovery else ()
+    methods = tuple(args.methods.split(","))
+    ks = tuple(args.k.split(","))
+    from meancrft_rl.mission.config import method
+
+    for name in methods:  # an unknown name or K fails before any evaluation
+        method(with_stall_takeover(name) if args.stall_takeover else name)
+    for k in ks:
+        if k != "all" and not (k.isdigit() and int(k) >= 1):
+            parser.error(f"--k takes 'all' or positive integers, not {k!r}")
     seeds = [int(s) for s in args.seeds.split(",")]
     missing = missing_runs(args.algo, seeds)
     if missing:
         sys.exit(f"no finished training run for seeds {missing} of algo={args.algo} on this machine (runs/results/"
                  f"{args.algo}_seedS/results.json); train them first: python train.py algo={args.algo} seed=S "
                  f"hydra.run.dir=runs/results/{args.algo}_seedS, or leave them out with --seeds")
-    rows = {s: evaluate(args.algo, s, args.episodes, settings, tuple(args.methods.split(",")), recovered) for s in seeds}
+    rows = {s: evaluate(args.algo, s, args.episodes, settings, methods, recovered, ks, args.stall_takeover) for s in seeds}
     text = table(rows)
     print(text)
-    update_section(f"learned_{args.algo}" + variant(settings, recovered), text, path=RESULTS_MD)
+    update_section(f"learned_{args.algo}" + variant(settings, recovered, args.stall_takeover), text, path=RESULTS_MD)
 
 
 if __name__ == "__main__":

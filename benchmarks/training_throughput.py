@@ -22,14 +22,18 @@ from meancrft_rl.pipeline import imitation_teacher  # noqa: E402
 from meancrft_rl.envs import UGVEnv  # noqa: E402
 
 PAPER_NETWORKS = dict(critic="multi_head", hidden=(64, 64), actor_param_penalty=0.0)
-"""The MADDPGConfig defaults (the paper's networks) that the ``maddpg`` preset changes."""
+"""The paper's 64-64 networks as this row measured them, before ``MADDPGConfig.paper()`` took one
+critic per agent (``critic="per_agent"``): one multi-head critic, no pre-tanh penalty."""
+PAPER_MAPPO = dict(lr=7e-4, epochs=10)
+"""The paper's MAPPO as this row measured it: its learning rate and 10 epochs on the feed-forward
+networks of the defaults (``MAPPOConfig.paper()`` also has the GRU, chunks of 10 and one minibatch)."""
 ONE_UPDATE_PER_100_FRAMES = dict(frames_per_batch=2560, gradient_steps=25, warmup_frames=0)
 
 CASES = {
     "MAPPO (algo=mappo preset: 4 epochs)": (MAPPO, presets("mappo", "ugv")[0], 300_000),
     "MAPPO (algo=mappo_imitation preset: 4 epochs, imitating the scripted controller)": (
         MAPPO, presets("mappo_imitation", "ugv")[0], 300_000),
-    "MAPPO (paper: 10 epochs)": (MAPPO, {}, 200_000),
+    "MAPPO (paper: 10 epochs)": (MAPPO, PAPER_MAPPO, 200_000),
     "MADDPG (paper networks: 64-64, multi-head critic; 1 update of batch 1024 per 100 frames)": (
         MADDPG, dict(presets("maddpg", "ugv")[0], **PAPER_NETWORKS, **ONE_UPDATE_PER_100_FRAMES), 100_000),
     "MADDPG (algo=maddpg preset networks: 128-128, agent-centric critic; 1 update per 100 frames)": (

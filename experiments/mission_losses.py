@@ -1,13 +1,15 @@
 """Where learned UAVs are lost in the mission: distance to the nearest UGV and to the nearest
 flying UAV at the step each UAV's battery empties, and how fast it was closing on its landing
-UGV over its last 10 steps (fast preset, MEANCRFT, seed-0 models); then the targets left
+UGV over its last 10 steps (fast preset, seed-0 models; by default the method the findings were
+measured with, meancrft+zoning+zone_order+split+carry_to_reach: meancrft_plus without the stall takeover); then the targets left
 unreached at the end, and the UGVs of unfinished missions that stalled (moved less than 2 m over
 the last 200 steps while heading for a target or a waypoint), with how many of those sat beyond
 the sensing range of their zone centre (where their own-position input is clipped), and how
 they act: action norm and cosine to the goal, with and without the obstacle block.
 
-    python experiments/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200] [--method meancrft] [env=paper
-        mission.stall_takeover=true ...]
+    python experiments/mission_losses.py [--run runs/results/mappo_seed0] [--episodes 200]
+        [--method meancrft+zoning+zone_order+split+carry_to_reach | meancrft_plus | meancrft | ...] [env=paper
+        mission.launch_reach=19.5 ...]
 """
 
 from __future__ import annotations
@@ -43,7 +45,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--run", default=str(ROOT / "runs" / "results" / "mappo_seed0"))
     parser.add_argument("--episodes", type=int, default=200)
-    parser.add_argument("--method", default="meancrft", help="a mission method (meancrft_rl.mission.METHODS)")
+    parser.add_argument("--method", default="meancrft+zoning+zone_order+split+carry_to_reach",
+                        help="a mission method: a name of meancrft_rl.mission.METHODS or meancrft+<switch>+... "
+                             "(meancrft_plus: with the stall takeover)")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of the world, e.g. env=paper")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -52,7 +56,7 @@ def main() -> None:
         cfg = compose(config_name="config", overrides=[*args.overrides, f"mission.methods=[{args.method}]"])
     config = cli.mission_config(cfg)
     trained_in = OmegaConf.load(Path(args.run) / "config.yaml").env  # the layouts the models were trained with
-    method = cli.methods(cfg)[0]  # with the mission.* overrides (launch_reach, stall_takeover)
+    method = cli.methods(cfg)[0]  # with the mission.* overrides (launch_reach)
     task = MissionTask(config, method, num_envs=args.episodes, seed=0, layouts=cli.training_layouts(trained_in))
     models = {g: load_model(Path(args.run) / f"{g}_model.pt") for g in ("ugv", "uav")}
     controllers = make_controllers(models, task)

@@ -4,7 +4,9 @@
 
 On paper-preset missions (2000 m world, 10 targets in 2-4 clusters, 2 UGVs, R = 25 m, K = 1:
 two groups), compares three planned costs, each in metres of travel plus ``2 R`` of work per
-zone, the cost the orchestrator minimises (``Orchestrator._split_tour``):
+zone, the cost the orchestrator minimises (``Orchestrator._split_tour``), with the zones of
+``meancrft+zoning+zone_order+split+carry_to_reach`` (``meancrft_plus`` without the stall takeover:
+cover zones, a tour from the depot, split into stretches):
 
 - *one group*: the shortest open path from the depot through every zone (exact, Held-Karp),
   what a single coalition (like Simplified IADRL's one UGV) would have to drive at best;
@@ -58,7 +60,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=1000)
     args = parser.parse_args()
     radius = 25.0
-    task = MissionTask(MissionConfig(PAPER, zone_radius=radius, coalitions_per_zone=1, max_steps=6000), "meancrft",
+    task = MissionTask(MissionConfig(PAPER, zone_radius=radius, coalitions_per_zone=1, max_steps=6000),
+                       "meancrft+zoning+zone_order+split+carry_to_reach",
                        num_envs=args.episodes, seed=0)
     o, s = task.orchestrator, task.state
     assert o.n_groups == 2, "the comparison is for two coalition groups"

@@ -129,3 +129,11 @@ def test_scripted_missions_of_each_method_run_to_an_end(name):
     records = rollout(task, make_controllers("scripted", task))
     assert len(records) == 8
     assert 0.0 <= completion_rate(records) <= 1.0
+
+
+def test_the_paper_page_lists_every_switch_with_its_meaning():
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "paper.md").read_text()
+    for s in SWITCHES:
+        assert f"| mission | `{s.name}` |" in page and s.meaning in page, s.name

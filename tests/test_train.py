@@ -328,3 +328,19 @@ def test_the_learner_device_is_a_config_key(tmp_path):
             continue
         with pytest.raises(ValueError, match=message):
             train.Stage(_cfg("group=ugv", f"device={device}"), tmp_path / device, "ugv", []).run()
+
+
+@pytest.mark.parametrize("algo, small", [
+    ("mappo", ["algo.hyperparameters.frames_per_batch=320", "algo.hyperparameters.minibatch_size=320",
+               "algo.hyperparameters.epochs=1"]),
+    ("maddpg", ["algo.hyperparameters.warmup_frames=256", "algo.hyperparameters.batch_size=64",
+                "algo.hyperparameters.buffer_size=4096", "algo.hyperparameters.frames_per_batch=256"]),
+])
+def test_preset_paper_runs_end_to_end_for_both_algorithms(tmp_path, algo, small):
+    cfg = _cfg("preset=paper", f"algo={algo}", "group=all", "mission.media=false", "mission.controllers=[learned]",
+               "mission.episodes=2", "env.mission.max_steps=60", *small, base=SMALL_RUN)
+    results = train.run(cfg, tmp_path)
+    assert set(results["mission"]) == {f"{m}/{algo}" for m in ("meancrft", "meancrft_plus", "iadrl", "no_zones")}
+    model = train.algorithm_class(algo).load(tmp_path / "uav_model.pt")
+    assert (model.config.recurrent if algo == "mappo" else model.config.critic == "per_agent")
+    assert "| meancrft/" in (tmp_path / "report.md").read_text()
