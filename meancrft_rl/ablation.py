@@ -9,7 +9,8 @@ recovery controller, the training (the models of ``preset=learn`` runs instead o
 paper's uniform; that changes the task, not the method). Each step flies the models of every
 run (one per training seed) on the same paper-world episodes (``preset=paper``: 2000 m, 10
 targets, 2 UGVs + 8 UAVs, R = 25 m); ``--scripted`` adds the scripted navigation as a second
-series of the mission steps. Writes ``ablation.csv`` (one row per step and run),
+series of the mission steps. ``--combine`` joins the ``ablation.csv`` of several such calls (one
+per seed, run side by side) into one table. Writes ``ablation.csv`` (one row per step and run),
 ``ablation.md`` (mean and 95% interval per step: over the runs when there are several, over
 the episodes for one) and ``ablation.png`` (the paper's four panels as bars).
 """
@@ -27,7 +28,7 @@ from typing import Optional, Sequence
 from .io import atomic_write_text
 from .mission.config import SWITCHES
 
-__all__ = ["Step", "STEPS", "run_ablation", "main"]
+__all__ = ["Step", "STEPS", "run_ablation", "combine", "main"]
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,34 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def combine(folders: Sequence[Path], out: Path) -> list[dict]:
+    """The rows of the ``ablation.csv`` of ``folders`` (calls on different runs), written to ``out``."""
+    rows = []
+    for folder in folders:
+        path = Path(folder) / "ablation.csv"
+        if not path.is_file():
+            raise ValueError(f"{folder} holds no ablation.csv")
+        for r in csv.DictReader(path.open()):
+            rows.append({k: _number(v) for k, v in r.items()})
+    if not rows:
+        raise ValueError("the ablation.csv files hold no rows")
+    rows.sort(key=lambda r: (r["step"], r["method"] == "scripted", r["run"]))
+    write(Path(out), rows)
+    return rows
+
+
+def _number(text: str):
+    """A CSV cell back as the int, float or None it was written from (strings stay strings)."""
+    if text == "":
+        return None
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def main(argv: Optional[list[str]] = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m meancrft_rl.ablation", description=__doc__.split("\n\n")[0])
     parser.add_argument("--paper-runs", nargs="*", default=[], help="train.py preset=paper run folders, one per seed")
@@ -158,9 +187,14 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=50_000, help="seed of the mission episodes (the same for every step)")
     parser.add_argument("--scripted", action="store_true", help="also fly the mission steps with scripted navigation")
+    parser.add_argument("--combine", nargs="*", type=Path, default=None,
+                        help="instead: join the ablation.csv of these folders (e.g. one call per seed) into --out")
     parser.add_argument("--out", type=Path, default=Path("runs/ablation"))
     args = parser.parse_args(argv)
-    rows = run_ablation(args.paper_runs, args.learn_runs, args.episodes, args.seed, args.scripted, args.out)
+    if args.combine is not None:
+        rows = combine(args.combine, args.out)
+    else:
+        rows = run_ablation(args.paper_runs, args.learn_runs, args.episodes, args.seed, args.scripted, args.out)
     print(markdown(rows))
     print(f"wrote {args.out}/ablation.csv, ablation.md and ablation.png")
 

@@ -53,6 +53,10 @@ def test_one_call_writes_the_table_the_csv_and_the_figure(trained_run, tmp_path,
     assert table.count("\n") == 2 + len(ablation.STEPS) + mission_steps
     assert "| 0. paper (preset=paper) | mappo | 1 × 2 |" in table
     assert (tmp_path / "ablation.png").stat().st_size > 0
+    # Calls made side by side (one per seed) join into one table: two runs per learned step.
+    joined = ablation.combine([tmp_path, tmp_path], tmp_path / "joined")
+    assert len(joined) == 2 * len(rows) and joined[0]["completion_rate"] == rows[0]["completion_rate"]
+    assert "| 0. paper (preset=paper) | mappo | 2 × 2 |" in (tmp_path / "joined" / "ablation.md").read_text()
 
 
 def test_bad_inputs_are_named(tmp_path):
@@ -60,3 +64,5 @@ def test_bad_inputs_are_named(tmp_path):
         ablation.run_ablation([], [], episodes=2)
     with pytest.raises(ValueError, match="is not a train.py run"):
         ablation.run_ablation([tmp_path], [], episodes=2)
+    with pytest.raises(ValueError, match="holds no ablation.csv"):
+        ablation.combine([tmp_path], tmp_path / "out")
