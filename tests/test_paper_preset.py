@@ -61,3 +61,13 @@ def test_the_paper_algorithms(algo, check):
     cfg = _compose("config", "preset=paper", f"algo={algo}")
     for group in ("ugv", "uav"):
         assert check(SimpleNamespace(**schema.group_hyperparameters(cfg.algo, group)))
+
+
+def test_preset_paper_refuses_an_algo_option_it_has_no_settings_for(tmp_path):
+    from meancrft_rl.cli import train
+
+    cfg = _compose("config", "preset=paper", "algo=mappo_imitation")
+    assert cfg.algo.preset == "learn" and cfg.preset == "paper"
+    with pytest.raises(ValueError, match="preset=paper has no mappo settings of its own"):
+        train.run(cfg, tmp_path)
+    assert _compose("config", "preset=paper", "algo=maddpg").algo.preset == "paper"

@@ -104,6 +104,7 @@ class LoggerSchema:
 @dataclass
 class MADDPGSchema:
     name: str = "maddpg"
+    preset: str = "learn"  # the preset whose hyperparameters these are (conf/algo_preset/ sets paper)
     total_timesteps: int = 1_000_000
     group_total_timesteps: Dict[str, int] = field(default_factory=dict)  # per-stage budgets, checked by stage_timesteps()
     hyperparameters: Any = field(default_factory=MADDPGHyperparameters)
@@ -113,6 +114,7 @@ class MADDPGSchema:
 @dataclass
 class MAPPOSchema:
     name: str = "mappo"
+    preset: str = "learn"  # the preset whose hyperparameters these are (conf/algo_preset/ sets paper)
     total_timesteps: int = 1_000_000
     group_total_timesteps: Dict[str, int] = field(default_factory=dict)  # per-stage budgets, checked by stage_timesteps()
     hyperparameters: Any = field(default_factory=MAPPOHyperparameters)
@@ -150,6 +152,7 @@ class TrainSchema:
     eval_episodes: int = 500
     eval_freq: int = 250_000
     progress_bar: bool = True
+    preset: str = "learn"  # set by the preset group (conf/preset/): learn | paper
 
 
 @dataclass
@@ -166,6 +169,7 @@ class EvaluateSchema:
     seed: int = 0
     threads: int = 1
     progress_bar: bool = True
+    preset: str = "learn"  # set by the preset group (conf/preset/): learn | paper
 
 
 @dataclass

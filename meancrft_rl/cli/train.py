@@ -134,6 +134,10 @@ def run(cfg: DictConfig, out: Path) -> dict[str, Any]:
 def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     torch.set_num_threads(int(cfg.threads))
     algorithm_class(cfg.algo.name)  # fail on an unknown algorithm, hyperparameter or budget before any work
+    if cfg.algo.preset != cfg.preset:
+        raise ValueError(f"preset={cfg.preset} has no {cfg.algo.name} settings of its own for this algo option "
+                         f"(conf/algo_preset/ has {cfg.algo.name}_{cfg.preset}.yaml only for algo={cfg.algo.name}); "
+                         f"the imitation options are not part of the paper")
     stages = list(cfg.group.stages)
     if "uav" in stages and "ugv" not in stages and cfg.ugv_model is None:
         log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")

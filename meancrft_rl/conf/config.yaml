@@ -40,10 +40,11 @@ hydra:
 
         python train.py algo=maddpg group=ugv seed=1
         python train.py -m algo=maddpg,mappo seed=0,1,2     # a sweep
+        python train.py preset=paper algo=maddpg            # the paper's whole system (docs/paper.md)
         python train.py resume=runs/<date>/<time>/ugv_interrupted.pt
 
       == Config groups (group=option) ==
-      ${config_groups:experiment}
+      ${config_groups:experiment,algo_preset}
 
       == Config (override any key: foo.bar=value) ==
       $CONFIG

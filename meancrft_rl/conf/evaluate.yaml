@@ -35,11 +35,12 @@ hydra:
 
         python evaluate.py run=runs/<date>/<time> mission.episodes=1000
         python evaluate.py pretrained=mappo mission.episodes=200             # a shipped model, no training
+        python evaluate.py run=runs/<date>/<time> preset=paper               # the paper's world, 1,000 episodes
         python evaluate.py mission.controllers=[scripted] mission.episodes=200
         python evaluate.py +experiment=targets run=runs/<date>/<time> hydra/launcher=joblib
 
       == Config groups (group=option) ==
-      ${config_groups:algo,group}
+      ${config_groups:algo,algo_preset,group}
 
       == Config (override any key: foo.bar=value) ==
       $CONFIG

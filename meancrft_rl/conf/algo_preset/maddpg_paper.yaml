@@ -2,6 +2,7 @@
 # MADDPGConfig.paper() for every stage (tests/test_config.py checks it), the paper's Table
 # "Training parameters" and Algorithm 3. The frame budgets stay those of conf/algo/maddpg.yaml
 # (the paper gives none), so that a preset=paper run and the default run compare at equal frames.
+preset: paper
 hyperparameters:
   actor_lr: 0.01           # alpha
   critic_lr: 0.01          # beta

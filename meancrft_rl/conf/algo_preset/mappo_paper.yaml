@@ -3,6 +3,7 @@
 # "Training parameters" and Algorithm 4's GRU policy and critic. The frame budgets stay those of
 # conf/algo/mappo.yaml (the paper gives none), so that a preset=paper run and the default run
 # compare at equal frames.
+preset: paper
 hyperparameters:
   lr: 0.0007
   gamma: 0.99

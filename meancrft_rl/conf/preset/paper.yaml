@@ -22,3 +22,4 @@ env:
     target_placement: uniform
 mission:
   episodes: 1000
+preset: paper
