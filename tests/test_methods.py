@@ -137,3 +137,37 @@ def test_the_paper_page_lists_every_switch_with_its_meaning():
     page = (Path(__file__).resolve().parents[1] / "docs" / "paper.md").read_text()
     for s in SWITCHES:
         assert f"| mission | `{s.name}` |" in page and s.meaning in page, s.name
+
+
+# ------------------------------------------------------------------------- hopeless episodes
+def _frozen_rollout(stall_limit, max_steps=600):
+    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=max_steps, stall_limit=stall_limit)
+    task = MissionTask(config, "meancrft_plus", num_envs=4, seed=0)
+    scripted = make_controllers("scripted", task)
+    frozen = {"ugv": lambda o: np.zeros(o.shape[:2] + (2,)), "uav": scripted["uav"]}
+    return rollout(task, frozen)
+
+
+def test_an_episode_without_progress_ends_at_the_stall_limit_as_an_incomplete_one():
+    stuck = _frozen_rollout(stall_limit=50)
+    assert not stuck.completed.any(), "UGVs that never move complete nothing"
+    assert (stuck.steps < 600).all() and (stuck.steps >= 50).all()
+    waited = _frozen_rollout(stall_limit=None)
+    assert (waited.steps == 600).all(), "without a stall limit they wait for the step limit"
+    np.testing.assert_array_equal(stuck.targets_reached, waited.targets_reached)  # nothing was left to gain
+
+
+def test_the_stall_limit_leaves_missions_that_progress_unchanged():
+    def records(limit):
+        config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=1500, stall_limit=limit)
+        task = MissionTask(config, "meancrft_plus", num_envs=8, seed=3)
+        return rollout(task, make_controllers("scripted", task))
+
+    a, b = records(1000), records(None)
+    for name in ("completed", "steps", "targets_reached", "uavs_lost"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_a_bad_stall_limit_is_named():
+    with pytest.raises(ValueError, match="stall_limit"):
+        MissionTask(MissionConfig(SEVERAL_ZONES, stall_limit=0))

@@ -45,13 +45,14 @@ def mission_config(cfg: DictConfig) -> MissionConfig:
     """The :class:`MissionConfig` of ``cfg.env.mission`` (world), ``cfg.coalition`` and
     ``cfg.mission.battery_margin``."""
     world = kwargs_of(cfg.env.mission)
-    max_steps = world.pop("max_steps")
+    max_steps, stall_limit = world.pop("max_steps"), world.pop("stall_limit")
     c = cfg.coalition
     margin = cfg.mission.battery_margin
     physics = PhysicsConfig() if margin is None else PhysicsConfig(battery_margin=float(margin))
     scenario = MissionScenarioConfig(n_ugvs=int(c.n_ugvs), n_uavs=int(c.n_uavs), physics=physics, **world)
     return MissionConfig(scenario=scenario, zone_radius=float(c.zone_radius),
-                         coalitions_per_zone=c.coalitions_per_zone, max_steps=int(max_steps)).validate()
+                         coalitions_per_zone=c.coalitions_per_zone, max_steps=int(max_steps),
+                         stall_limit=stall_limit).validate()
 
 
 def training_layouts(env_cfg: DictConfig) -> dict:

@@ -69,6 +69,7 @@ class MissionWorldSchema:
     depot_radius: float = MISSING
     target_placement: str = "clustered"  # clustered | uniform (the paper's)
     max_steps: int = MISSING
+    stall_limit: Optional[int] = 1000  # steps without a target reached or a UGV moving 2 m that end an episode (null: never)
 
 
 @dataclass

@@ -149,6 +149,10 @@ class MissionConfig:
     """``K``: how many coalitions (a UGV and its UAVs) serve a zone together; the fleet splits
     into groups of ``K`` that work different zones at once. ``None``: all of them."""
     max_steps: int = 1500
+    stall_limit: Optional[int] = 1000
+    """An episode in which for this many steps no target was reached and no UGV moved 2 m ends
+    there (truncated, incomplete, as at ``max_steps``): its coalitions are stuck or its UAVs fly
+    sorties that cannot reach their targets. ``None``: episodes run to ``max_steps``."""
 
     def validate(self) -> "MissionConfig":
         self.scenario.validate()
@@ -156,4 +160,5 @@ class MissionConfig:
         if self.coalitions_per_zone is not None:
             check_number("coalitions_per_zone (K)", self.coalitions_per_zone, integer=True, minimum=1)
         check_number("max_steps", self.max_steps, integer=True, positive=True)
+        check_optional("stall_limit", self.stall_limit, integer=True, minimum=1)
         return self

@@ -19,7 +19,7 @@ from ..world.observation import ObservationLayout, vehicle_layout, vehicle_obser
 from ..world.rewards import uav_reward, ugv_reward
 from ..world.simulator import check_action
 from .config import MethodConfig, MissionConfig, method as resolve_method
-from .orchestrator import GOAL_NONE, GOAL_WAYPOINT, Orchestrator
+from .orchestrator import GOAL_NONE, GOAL_WAYPOINT, STALL_METRES, Orchestrator
 from .scenario import generate_mission
 
 DEFAULT_LAYOUTS = {
@@ -68,18 +68,26 @@ class MissionTask(Task):
         k = self.method.coalitions_per_zone if self.method.coalitions_per_zone is not None else config.coalitions_per_zone
         self.orchestrator = Orchestrator(self.world, self.method, config.zone_radius, k)
         self.orchestrator.reset(np.ones(num_envs, dtype=bool))
+        # The last progress of each env (stall_limit): where its UGVs stood, when, and how many targets were reached.
+        s = self.state
+        self._progress_pos, self._progress_step, self._reached = s.ugv_pos.copy(), s.steps.copy(), self._targets_reached()
 
     def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
         if rows is None:
             rows = np.ones(self.num_envs, dtype=bool)
         self.world.reset(rows)
         self.orchestrator.reset(rows)
+        s = self.state
+        self._progress_pos[rows], self._progress_step[rows] = s.ugv_pos[rows], s.steps[rows]
+        self._reached[rows] = self._targets_reached()[rows]
         return self.observe()
 
     def keep(self, rows: np.ndarray) -> None:
         """Drop the envs not selected by ``rows`` from the batch (finished evaluation episodes)."""
         self.world.keep(rows)
         self.orchestrator.keep(rows)
+        self._progress_pos, self._progress_step, self._reached = (
+            self._progress_pos[rows], self._progress_step[rows], self._reached[rows])
 
     def _advance(self, actions: dict[str, np.ndarray]) -> StepOutcome:
         s = self.state
@@ -87,7 +95,23 @@ class MissionTask(Task):
         ugv_action = np.where(self.orchestrator.ugv_hold[..., None], 0.0, ugv_action)
         outcome = self.world.step(ugv_action, actions.get("uav"), self.progress_margin)
         self.orchestrator.update()
+        reached = self._targets_reached()
+        moved = (np.linalg.norm(s.ugv_pos - self._progress_pos, axis=-1) >= STALL_METRES).any(axis=1)
+        progressed = moved | (reached > self._reached)
+        self._progress_pos[progressed], self._progress_step[progressed] = s.ugv_pos[progressed], s.steps[progressed]
+        self._reached = reached
         return outcome
+
+    def _targets_reached(self) -> np.ndarray:
+        s = self.state
+        return (s.ground_reached & s.ground_valid).sum(axis=1) + (s.aerial_reached & s.aerial_valid).sum(axis=1)
+
+    def _hopeless(self) -> np.ndarray:
+        """Episodes without progress for ``stall_limit`` steps (:attr:`MissionConfig.stall_limit`)."""
+        limit = self.config.stall_limit
+        if limit is None:
+            return super()._hopeless()
+        return self.state.steps - self._progress_step >= limit
 
     # ----------------------------------------------------------------------- observations
     def _zone_targets(self, target_zone: np.ndarray, valid: np.ndarray, agent_zone: np.ndarray) -> np.ndarray:

@@ -95,7 +95,7 @@ class Task:
             raise ValueError(f"actions for unknown group(s) {sorted(unknown)}; this task's groups are {list(self.groups)}")
         outcome = self._advance(actions)
         terminated = self._terminated()
-        truncated = (self.state.steps >= self.max_steps) & ~terminated
+        truncated = ((self.state.steps >= self.max_steps) | self._hopeless()) & ~terminated
         reward = self._reward(outcome) if with_reward else {}
         return TaskStep(self.observe(), reward, terminated, truncated, self.info())
 
@@ -111,6 +111,10 @@ class Task:
 
     def _success(self) -> np.ndarray:
         raise NotImplementedError
+
+    def _hopeless(self) -> np.ndarray:
+        """``[B]`` episodes that can no longer progress, truncated before the step limit (none here)."""
+        return np.zeros(self.state.batch_size, dtype=bool)
 
     def observe(self) -> dict[str, np.ndarray]:
         return {g: getattr(self, f"_observe_{g}")() for g in self.groups}
