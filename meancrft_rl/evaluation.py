@@ -13,15 +13,29 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
+from torchrl.envs.batched_envs import BatchedEnvBase
 from torchrl.envs.utils import step_mdp
 
 Policy = Callable[[TensorDictBase], TensorDictBase]
 RoundCallback = Callable[[TensorDictBase], None]
 
 
-def group_names(env: EnvBase) -> list[str]:
-    """Agent groups of a TorchRL env: nested action entries (``env.group_map`` when it has one)."""
-    if hasattr(env, "group_map"):
+def group_names(env) -> list[str]:
+    """The agent groups of ``env``, the names to pass as ``MAPPO(env, group=...)``.
+
+    Any TorchRL multi-agent env (``env.group_map`` where it has one, else the nested action
+    entries: TorchRL's ``SerialEnv``/``ParallelEnv`` of wrappers included) or a PettingZoo
+    ``ParallelEnv`` (grouped as :func:`~meancrft_rl.algos.groups.as_torchrl_env` wraps it:
+    ``agent_0``, ``agent_1`` -> ``"agent"``).
+    """
+    if not isinstance(env, EnvBase):
+        from .envs.third_party import default_group_map
+
+        if not hasattr(env, "possible_agents"):
+            raise TypeError(f"expected a TorchRL EnvBase or a pettingzoo ParallelEnv, got {type(env).__name__}")
+        return list(default_group_map(list(env.possible_agents)))
+    # hasattr(SerialEnv, "group_map") recurses in TorchRL 0.14 before its workers start: read the specs there.
+    if not isinstance(env, BatchedEnvBase) and hasattr(env, "group_map"):
         return list(env.group_map)
     return [key[0] for key in env.full_action_spec.keys(True, True) if isinstance(key, tuple) and len(key) == 2]
 

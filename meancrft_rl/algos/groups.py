@@ -1,6 +1,7 @@
 """What an algorithm needs to know of an environment's agent group, for any TorchRL
 multi-agent environment: the group names, the spec signature a model depends on, and the
-conversion of a PettingZoo ``ParallelEnv`` into a TorchRL one."""
+conversion of a PettingZoo ``ParallelEnv`` into a TorchRL one (one unbatched copy: for training
+speed batch many copies with :func:`meancrft_rl.envs.third_party.pettingzoo_env`)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import dataclasses
 
 from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
+from torchrl.envs.batched_envs import BatchedEnvBase
 
 from ..evaluation import group_names
 
@@ -47,7 +49,13 @@ class GroupSpec:
 
 def as_torchrl_env(env) -> EnvBase:
     """Our envs and any TorchRL env pass through; a PettingZoo ``ParallelEnv`` is wrapped with
-    TorchRL's ``PettingZooWrapper`` (agents grouped by name prefix, ``ugv_0`` -> ``"ugv"``)."""
+    TorchRL's ``PettingZooWrapper`` (agents grouped by name prefix, ``ugv_0`` -> ``"ugv"``): one
+    unbatched copy, slow to train on (~2 ms of wrapper per step); batch copies with
+    :func:`meancrft_rl.envs.third_party.pettingzoo_env` instead."""
+    if isinstance(env, BatchedEnvBase) and env.is_closed:
+        # TorchRL's SerialEnv/ParallelEnv start their copies lazily; until then any attribute they
+        # do not have (``base_env``, ``group_map``) recurses without end in TorchRL 0.14.
+        env.start()
     if isinstance(env, EnvBase):
         return env
     from pettingzoo.utils.env import ParallelEnv
