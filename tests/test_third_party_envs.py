@@ -152,7 +152,7 @@ def test_tiny_learn_on_batched_pettingzoo_env(algo):
 
 
 def test_mpe2_simple_spread():
-    simple_spread_v3 = pytest.importorskip("mpe2.simple_spread_v3", reason="mpe2 is not installed (pip install -e '.[bench]')")
+    simple_spread_v3 = pytest.importorskip("mpe2.simple_spread_v3", reason="mpe2 is not installed (pip install -e '.[dev]')")
     env = pettingzoo_env(functools.partial(simple_spread_v3.parallel_env, continuous_actions=True, max_cycles=5), num_envs=4)
     assert group_names(env) == ["agent"] and env.batch_size == torch.Size([4])
     model = MAPPO(env, group="agent", verbose=0, frames_per_batch=40, minibatch_size=20, epochs=1)
