@@ -1,5 +1,6 @@
 """The mission with learned navigation: the models of ``python train.py algo=A seed=S`` (fast
-training preset) on 1,000 paper-preset missions per training seed, written into ``docs/results.md``.
+training preset) on 1,000 paper-world missions per training seed, written into
+``runs/results/mission_learned.md`` (one section per variant) beside the runs it evaluates.
 
     python train.py algo=A seed=S hydra.run.dir=runs/results/A_seedS     # for S in 0 1 2, A a preset of conf/algo/
     python benchmarks/mission_learned.py [--algo A] [--seeds 0,1,2] [--episodes 1000] [--launch-reach 19.5]
@@ -9,9 +10,7 @@ training preset) on 1,000 paper-preset missions per training seed, written into 
 Methods are names of ``meancrft_rl.mission.METHODS`` or ``meancrft+<switch>+...`` (the paper's
 MEANCRFT with some of ``meancrft_rl.mission.config.SWITCHES`` on; ``meancrft_plus`` has them all).
 ``--k`` gives K (``coalition.coalitions_per_zone``) of the MEANCRFT methods, one row per value
-(``all``: every coalition serves each zone together); the rows of the tables of docs/results.md
-named ``meancrft`` and ``meancrft_k1`` were measured before ``meancrft`` became the paper's method:
-they are ``--methods meancrft+zoning+zone_order+split+carry_to_reach --k all,1``. ``--stall-takeover``
+(``all``: every coalition serves each zone together). ``--stall-takeover``
 adds the ``stall_takeover`` switch to every MEANCRFT method that lacks it (``meancrft`` ->
 ``meancrft+stall_takeover``; ``meancrft_plus`` has it).
 
@@ -22,7 +21,7 @@ with the scripted controller taking over the stalled vehicles of the groups give
 row beside row) plus the overrides of the options given (into
 ``runs/results/A_seedS/paper[_reachL][_marginM][_rR][_takeover][_recovery[-ugv-uav]]/M[_KK]``) and the table (per
 seed, then the mean over seeds; a row of K = k names its method ``M (K=k)``) replaces the
-``learned_A<same suffix>`` section of ``docs/results.md``. An evaluation whose ``metrics.json`` is
+``learned_A<same suffix>`` section of ``runs/results/mission_learned.md``. An evaluation whose ``metrics.json`` is
 already in that folder with as many episodes, and whose ``method.json`` records the same method
 configuration and K, is reused (delete it to rerun); it was computed on this machine from the same
 models. A folder without ``method.json`` (evaluated before the method names changed) is evaluated again.
@@ -49,7 +48,7 @@ from benchmarks.report import mean_with_ci, rate_with_ci, update_section  # noqa
 from meancrft_rl.io import atomic_write_text  # noqa: E402
 
 METHODS = ("meancrft", "meancrft_plus", "iadrl")
-RESULTS_MD = ROOT / "docs" / "results.md"
+RESULTS_MD = ROOT / "runs" / "results" / "mission_learned.md"
 
 
 SETTINGS = {"launch_reach": ("mission.launch_reach", "reach", float),

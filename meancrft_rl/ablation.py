@@ -134,7 +134,7 @@ def write(out: Path, rows: list[dict]) -> None:
 
 def markdown(rows: list[dict]) -> str:
     """The table: one line per step and series, each metric as mean [95% interval]."""
-    from .viz.plots import _point
+    from .viz.plots import metric_interval
 
     names = {"completion_rate": "completion", "accuracy": "accuracy", "steps_per_episode": "steps (completed)",
              "completion_time": "completion time", "collisions_per_1k": "collisions / 1K", "uavs_lost": "UAVs lost"}
@@ -145,7 +145,7 @@ def markdown(rows: list[dict]) -> str:
         group = [r for r in rows if r["step"] == step and r["method"] == series]
         cells = []
         for k in METRICS:
-            mean, lo, hi, kind = _point(k, group)
+            mean, lo, hi, kind = metric_interval(k, group)
             digits = 3 if k in ("completion_rate", "accuracy", "uavs_lost") else 0
             cells.append("—" if mean != mean else f"{mean:.{digits}f}" + ("" if lo != lo else f" [{lo:.{digits}f}, {hi:.{digits}f}]"))
         lines.append(f"| {step}. {label} | {series} | {len(group)} × {group[0]['episodes']} | " + " | ".join(cells) + " |")

@@ -114,6 +114,15 @@ def test_experiment_presets_compose(experiment, key, values):
     assert cfg.hydra.callbacks.experiment_figure.name == experiment
     assert cfg.env.mission.world_size == 2000.0  # the paper preset
     assert list(cfg.mission.methods) == ["meancrft", "meancrft_plus", "iadrl", "no_zones"]
+    assert cfg.hydra.launcher._target_.endswith("JoblibLauncher") and cfg.hydra.launcher.n_jobs == -1  # one job per core
+
+
+@pytest.mark.parametrize("launcher, target", [("basic", "BasicLauncher"), ("submitit_local", "LocalLauncher")])
+def test_an_experiment_takes_another_launcher(launcher, target):
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose(config_name="evaluate", overrides=["+experiment=targets", f"hydra/launcher={launcher}"],
+                      return_hydra_config=True)
+    assert cfg.hydra.launcher._target_.endswith(target)
 
 
 @pytest.mark.parametrize("mix, ugvs, uavs", [("mix_1_1", 1, 1), ("mix_3_6", 3, 6), ("mix_4_8", 4, 8)])

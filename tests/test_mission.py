@@ -812,7 +812,7 @@ def test_launch_reach_of_a_method_is_capped_by_the_battery(reach, expected):
 
 def test_a_ugv_heading_for_a_waypoint_sees_it_as_its_first_unreached_target():
     """In training the assigned target is always among the unreached targets listed; a travelling
-    UGV's waypoint must look the same, or the learned policy stalls (docs/results.md)."""
+    UGV's waypoint must look the same, or the learned policy stalls."""
     from meancrft_rl.mission.orchestrator import GOAL_WAYPOINT
     from meancrft_rl.world.observation import vehicle_observation
 

@@ -2,9 +2,9 @@
 ``metrics.json`` into one CSV and one figure of four panels (steps per episode, collisions per
 1K episodes, completion rate, accuracy), one line per method and controller.
 
-``conf/experiment/{targets,mixes,radius}.yaml`` install it; parallel jobs come from Hydra's
-joblib launcher (``hydra/launcher=joblib``), a cluster from the submitit launcher
-(``docs/results.md``).
+``conf/experiment/{targets,mixes,radius}.yaml`` install it and run their jobs in parallel with
+Hydra's joblib launcher (one job per core); a cluster takes the submitit or Ray launcher
+(``docs/configuration.md``).
 """
 
 from __future__ import annotations

@@ -37,7 +37,7 @@ hydra:
         python evaluate.py pretrained=mappo mission.episodes=200             # a shipped model, no training
         python evaluate.py run=runs/<date>/<time> preset=paper               # the paper's world, 1,000 episodes
         python evaluate.py mission.controllers=[scripted] mission.episodes=200
-        python evaluate.py +experiment=targets run=runs/<date>/<time> hydra/launcher=joblib
+        python evaluate.py +experiment=targets run=runs/<date>/<time> preset=paper  # one job per core
 
       == Config groups (group=option) ==
       ${config_groups:algo,algo_preset,group}

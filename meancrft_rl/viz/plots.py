@@ -17,8 +17,8 @@ from . import intervals
 from .media import save_figure
 from .scene import new_figure
 
-__all__ = ["EXPERIMENT_PANELS", "band_figure", "experiment_figure", "experiment_panels", "training_curves",
-           "training_figure"]
+__all__ = ["EXPERIMENT_PANELS", "band_figure", "experiment_figure", "experiment_panels", "metric_interval",
+           "training_curves", "training_figure"]
 
 Rows = Sequence[Mapping[str, Any]]
 Evaluations = Sequence[tuple[int, Mapping[str, Any]]]
@@ -146,7 +146,7 @@ def experiment_panels(rows: Rows, xlabel: str, title: str) -> Figure:
     kinds = set()
     for ax, (key, name) in zip(axes, EXPERIMENT_PANELS):
         for i, method in enumerate(methods):
-            points = [_point(key, [r for r in rows if r["method"] == method and r["x"] == x]) for x in xs]
+            points = [metric_interval(key, [r for r in rows if r["method"] == method and r["x"] == x]) for x in xs]
             kinds.update(kind for *_, kind in points if kind)
             y, lo, hi = np.array([p[:3] for p in points], dtype=np.float64).T
             style = dict(color=f"C{i}", label=method, yerr=[y - lo, hi - y])
@@ -171,7 +171,7 @@ def experiment_panels(rows: Rows, xlabel: str, title: str) -> Figure:
     return fig
 
 
-def _point(key: str, runs: Rows) -> tuple[float, float, float, Optional[str]]:
+def metric_interval(key: str, runs: Rows) -> tuple[float, float, float, Optional[str]]:
     """Mean, 95% interval and the interval's kind of one method at one swept value (``runs``: its rows)."""
     runs = [r for r in runs if r[key] is not None]  # steps per episode is None when no episode was completed
     if not runs:

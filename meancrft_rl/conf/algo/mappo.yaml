@@ -10,7 +10,7 @@ defaults:
 
 total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it)
 group_total_timesteps:     # per-stage budgets, on top of total_timesteps
-  uav: 6000000             # with 3M, some seeds' UAVs hover at the landing (docs/results.md)
+  uav: 6000000             # with 3M, some seeds' UAVs hover at the landing (benchmarks/mission_learned.py)
 group_hyperparameters:     # changes for one stage, on top of `hyperparameters`
   uav:
     critic: per_agent      # a value per UAV: its own collisions and landing (docs/benchmarks.md)

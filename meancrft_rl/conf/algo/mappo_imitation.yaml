@@ -2,7 +2,7 @@
 # (MAPPOConfig.imitation_coef): the weight of the imitation loss goes from 1 to 0 over the UGV
 # stage's first 2M frames, then the RL loss trains alone; it lifts MAPPO's success on the UGV
 # benchmark task (docs/benchmarks.md). The UAV stage does not imitate: UAVs that did lost more
-# UAVs in the mission (docs/results.md).
+# UAVs in the mission (benchmarks/mission_learned.py).
 defaults:
   - mappo
   - _self_

@@ -29,7 +29,7 @@ uav:
 eval_num_envs: 500
 
 # The paper's combined environment: a 2000 m square, targets in 2-4 clusters, 1-6 obstacles per
-# cluster, vehicles starting at the centre (docs/results.md explains the cluster reading).
+# cluster, vehicles starting at the centre; preset=paper places them uniformly (docs/paper.md).
 mission:
   world_size: 2000.0
   n_targets: 10

@@ -1,7 +1,9 @@
 # @package _global_
 # Paper figure "varying the coalition": UGV-UAV mixes 1-1, 2-6, 2-8, 3-6, 3-8, 4-8 with 10 targets, R = 25 m.
-#   python evaluate.py +experiment=mixes run=<train.py run directory> [hydra/launcher=joblib]
+#   python evaluate.py +experiment=mixes run=<train.py run directory>
+# Its points run in parallel, one per core (joblib; hydra.launcher.n_jobs=1 runs them in series).
 defaults:
+  - override /hydra/launcher: joblib   # n_jobs -1: one job per core
   - override /env: paper
 
 experiment: mixes   # evaluate.py only: train.py has no such key and refuses the preset

@@ -1,7 +1,9 @@
 # @package _global_
 # Paper figure "varying the number of targets": 4-12 targets, 2 UGVs + 8 UAVs, R = 25 m.
-#   python evaluate.py +experiment=targets run=<train.py run directory> [hydra/launcher=joblib]
+#   python evaluate.py +experiment=targets run=<train.py run directory>
+# Its points run in parallel, one per core (joblib; hydra.launcher.n_jobs=1 runs them in series).
 defaults:
+  - override /hydra/launcher: joblib   # n_jobs -1: one job per core
   - override /env: paper
   - override /coalition: default
 
