@@ -36,6 +36,7 @@ class Step:
     """One row of the ablation: what it adds, the method it flies, and with what."""
 
     label: str
+    tag: str  # the figure's short name of the step
     method: str
     models: str  # "paper" | "learn": whose runs' models drive
     recovering: bool = False
@@ -43,14 +44,15 @@ class Step:
 
 
 def _steps() -> tuple[Step, ...]:
-    method, steps = "meancrft", [Step("paper (preset=paper)", "meancrft", "paper")]
-    for s in SWITCHES:
+    method, steps = "meancrft", [Step("paper (preset=paper)", "0 paper", "meancrft", "paper")]
+    for i, s in enumerate(SWITCHES, start=1):
         method += f"+{s.name}"
-        steps.append(Step(f"+ {s.name}", method, "paper"))
-    plus = "meancrft_plus"
-    steps += [Step("+ recovery controller", plus, "paper", recovering=True),
-              Step("+ project training (preset=learn)", plus, "learn", recovering=True),
-              Step("+ clustered targets (another world)", plus, "learn", recovering=True, placement="clustered")]
+        steps.append(Step(f"+ {s.name}", f"{i} +{s.name}", method, "paper"))
+    plus, n = "meancrft_plus", len(steps)
+    steps += [Step("+ recovery controller", f"{n} +recovery", plus, "paper", recovering=True),
+              Step("+ project training (preset=learn)", f"{n + 1} +training", plus, "learn", recovering=True),
+              Step("+ clustered targets (another world)", f"{n + 2} +clustered", plus, "learn", recovering=True,
+                   placement="clustered")]
     return tuple(steps)
 
 
@@ -129,7 +131,8 @@ def write(out: Path, rows: list[dict]) -> None:
     writer.writerows(rows)
     atomic_write_text(out / "ablation.csv", buffer.getvalue())
     atomic_write_text(out / "ablation.md", markdown(rows))
-    experiment_figure(rows, out / "ablation.png", "", "From preset=paper to meancrft_plus, one improvement at a time")
+    tagged = [{**r, "x": STEPS[int(r["step"])].tag} for r in rows]
+    experiment_figure(tagged, out / "ablation.png", "", "From preset=paper to meancrft_plus, one improvement at a time")
 
 
 def markdown(rows: list[dict]) -> str:

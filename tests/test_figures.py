@@ -213,6 +213,18 @@ def test_vehicle_mixes_are_hatched_bars_with_error_bars(tmp_path, saved):
     np.testing.assert_allclose([s[:, 1] for s in segments], [intervals.wilson(0.5, 50)] * 2)
 
 
+def test_long_category_names_slant_and_short_ones_stay_level():
+    from meancrft_rl.viz.plots import experiment_panels
+
+    def ticks(names):
+        rows = [{"x": x, "method": "m/scripted", "steps_per_episode": 10.0, "collisions_per_1k": 0.0,
+                 "completion_rate": 1.0, "accuracy": 1.0, "episodes": 5} for x in names]
+        return experiment_panels(rows, "", "t").axes[0].get_xticklabels()
+
+    assert {t.get_rotation() for t in ticks(["0 paper", "1 +zoning", "2 +zone_order"])} == {35.0}
+    assert {t.get_rotation() for t in ticks(["2-6", "2-8"])} == {0.0}
+
+
 def test_intervals_match_known_values():
     np.testing.assert_allclose(intervals.wilson(0.5, 100), (0.4038, 0.5962), atol=1e-4)
     assert intervals.wilson(0.0, 20)[0] == 0.0 and intervals.wilson(0.0, 20)[1] == pytest.approx(0.1611, abs=1e-4)
