@@ -193,3 +193,17 @@ def test_methods_with_switches_resolve_from_the_command_line():
     assert resolved[0].zoning == "cover" and resolved[0].stall_takeover and resolved[0].zone_order == "density"
     with pytest.raises(ValueError, match="unknown switch 'zonning'"):
         evaluate.methods(_cfg("evaluate", "mission.methods=[meancrft+zonning]"))
+
+
+def test_a_launcher_without_its_plugin_says_what_to_install(monkeypatch):
+    import importlib.util
+
+    from meancrft_rl.cli import schema
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "hydra_plugins.hydra_ray_launcher" else real(name, *a))
+    with pytest.raises(SystemExit, match=r"hydra/launcher=ray needs the hydra-ray-launcher plugin.*meancrft_rl\[cluster\]"):
+        schema.require_launcher(["+experiment=targets", "hydra/launcher=ray"])
+    schema.require_launcher(["hydra/launcher=submitit_local", "seed=1"])  # the dev extra installs submitit
+    schema.require_launcher(["hydra/launcher=basic"])  # Hydra's own

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Optional
@@ -172,6 +173,7 @@ def main() -> None:
     from . import schema
 
     schema.register()
+    schema.require_launcher(sys.argv[1:])
     _hydra_main()
 
 

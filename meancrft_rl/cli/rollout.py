@@ -9,6 +9,7 @@ a table and writes to its run folder (``runs/<date>/<time>/``, ``hydra.run.dir=`
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -76,6 +77,7 @@ def main() -> None:
     from . import schema
 
     schema.register()
+    schema.require_launcher(sys.argv[1:])
     _hydra_main()
 
 

@@ -255,3 +255,26 @@ def register() -> None:
     cs.store(group="group", name="group_schema", node=GroupSchema)
     cs.store(group="env", name="env_schema", node=EnvSchema)
     cs.store(group="logger", name="logger_schema", node=LoggerSchema)
+
+
+LAUNCHER_PLUGINS = {"joblib": ("hydra_joblib_launcher", "hydra-joblib-launcher"),
+                    "ray": ("hydra_ray_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"'),
+                    "slurm": ("hydra_submitit_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"'),
+                    "submitit_slurm": ("hydra_submitit_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"'),
+                    "submitit_local": ("hydra_submitit_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"')}
+"""``hydra/launcher=`` options -> (the Hydra plugin they need, what installs it)."""
+
+
+def require_launcher(argv: List[str]) -> None:
+    """Exit with what to install when ``argv`` picks a launcher whose Hydra plugin is missing
+    (Hydra itself fails deep in config composition, for ``ray`` with a RecursionError)."""
+    import importlib.util
+    import sys
+
+    for arg in argv:
+        name = arg.split("=", 1)[1] if arg.startswith("hydra/launcher=") else None
+        if name in LAUNCHER_PLUGINS:
+            module, install = LAUNCHER_PLUGINS[name]
+            if importlib.util.find_spec(f"hydra_plugins.{module}") is None:
+                sys.exit(f"hydra/launcher={name} needs the {module.replace('_', '-')} plugin, which is not installed; "
+                         f"install {install}")

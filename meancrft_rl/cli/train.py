@@ -206,6 +206,7 @@ def _checkpoint_group(path: str) -> str:
 def main() -> None:
     """``meancrft-train`` / ``python train.py``: Hydra composes the config, :func:`run` trains."""
     schema.register()
+    schema.require_launcher(sys.argv[1:])
     _hydra_main()
 
 
