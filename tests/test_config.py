@@ -63,7 +63,7 @@ def test_the_papers_values_are_not_the_defaults():
     assert (maddpg.actor_lr, maddpg.critic_lr, maddpg.critic, maddpg.hidden, maddpg.actor_param_penalty) == \
         (0.001, 0.001, "agent_centric", (128, 128), 0.001)
     assert (paper.actor_lr, paper.critic_lr, paper.gamma, paper.tau, paper.batch_size, paper.buffer_size, paper.hidden,
-            paper.critic, paper.actor_param_penalty) == (0.01, 0.01, 0.99, 0.01, 1024, 10**6, (64, 64), "per_agent", 0.0)
+            paper.critic, paper.actor_param_penalty) == (0.01, 0.01, 0.99, 0.01, 1024, 10**6, (64, 64), "per_agent", 0.001)
     mappo, paper = MAPPOConfig(), MAPPOConfig.paper()
     assert (mappo.lr, mappo.epochs, mappo.recurrent) == (0.001, 4, False)
     assert (paper.lr, paper.gamma, paper.gae_lambda, paper.epochs, paper.max_grad_norm, paper.activation,

@@ -209,8 +209,8 @@ def test_defaults_learn_and_paper_gives_the_papers_values():
             c.actor_param_penalty) == (1e-3, 1e-3, 0.99, 0.01, 1024, 1_000_000, (128, 128), "agent_centric", 1e-3)
     p = MADDPGConfig.paper().validate()
     assert (p.actor_lr, p.critic_lr, p.gamma, p.tau, p.batch_size, p.buffer_size, p.hidden, p.critic,
-            p.actor_param_penalty) == (0.01, 0.01, 0.99, 0.01, 1024, 1_000_000, (64, 64), "per_agent", 0.0)
-    changed = {"actor_lr", "critic_lr", "hidden", "critic", "actor_param_penalty"}
+            p.actor_param_penalty) == (0.01, 0.01, 0.99, 0.01, 1024, 1_000_000, (64, 64), "per_agent", 1e-3)
+    changed = {"actor_lr", "critic_lr", "hidden", "critic"}
     assert {f: getattr(p, f) for f in c.__dataclass_fields__ if f not in changed} == \
         {f: getattr(c, f) for f in c.__dataclass_fields__ if f not in changed}  # the rest: the defaults
     assert MADDPGConfig.paper(batch_size=64, hidden=[8]) == dataclasses.replace(p, batch_size=64, hidden=(8,))

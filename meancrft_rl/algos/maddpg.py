@@ -151,10 +151,12 @@ class MADDPGConfig:
     def paper(cls, **changes) -> "MADDPGConfig":
         """The paper's hyperparameters (``python train.py algo=maddpg preset=paper``): actor and
         critic lr 0.01, gamma 0.99, tau 0.01, batch 1024, buffer 10^6, hidden 64-64, one critic
-        per agent (``critic="per_agent"``), no pre-tanh penalty; the fields the paper does not give
-        keep their defaults. ``changes`` are applied on top."""
+        per agent (``critic="per_agent"``); the fields the paper does not give keep their defaults,
+        among them the pre-tanh penalty of the reference MADDPG code (without it lr 0.01 drives the
+        actions to the tanh bounds, where the actor's gradient is zero: ``docs/paper.md``).
+        ``changes`` are applied on top."""
         paper = dict(actor_lr=0.01, critic_lr=0.01, gamma=0.99, tau=0.01, batch_size=1024, buffer_size=1_000_000,
-                     hidden=(64, 64), critic="per_agent", actor_param_penalty=0.0)
+                     hidden=(64, 64), critic="per_agent")
         return cls(**{**paper, **changes})
 
     def validate(self) -> "MADDPGConfig":

@@ -12,7 +12,7 @@ hyperparameters:
   buffer_size: 1000000
   hidden: [64, 64]
   critic: per_agent        # "two networks for each agent: an actor and a critic"
-  actor_param_penalty: 0.0 # not in the paper
+  actor_param_penalty: 0.001  # not in the paper: the reference MADDPG code's; without it the actor saturates (docs/paper.md)
   replay_observation_dtype: float16  # storage, not learning: the 10^6-transition buffer of 8 UAVs in under 3 GB (docs/benchmarks.md)
 group_hyperparameters:     # the learn settings' per-stage changes, undone: the paper uses the same values for both
   uav:
