@@ -82,8 +82,8 @@ def main() -> None:
     if args.docs:
         lines = [
             "## Mission evaluation (`env=paper` world, scripted controller)", "",
-            f"`python benchmarks/mission_eval.py --episodes {args.episodes} --docs` on {machine()}. The `env=paper` world (not `preset=paper`): "
-            "2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000; "
+            f"`python benchmarks/mission_eval.py --episodes {args.episodes} --docs` on {machine()}. "
+            "The `env=paper` world (not `preset=paper`): 2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000; "
             f"{args.episodes} episodes per row as one batched rollout (seed 0, the same maps for every row).", "",
             "| method | K | seconds | completion [95% CI] | accuracy | steps/episode | completion time | collisions/1k | "
             "UAVs lost/episode |",

@@ -36,7 +36,7 @@ class Step:
     """One row of the ablation: what it adds, the method it flies, and with what."""
 
     label: str
-    tag: str  # the figure's short name of the step
+    tag: str  # the step's short name in the figure, after its number
     method: str
     models: str  # "paper" | "learn": whose runs' models drive
     recovering: bool = False
@@ -44,14 +44,14 @@ class Step:
 
 
 def _steps() -> tuple[Step, ...]:
-    method, steps = "meancrft", [Step("paper (preset=paper)", "0 paper", "meancrft", "paper")]
-    for i, s in enumerate(SWITCHES, start=1):
+    method, steps = "meancrft", [Step("paper (preset=paper)", "paper", "meancrft", "paper")]
+    for s in SWITCHES:
         method += f"+{s.name}"
-        steps.append(Step(f"+ {s.name}", f"{i} +{s.name}", method, "paper"))
-    plus, n = "meancrft_plus", len(steps)
-    steps += [Step("+ recovery controller", f"{n} +recovery", plus, "paper", recovering=True),
-              Step("+ project training (preset=learn)", f"{n + 1} +training", plus, "learn", recovering=True),
-              Step("+ clustered targets (another world)", f"{n + 2} +clustered", plus, "learn", recovering=True,
+        steps.append(Step(f"+ {s.name}", f"+{s.name}", method, "paper"))
+    plus = "meancrft_plus"
+    steps += [Step("+ recovery controller", "+recovery", plus, "paper", recovering=True),
+              Step("+ project training (preset=learn)", "+training", plus, "learn", recovering=True),
+              Step("+ clustered targets (another world)", "+clustered", plus, "learn", recovering=True,
                    placement="clustered")]
     return tuple(steps)
 
@@ -131,7 +131,7 @@ def write(out: Path, rows: list[dict]) -> None:
     writer.writerows(rows)
     atomic_write_text(out / "ablation.csv", buffer.getvalue())
     atomic_write_text(out / "ablation.md", markdown(rows))
-    tagged = [{**r, "x": STEPS[int(r["step"])].tag} for r in rows]
+    tagged = [{**r, "x": f"{r['step']} {STEPS[int(r['step'])].tag}"} for r in rows]
     experiment_figure(tagged, out / "ablation.png", "", "From preset=paper to meancrft_plus, one improvement at a time")
 
 

@@ -5,6 +5,8 @@ dataclasses, so a hyperparameter is declared once."""
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
+import sys
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -257,24 +259,18 @@ def register() -> None:
     cs.store(group="logger", name="logger_schema", node=LoggerSchema)
 
 
-LAUNCHER_PLUGINS = {"joblib": ("hydra_joblib_launcher", "hydra-joblib-launcher"),
-                    "ray": ("hydra_ray_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"'),
-                    "slurm": ("hydra_submitit_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"'),
-                    "submitit_slurm": ("hydra_submitit_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"'),
-                    "submitit_local": ("hydra_submitit_launcher", 'the cluster extra: pip install "meancrft_rl[cluster]"')}
-"""``hydra/launcher=`` options -> (the Hydra plugin they need, what installs it)."""
+CLUSTER_LAUNCHERS = {"ray": "hydra_ray_launcher", "slurm": "hydra_submitit_launcher",
+                     "submitit_slurm": "hydra_submitit_launcher", "submitit_local": "hydra_submitit_launcher"}
+"""``hydra/launcher=`` options of the ``cluster`` extra -> the Hydra plugin each needs (joblib's is a
+core dependency)."""
 
 
 def require_launcher(argv: List[str]) -> None:
     """Exit with what to install when ``argv`` picks a launcher whose Hydra plugin is missing
     (Hydra itself fails deep in config composition, for ``ray`` with a RecursionError)."""
-    import importlib.util
-    import sys
-
     for arg in argv:
         name = arg.split("=", 1)[1] if arg.startswith("hydra/launcher=") else None
-        if name in LAUNCHER_PLUGINS:
-            module, install = LAUNCHER_PLUGINS[name]
-            if importlib.util.find_spec(f"hydra_plugins.{module}") is None:
-                sys.exit(f"hydra/launcher={name} needs the {module.replace('_', '-')} plugin, which is not installed; "
-                         f"install {install}")
+        module = CLUSTER_LAUNCHERS.get(name)
+        if module is not None and importlib.util.find_spec(f"hydra_plugins.{module}") is None:
+            sys.exit(f"hydra/launcher={name} needs the {module.replace('_', '-')} plugin, which is not installed; "
+                     'install the cluster extra: pip install "meancrft_rl[cluster]"')

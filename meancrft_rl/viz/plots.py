@@ -141,6 +141,7 @@ def experiment_panels(rows: Rows, xlabel: str, title: str) -> Figure:
     if numeric:
         xs.sort(key=float)
     methods = list(dict.fromkeys(r["method"] for r in rows))
+    slanted = not numeric and max(len(str(x)) for x in xs) > 6  # long category names (the ablation's steps)
     fig = new_figure(figsize=(17, 4.8), dpi=110)
     axes = fig.subplots(1, len(EXPERIMENT_PANELS))
     kinds = set()
@@ -158,9 +159,8 @@ def experiment_panels(rows: Rows, xlabel: str, title: str) -> Figure:
                 width = 0.8 / len(methods)
                 ax.bar(np.arange(len(xs)) + (i - (len(methods) - 1) / 2) * width, y, width, hatch=HATCHES[i % len(HATCHES)],
                        edgecolor="black", linewidth=0.5, error_kw=dict(capsize=2, elinewidth=1), **style)
-        if not numeric:  # long category names (the ablation's steps) slant, so that they stay apart
-            slant = dict(rotation=35, ha="right", fontsize=8) if max(len(str(x)) for x in xs) > 6 else {}
-            ax.set_xticks(np.arange(len(xs)), xs, **slant)
+        if not numeric:  # slanted names stay apart
+            ax.set_xticks(np.arange(len(xs)), xs, **(dict(rotation=35, ha="right", fontsize=8) if slanted else {}))
         ax.set_xlabel(xlabel)
         ax.set_title(name, fontsize=10)
         ax.grid(alpha=0.3)
@@ -168,7 +168,6 @@ def experiment_panels(rows: Rows, xlabel: str, title: str) -> Figure:
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.91), ncol=len(methods), frameon=False, fontsize=9)
     fig.suptitle(f"{title}: {_per_point(rows)}", fontsize=11)
     fig.text(0.5, 0.015, _caption(kinds), ha="center", va="bottom", fontsize=8, gid="caption")
-    slanted = not numeric and max(len(str(x)) for x in xs) > 6
     fig.subplots_adjust(left=0.04, right=0.99, top=0.76, bottom=0.36 if slanted else 0.27, wspace=0.25)
     return fig
 
