@@ -127,3 +127,30 @@ def test_uavs_that_hover_short_of_their_goal_are_landed_by_the_recovery():
     assert completion == 0.0 and lost > 0
     assert outcome(("uav",)) == (1.0, 0)
     assert outcome(("ugv", "uav")) == (1.0, 0)
+
+
+def test_a_model_runs_only_in_envs_where_its_group_is_observed():
+    """The mission leaves a group's observations at zero where it does not act (carried UAVs):
+    those envs get zero actions without a forward pass, the others the model's own actions."""
+    from meancrft_rl.algos import MAPPO
+    from meancrft_rl.envs import UGVEnv
+    from meancrft_rl.mission.controllers import ModelController
+
+    class Counting:
+        def __init__(self, model):
+            self.model, self.rows = model, []
+            self.spec, self.group, self.config, self.device = model.spec, model.group, model.config, model.device
+
+        def predict(self, batch, deterministic=True):
+            self.rows.append(len(batch))
+            return self.model.predict(batch, deterministic=deterministic)
+
+    model = MAPPO(UGVEnv(num_envs=2, n_ugvs=2), "ugv", verbose=0)
+    counting = Counting(model)
+    observation = np.random.default_rng(0).normal(size=(5, 3, model.spec.observation_dim)).astype(np.float32)
+    observation[[1, 3]] = 0.0
+    action = ModelController(counting)(observation)
+    assert counting.rows == [3 * 2]  # 3 acting envs, 2 blocks of the model's 2 agents each for 3 mission agents
+    assert (action[[1, 3]] == 0).all()
+    np.testing.assert_allclose(action[[0, 2, 4]], ModelController(model)(observation[[0, 2, 4]]), atol=1e-6)
+    assert not np.allclose(action[[0, 2, 4]], 0)

@@ -330,6 +330,15 @@ def test_the_learner_device_is_a_config_key(tmp_path):
             train.Stage(_cfg("group=ugv", f"device={device}"), tmp_path / device, "ugv", []).run()
 
 
+def test_collector_workers_is_a_config_key(tmp_path):
+    cfg = _cfg("group=ugv", "collector.workers=2", "env.ugv.num_envs=16")
+    model, result, _ = train.Stage(cfg, tmp_path, "ugv", []).run()
+    assert model.collector_workers == 2 and model.num_timesteps == 1024
+    assert result["episodes"] == 16
+    with pytest.raises(ValueError, match="collector_workers must be an integer >= 1"):
+        train.Stage(_cfg("group=ugv", "collector.workers=0"), tmp_path / "zero", "ugv", []).run()
+
+
 @pytest.mark.parametrize("algo, small", [
     ("mappo", ["algo.hyperparameters.frames_per_batch=320", "algo.hyperparameters.minibatch_size=320",
                "algo.hyperparameters.epochs=1"]),

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pickle
 import time
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Optional, Union
@@ -21,8 +22,8 @@ import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
-from torchrl.collectors import Collector
-from torchrl.envs import EnvBase
+from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ..io import PathType, atomic_path
@@ -32,6 +33,18 @@ from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, lay
 from .episode_stats import EpisodeStats
 from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
 from .imitation import ImitationLoss
+
+
+class _EnvCopy:
+    """Builds, in a collector's worker process, a copy of an environment seeded anew."""
+
+    def __init__(self, env: EnvBase, seed: int, transform=None):
+        self.blob, self.seed, self.transform = pickle.dumps(env), seed, transform
+
+    def __call__(self) -> EnvBase:
+        env = pickle.loads(self.blob)
+        env.set_seed(self.seed)
+        return env if self.transform is None else TransformedEnv(env, self.transform.clone())
 
 
 def learner_device(device) -> torch.device:
@@ -92,6 +105,13 @@ class MultiAgentAlgorithm:
         not hold it.
     seed, device, verbose:
         Seed of torch and of the environment; torch device; 0 silent, 1 progress messages.
+    collector_workers:
+        Processes that collect the batches (TorchRL's :class:`~torchrl.collectors.MultiSyncCollector`),
+        each stepping its own copy of ``env`` (so ``workers x num_envs`` envs in all, and
+        ``frames_per_batch`` a multiple of that); 1: the environment is stepped in this process.
+        Worker ``i`` draws its episodes from a seed of its own (``seed``, ``i`` and the frames
+        collected before the ``learn`` call), so a resumed run collects new episodes rather than
+        the exact ones of an uninterrupted run, as it does with one worker.
     **hyperparameters:
         Fields of the algorithm's ``Config`` dataclass.
     """
@@ -105,7 +125,7 @@ class MultiAgentAlgorithm:
 
     def __init__(self, env, group: Optional[str] = None, *, other_policies: Optional[Mapping[str, Any]] = None,
                  teacher: Optional[Any] = None, seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
-                 _spec: Optional[GroupSpec] = None, **hyperparameters):
+                 collector_workers: int = 1, _spec: Optional[GroupSpec] = None, **hyperparameters):
         unknown = set(hyperparameters) - {f.name for f in dataclasses.fields(self.Config)}
         if unknown:
             raise ValueError(f"unknown hyperparameter(s) {sorted(unknown)} for {type(self).__name__}; "
@@ -113,6 +133,9 @@ class MultiAgentAlgorithm:
         self.config = self.Config(**hyperparameters).validate()
         if not isinstance(seed, int):
             raise ValueError(f"seed must be an integer, got {seed!r}")
+        if not isinstance(collector_workers, int) or isinstance(collector_workers, bool) or collector_workers < 1:
+            raise ValueError(f"collector_workers must be an integer >= 1, got {collector_workers!r}")
+        self.collector_workers = collector_workers
         self.env = None if env is None else as_torchrl_env(env)
         group = _spec.group if _spec is not None else self._default_group(group)
         self.seed, self.device, self.verbose, self.group = seed, learner_device(device), verbose, group
@@ -193,7 +216,8 @@ class MultiAgentAlgorithm:
 
     def _collection_env(self) -> EnvBase:
         """The environment the collector steps (recurrent policies add their transforms)."""
-        return self.env
+        transform = self._collection_transform()
+        return self.env if transform is None else TransformedEnv(self.env, transform)
 
     # -------------------------------------------------------------------------- learn
     def learn(self, total_timesteps: int, callback: Optional[Union[BaseCallback, list]] = None,
@@ -213,9 +237,10 @@ class MultiAgentAlgorithm:
                              f"(e.g. ScriptedPolicy(env, {self.group!r})) or set imitation_coef=0")
         frames_per_batch = self.frames_per_batch
         num_envs = self.env.batch_size.numel()
-        if frames_per_batch % num_envs:
+        if frames_per_batch % (num_envs * self.collector_workers):
+            workers = f" x collector_workers={self.collector_workers}" if self.collector_workers > 1 else ""
             raise ValueError(f"frames_per_batch={frames_per_batch} must be a multiple of the environment's "
-                             f"num_envs={num_envs} (every batch holds whole steps of all envs)")
+                             f"num_envs={num_envs}{workers} (every batch holds whole steps of all envs)")
         with torch.random.fork_rng(devices=[]):
             torch.set_rng_state(self._rng_state)
             try:
@@ -231,8 +256,7 @@ class MultiAgentAlgorithm:
             callbacks.append(ProgressBarCallback())
         callback = CallbackList(callbacks)
         callback.init_callback(self)
-        collector = Collector(self._collection_env(), self._collection_policy(), frames_per_batch=frames_per_batch, total_frames=total,
-                              device=self.device, auto_register_policy_transforms=False)
+        collector = self._collector(frames_per_batch, total)
         self.episode_stats = EpisodeStats(self.group)
         callback.on_training_start(total_timesteps)
         start = time.perf_counter()
@@ -252,6 +276,28 @@ class MultiAgentAlgorithm:
             callback.on_training_end()
         return self
 
+    def _collector(self, frames_per_batch: int, total: int):
+        if self.collector_workers == 1:
+            return Collector(self._collection_env(), self._collection_policy(), frames_per_batch=frames_per_batch,
+                             total_frames=total, device=self.device, auto_register_policy_transforms=False)
+        transform = self._collection_transform()
+        seeds = np.random.SeedSequence([self.seed, self.num_timesteps]).generate_state(self.collector_workers)
+        try:
+            envs = [_EnvCopy(self.env, int(s), transform) for s in seeds]
+        except (TypeError, AttributeError, pickle.PicklingError) as error:
+            raise ValueError(f"collector_workers={self.collector_workers} sends a copy of the environment to each "
+                             f"worker process, and this {type(self.env).__name__} cannot be pickled ({error}); "
+                             f"use collector_workers=1") from None
+        # cat_results=0: the workers' [num_envs, T] batches joined as [workers * num_envs, T],
+        # the layout of a one-process batch; num_threads: the learner keeps the threads it has
+        # (TorchRL would set one per worker).
+        return MultiSyncCollector(envs, self._collection_policy(), frames_per_batch=frames_per_batch, total_frames=total,
+                                  device=self.device, cat_results=0, num_threads=torch.get_num_threads())
+
+    def _collection_transform(self):
+        """The transform the collection env adds to ``self.env`` (recurrent policies), or ``None``."""
+        return None
+
     def _iterate(self, collector: Collector, callback: BaseCallback, start: float) -> None:
         for batch in collector:
             batch = with_group_signals(batch, self.group)
@@ -270,6 +316,8 @@ class MultiAgentAlgorithm:
                 if callback.on_update(losses) is False:
                     stop = True
                     break
+            if self.collector_workers > 1:
+                collector.update_policy_weights_()  # the workers act with the weights just trained
             self.fps = self.num_timesteps / max(time.perf_counter() - start, 1e-9)
             if stop or callback.on_iteration_end() is False:
                 break
@@ -376,7 +424,8 @@ class MultiAgentAlgorithm:
 
     @classmethod
     def load(cls, path: PathType, env=None, *, other_policies: Optional[Mapping[str, Any]] = None,
-             teacher: Optional[Any] = None, device: Union[str, torch.device] = "cpu", verbose: int = 1) -> "MultiAgentAlgorithm":
+             teacher: Optional[Any] = None, device: Union[str, torch.device] = "cpu", verbose: int = 1,
+             collector_workers: int = 1) -> "MultiAgentAlgorithm":
         """Restore a model saved with :meth:`save`. With ``env``, check that its specs and
         observation layout match, and restore the environment's random state, so that training
         continues exactly as a further :meth:`learn` call of the saved model would have."""
@@ -388,7 +437,7 @@ class MultiAgentAlgorithm:
             env = as_torchrl_env(env)
             check_compatible(path, spec, payload["observation_layout"], env)
         model = cls(env, spec.group, other_policies=other_policies, teacher=teacher, seed=payload["seed"], device=device,
-                    verbose=verbose, _spec=spec, **payload["config"])
+                    verbose=verbose, collector_workers=collector_workers, _spec=spec, **payload["config"])
         model.observation_layout = payload["observation_layout"]
         model.set_parameters(payload["parameters"])
         model.num_timesteps, model.num_updates = payload["num_timesteps"], payload["num_updates"]

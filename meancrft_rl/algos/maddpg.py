@@ -195,22 +195,22 @@ class MADDPGConfig:
 
 
 class _WarmupActions(TensorDictModuleBase):
-    """Uniform random actions while the model has collected fewer than ``warmup_frames`` frames
-    (only when exploring, i.e. under the collector's RANDOM exploration type)."""
+    """Uniform random actions in ``[low, high]`` while ``active`` (only when exploring, i.e. under
+    the collector's RANDOM exploration type). ``active`` is a buffer, so that the policy's copies
+    in a collector's worker processes follow it with the weights."""
 
-    def __init__(self, algo: "MADDPG", action_key, observation_key):
+    def __init__(self, action_key, observation_key, low, high):
         super().__init__()
         self.in_keys, self.out_keys = [observation_key], [action_key]
-        self._algo = [algo]  # a list: no module registration, no reference cycle in state_dict
         self.action_key, self.observation_key = action_key, observation_key
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
+        self.register_buffer("active", torch.tensor(False))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        algo = self._algo[0]
-        if (algo.config.warmup_actions == "random" and algo.num_timesteps < algo.config.warmup_frames
-                and exploration_type() in (ExplorationType.RANDOM, None)):
+        if self.active and exploration_type() in (ExplorationType.RANDOM, None):
             action = tensordict.get(self.action_key)
-            low, high = algo.spec.action_low, algo.spec.action_high
-            tensordict.set(self.action_key, low + (high - low) * torch.rand_like(action))
+            tensordict.set(self.action_key, self.low + (self.high - self.low) * torch.rand_like(action))
         return tensordict
 
 
@@ -257,7 +257,7 @@ class MADDPG(MultiAgentAlgorithm):
                 device=self.device)
             if self.env is not None:
                 self.env = self._ou_env(self.env)
-        self._warmup = _WarmupActions(self, act_key, obs_key)
+        self._warmup = _WarmupActions(act_key, obs_key, self.spec.action_low, self.spec.action_high).to(self.device)
         self.noise_frames = 0
         self._set_noise_scale()
 
@@ -298,7 +298,7 @@ class MADDPG(MultiAgentAlgorithm):
                                    device=self.device, spare_cells=self._spare_cells(c.buffer_size), storage=storage)
 
     def _num_envs(self) -> int:
-        return self.env.batch_size.numel() if self.env is not None else 1
+        return self.env.batch_size.numel() * self.collector_workers if self.env is not None else 1
 
     def _spare_cells(self, capacity: int) -> int:
         # Room for one terminal observation per 8 transitions (episodes of 8+ steps on average) and
@@ -312,7 +312,13 @@ class MADDPG(MultiAgentAlgorithm):
     def _exploration_policy(self) -> TensorDictModuleBase:
         """Actor + noise (+ uniform random actions during the warm-up, also for
         ``predict(deterministic=False)``)."""
+        self._set_warmup()
         return TensorDictSequential(self.actor, self.noise, self._warmup)
+
+    def _set_warmup(self) -> None:
+        """Random actions while fewer than ``warmup_frames`` frames were collected."""
+        c = self.config
+        self._warmup.active.fill_(c.warmup_actions == "random" and self.num_timesteps < c.warmup_frames)
 
     # ----------------------------------------------------------------------- noise
     @property
@@ -328,6 +334,7 @@ class MADDPG(MultiAgentAlgorithm):
 
     def _after_batch(self, batch: TensorDictBase) -> None:
         self.noise_frames += batch.numel()
+        self._set_warmup()
         self._set_noise_scale()
 
     # -------------------------------------------------------------------- training

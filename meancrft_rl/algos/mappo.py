@@ -34,7 +34,6 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.envs import TransformedEnv
 from torchrl.modules import (MultiAgentMLP, PopArtValueNorm, ProbabilisticActor, RunningValueNorm, TanhNormal,
                              set_recurrent_mode)
 from torchrl.modules.distributions import NormalParamExtractor
@@ -301,8 +300,6 @@ class MAPPO(MultiAgentAlgorithm):
                                        deactivate_vmap=cfg.recurrent)
         self._params = list(self.loss.parameters())
         self.optimizer = torch.optim.Adam(self._params, lr=cfg.lr)
-        if cfg.recurrent:
-            self._recurrent_env = None
 
     def _loss_keys(self) -> dict:
         """Every loss key under the group (batches carry the group's reward and done entries:
@@ -322,12 +319,8 @@ class MAPPO(MultiAgentAlgorithm):
         # The critic steps along with the actor so that its hidden state is collected too.
         return TensorDictSequential(self.actor, self.critic, *self.other_policies.values())
 
-    def _collection_env(self):
-        if not self.config.recurrent:
-            return self.env
-        if self._recurrent_env is None:
-            self._recurrent_env = TransformedEnv(self.env, self.env_transform())
-        return self._recurrent_env
+    def _collection_transform(self):
+        return self.env_transform() if self.config.recurrent else None
 
     def env_transform(self):
         """Recurrent models: the TorchRL transform an environment needs for rollouts with this

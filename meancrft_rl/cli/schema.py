@@ -138,6 +138,11 @@ class MissionEvalSchema:
 
 
 @dataclass
+class CollectorSchema:
+    workers: int = 1  # processes collecting batches, each with its own copy of env.<group> (num_envs envs)
+
+
+@dataclass
 class TrainSchema:
     algo: Any = MISSING
     group: GroupSchema = MISSING
@@ -149,6 +154,7 @@ class TrainSchema:
     total_timesteps: Optional[int] = None
     threads: int = 1
     device: str = "cpu"  # the learner's torch device; the simulator stays numpy on the CPU
+    collector: CollectorSchema = field(default_factory=CollectorSchema)
     ugv_model: Optional[str] = None
     resume: Optional[str] = None
     demo_episodes: int = 512

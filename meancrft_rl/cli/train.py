@@ -98,9 +98,10 @@ class Stage:
         hyper = group_hyperparameters(cfg.algo, self.group)
         teacher = imitation_teacher(env, self.group, hyper)
         if resume:
-            model = resume_model(self.algo, resume, env, teacher, device=cfg.device)
+            model = resume_model(self.algo, resume, env, teacher, device=cfg.device, collector_workers=cfg.collector.workers)
         else:
-            model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, device=cfg.device, **hyper)
+            model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, device=cfg.device,
+                              collector_workers=cfg.collector.workers, **hyper)
         settings = StageSettings(stage_timesteps(cfg, self.group), cfg.eval_freq, cfg.eval_episodes, cfg.algo.name,
                                  cfg.progress_bar)
         stage = train_group(model, self.out, settings, self.evaluation_env(10_000, **env_extra),

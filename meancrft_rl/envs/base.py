@@ -41,6 +41,11 @@ class MultiGroupEnv(EnvBase):
         super().__init__(batch_size=torch.Size([task.num_envs]), device=device)
         self._make_specs()
 
+    def __reduce__(self):
+        # Pickled as its numpy task (a collector's worker process gets a copy this way); the
+        # TorchRL state an env gathers once stepped (weak references, caches) is rebuilt.
+        return _rebuild, (type(self), self.task, str(self.device))
+
     # ------------------------------------------------------------------------- specs
     @property
     def groups(self) -> tuple[str, ...]:
@@ -144,6 +149,12 @@ class MultiGroupEnv(EnvBase):
 
     def set_random_state(self, state: dict) -> None:
         self.task.world.rng.bit_generator.state = state
+
+
+def _rebuild(cls: type, task: Task, device: str) -> MultiGroupEnv:
+    env = cls.__new__(cls)
+    MultiGroupEnv.__init__(env, task, device)
+    return env
 
 
 def _has_action(entry) -> bool:

@@ -100,7 +100,8 @@ class ModelController:
     (the last block padded by repeating agents), so agent ``i`` acts through the model's agent
     slot ``i mod n``: exact for a shared policy, and per-agent actors keep their own weights.
     A recurrent (GRU) model keeps each block's hidden state from call to call, starting at zero
-    on the first; ``keep(mask)`` drops the states of finished episodes with them.
+    on the first; ``keep(mask)`` drops the states of finished episodes with them. A feed-forward
+    model gives zero actions, without a forward pass, in envs whose observations are all zero.
     """
 
     def __init__(self, model):
@@ -115,6 +116,19 @@ class ModelController:
         if dim != self.observation_dim:
             raise ValueError(f"the {self.model.group} model was trained on observations of size {self.observation_dim}, "
                              f"the mission gives {dim}: build the mission with the layouts of its training env")
+        if self.hidden_key is None:
+            # The mission leaves the observations of a group that does not act in an env at zero
+            # (carried UAVs, MissionTask._observe_uav), and ignores its actions: no need to run the
+            # network there. (A recurrent model runs everywhere: its hidden state moves on.)
+            acting = observation.any(axis=(1, 2))
+            action = np.zeros((B, n, self.model.spec.action_dim), dtype=np.float32)
+            if acting.any():
+                action[acting] = self._actions(observation[acting])
+            return action
+        return self._actions(observation)
+
+    def _actions(self, observation: np.ndarray) -> np.ndarray:
+        B, n, dim = observation.shape
         blocks = -(-n // self.n_agents)
         index = np.arange(blocks * self.n_agents) % n
         batch = observation[:, index].reshape(B * blocks, self.n_agents, dim)
