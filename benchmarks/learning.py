@@ -84,7 +84,7 @@ def paper_changes(algo: str, task: str) -> dict:
 def reward_changes(task: str) -> dict:
     """The preset's reward coefficients that differ from ``RewardConfig``'s defaults."""
     defaults = dataclasses.asdict(RewardConfig())
-    return {k: v for k, v in presets("mappo", task)[1].items() if v != defaults[k]}
+    return {k: v for k, v in presets("mappo", task)[1].items() if k != "_target_" and v != defaults[k]}
 
 
 def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None, target_reach: float | None = None):

@@ -28,11 +28,12 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ..io import PathType, atomic_path
 from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callback
-from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, layout_signature, read_checkpoint,
-                         set_env_random_state)
+from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, layout_blocks, layout_signature,
+                         read_checkpoint, set_env_random_state)
 from .episode_stats import EpisodeStats
 from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
 from .imitation import ImitationLoss
+from .set_networks import SetEncoder
 
 
 class _EnvCopy:
@@ -125,7 +126,7 @@ class MultiAgentAlgorithm:
 
     def __init__(self, env, group: Optional[str] = None, *, other_policies: Optional[Mapping[str, Any]] = None,
                  teacher: Optional[Any] = None, seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
-                 collector_workers: int = 1, _spec: Optional[GroupSpec] = None, **hyperparameters):
+                 collector_workers: int = 1, _spec: Optional[GroupSpec] = None, _layout=None, **hyperparameters):
         unknown = set(hyperparameters) - {f.name for f in dataclasses.fields(self.Config)}
         if unknown:
             raise ValueError(f"unknown hyperparameter(s) {sorted(unknown)} for {type(self).__name__}; "
@@ -142,7 +143,7 @@ class MultiAgentAlgorithm:
         if self.env is None and _spec is None:
             raise ValueError("an environment is needed to build a new model")
         self.spec = GroupSpec.of(self.env, group) if self.env is not None else _spec
-        self.observation_layout = layout_signature(self.env, group)
+        self.observation_layout = layout_signature(self.env, group) if self.env is not None else _layout
         self.other_policies = {g: _frozen(p) for g, p in (other_policies or {}).items()}
         self.teacher = None if teacher is None else _frozen(teacher)
         self.imitation = None if self.teacher is None else ImitationLoss(self.teacher, group)
@@ -197,6 +198,24 @@ class MultiAgentAlgorithm:
     def release_training_memory(self) -> None:
         """Free what only training holds (MADDPG: its replay buffer). The model still predicts,
         saves and can learn again (refilling what was freed)."""
+
+    @property
+    def count_invariant(self) -> bool:
+        """Whether the networks take any number of agents and entities (``network="set"``)."""
+        return getattr(self.config, "network", "mlp") == "set"
+
+    def use_observation_layout(self, layout) -> None:
+        """Count-invariant networks: read observations of ``layout`` (an ``ObservationLayout`` or
+        its plain data) from now on, e.g. a mission's, with other numbers of entities than training had."""
+        if not self.count_invariant:
+            raise ValueError(f"this {type(self).__name__} has fixed-slot networks, which read the layout they were "
+                             f"trained on only; network='set' reads any entity count")
+        blocks = layout_blocks(layout) if hasattr(layout, "blocks") else [dict(b) for b in layout]
+        for module in self._modules().values():
+            for encoder in (m for m in module.modules() if isinstance(m, SetEncoder)):
+                encoder.use_layout(blocks)
+        self.observation_layout = blocks
+        self.spec = dataclasses.replace(self.spec, observation_dim=encoder.observation_dim)
 
     # -------------------------------------------------------------------------- keys
     def key(self, name: str) -> tuple[str, str]:
@@ -351,8 +370,10 @@ class MultiAgentAlgorithm:
                 return policy(observation)
         obs = np.asarray(observation, dtype=np.float32)
         expected = (self.spec.n_agents, self.spec.observation_dim)
-        if obs.ndim not in (2, 3) or obs.shape[-2:] != expected:
-            raise ValueError(f"observation must have shape {expected} or (batch, *{expected}), got {obs.shape}")
+        agents_ok = self.count_invariant or (obs.ndim in (2, 3) and obs.shape[-2] == expected[0])
+        if obs.ndim not in (2, 3) or obs.shape[-1] != expected[1] or not agents_ok:
+            shape = f"(any n_agents, {expected[1]})" if self.count_invariant else str(expected)
+            raise ValueError(f"observation must have shape {shape} or (batch, *{shape}), got {obs.shape}")
         if not np.isfinite(obs).all():
             raise ValueError("observation contains NaN or infinite values")
         single = obs.ndim == 2
@@ -433,12 +454,16 @@ class MultiAgentAlgorithm:
         if payload["algorithm"] != cls.__name__:
             raise ValueError(f"{path} holds a {payload['algorithm']} model; load it with {payload['algorithm']}.load")
         spec = GroupSpec(**payload["spec"])
+        # A count-invariant model loads into an env with other counts: its networks and spec follow the env.
+        any_count = payload["config"].get("network") == "set" and env is not None
         if env is not None:
             env = as_torchrl_env(env)
-            check_compatible(path, spec, payload["observation_layout"], env)
+            check_compatible(path, spec, payload["observation_layout"], env, any_count=any_count)
         model = cls(env, spec.group, other_policies=other_policies, teacher=teacher, seed=payload["seed"], device=device,
-                    verbose=verbose, collector_workers=collector_workers, _spec=spec, **payload["config"])
-        model.observation_layout = payload["observation_layout"]
+                    verbose=verbose, collector_workers=collector_workers, _spec=None if any_count else spec,
+                    _layout=payload["observation_layout"], **payload["config"])
+        if not any_count:
+            model.observation_layout = payload["observation_layout"]
         model.set_parameters(payload["parameters"])
         model.num_timesteps, model.num_updates = payload["num_timesteps"], payload["num_updates"]
         model._rng_state = payload["torch_rng_state"].cpu()

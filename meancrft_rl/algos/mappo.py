@@ -43,12 +43,14 @@ from torchrl.objectives.multiagent import MAPPOLoss
 from ..validation import check_bool, check_choice, check_layers, check_number
 from .base import MultiAgentAlgorithm
 from .recurrent import recurrent_actor, recurrent_critic, recurrent_env_transform
+from .set_networks import SetCritic, SetPolicy
 
 __all__ = ["MAPPO", "MAPPOConfig"]
 
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
 _VALUE_NORMS = ("popart", "running", "none")
 _CRITICS = ("shared", "per_agent")
+_NETWORKS = ("mlp", "set")
 _CRITIC_LOSSES = ("l1", "l2", "smooth_l1")
 
 
@@ -93,6 +95,11 @@ class MAPPOConfig:
     critic: str = "shared"
     """``"shared"``: TorchRL's centralised MultiAgentMLP, one value for all agents; ``"per_agent"``:
     one trunk over all observations with one value output per agent."""
+    network: str = "mlp"
+    """``"mlp"``: fixed-slot MLPs over the observation vector; ``"set"``: deep-set networks
+    (:mod:`~meancrft_rl.algos.set_networks`) invariant to the order and number of entities and of
+    agents, so one model acts for any vehicle and target count (``MAPPO.load(path, env)`` into an
+    env with other counts). Needs ``share_params`` and an env that describes its observation layout."""
     recurrent: bool = False
     """GRU policy and critic (the paper's pseudo-code): ``hidden[:-1]`` MLP layers, then TorchRL's
     ``GRUModule`` of ``hidden[-1]`` units. Needs ``share_params``."""
@@ -148,6 +155,10 @@ class MAPPOConfig:
         check_choice(field("value_norm"), self.value_norm, _VALUE_NORMS)
         check_choice(field("activation"), self.activation, tuple(_ACTIVATIONS))
         check_choice(field("critic"), self.critic, _CRITICS)
+        check_choice(field("network"), self.network, _NETWORKS)
+        if self.network == "set" and (self.recurrent or not self.share_params):
+            raise ValueError("MAPPO network='set' is one feed-forward policy for every agent: use recurrent=False "
+                             "and share_params=True")
         check_layers(field("hidden"), self.hidden)
         if self.recurrent and self.imitation_coef > 0:
             raise ValueError("MAPPO imitation_coef > 0 is for feed-forward policies: use recurrent=False")
@@ -250,8 +261,11 @@ class MAPPO(MultiAgentAlgorithm):
             self.actor_module = recurrent_actor(self.group, n, obs_dim, act_dim, cfg.hidden, activation).to(self.device)
             _orthogonal_init(self.actor_module, hidden_gain, cfg.policy_final_gain)
         else:
-            policy_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
-                                       centralized=False, share_params=cfg.share_params, **mlp_kwargs)
+            if cfg.network == "set":
+                policy_net = SetPolicy(self.observation_layout, 2 * act_dim, cfg.hidden, activation).to(self.device)
+            else:
+                policy_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
+                                           centralized=False, share_params=cfg.share_params, **mlp_kwargs)
             _orthogonal_init(policy_net, hidden_gain, cfg.policy_final_gain)
             self.actor_module = TensorDictModule(nn.Sequential(policy_net, NormalParamExtractor()),
                                                  in_keys=[self.key("observation")],
@@ -271,6 +285,8 @@ class MAPPO(MultiAgentAlgorithm):
         if cfg.recurrent:
             critic_net = recurrent_critic(self.group, n, obs_dim, cfg.hidden, activation, cfg.critic == "per_agent",
                                           value_key).to(self.device)
+        elif cfg.network == "set":
+            critic_net = SetCritic(self.observation_layout, cfg.hidden, activation, cfg.critic == "per_agent").to(self.device)
         elif cfg.critic == "shared":
             critic_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=1, n_agents=n, centralized=True,
                                        share_params=True, **mlp_kwargs)

@@ -11,7 +11,7 @@ finished episodes leave the batch.
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Optional
 
 import numpy as np
 import torch
@@ -96,7 +96,8 @@ class StallRecovery:
 class ModelController:
     """A trained MADDPG or MAPPO model acting deterministically on any number of agents.
 
-    The model was trained with ``n`` agents; the mission's agents are fed in blocks of ``n``
+    A count-invariant model (``network="set"``) reads the mission's ``layout`` and acts for all of
+    its agents at once. Otherwise the model was trained with ``n`` agents; the mission's agents are fed in blocks of ``n``
     (the last block padded by repeating agents), so agent ``i`` acts through the model's agent
     slot ``i mod n``: exact for a shared policy, and per-agent actors keep their own weights.
     A recurrent (GRU) model keeps each block's hidden state from call to call, starting at zero
@@ -104,9 +105,12 @@ class ModelController:
     model gives zero actions, without a forward pass, in envs whose observations are all zero.
     """
 
-    def __init__(self, model):
+    def __init__(self, model, layout: Optional[ObservationLayout] = None):
         self.model = model
-        self.n_agents = model.spec.n_agents
+        if getattr(model, "count_invariant", False) and layout is not None:
+            model.use_observation_layout(layout)
+        # A count-invariant model acts for all of the mission's agents at once.
+        self.n_agents = None if getattr(model, "count_invariant", False) else model.spec.n_agents
         self.observation_dim = model.spec.observation_dim
         self.hidden_key = hidden_keys(model.group)[0] if getattr(model.config, "recurrent", False) else None
         self.hidden = None  # [B, blocks, n, layers, H] of a recurrent model once it has acted
@@ -129,6 +133,8 @@ class ModelController:
 
     def _actions(self, observation: np.ndarray) -> np.ndarray:
         B, n, dim = observation.shape
+        if self.n_agents is None:
+            return self.model.predict(observation, deterministic=True)
         blocks = -(-n // self.n_agents)
         index = np.arange(blocks * self.n_agents) % n
         batch = observation[:, index].reshape(B * blocks, self.n_agents, dim)

@@ -44,7 +44,8 @@ def make_controllers(spec: ControllerSpec, task: MissionTask, recover: Sequence[
     missing = set(task.groups) - set(spec)
     if missing:
         raise ValueError(f"controllers must be given for every group; missing {sorted(missing)}")
-    controllers = {g: ModelController(c) if hasattr(c, "predict") else c for g, c in spec.items() if g in task.groups}
+    controllers = {g: ModelController(c, task.layouts[g]) if hasattr(c, "predict") else c
+                   for g, c in spec.items() if g in task.groups}
     p = task.physics
     for g in recover:
         controllers[g] = StallRecovery(controllers[g], scripted[g], task.layouts[g], getattr(p, f"{g}_max_speed"), p.dt)

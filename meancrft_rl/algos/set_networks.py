@@ -1,0 +1,126 @@
+"""Networks invariant to the order and number of entities and of agents (deep sets).
+
+An observation is read through its layout (``[{"name", "slots", "fields"}, ...]``, what
+:func:`~meancrft_rl.algos.checkpoint.layout_blocks` records): a block whose fields include
+``present`` is a *set* of entities (targets, obstacles, terrain, other vehicles), every other
+block is a fixed feature (own position, velocity, assigned target, status). Each set block's
+slots go through one small MLP shared by its entities; the present ones are pooled (mean and
+max), so permuting the slots changes nothing and a block may have any number of slots. The
+pooled sets and the fixed features then go through an MLP.
+
+The policy applies this encoder to each agent separately (shared parameters), so it acts for
+any number of agents. The critic pools the agents' encodings too (mean), so the centralised
+value also takes any number of agents. :meth:`SetEncoder.use_layout` points a trained encoder
+at a layout with other slot counts (the same blocks and fields): one network for every count.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+from torch import nn
+
+Layout = list  # [{"name": str, "slots": int, "fields": [str, ...]}, ...]
+
+
+def _mlp(width: int, hidden: Sequence[int], activation: type, out: int = 0) -> tuple[nn.Sequential, int]:
+    layers = []
+    for h in hidden:
+        layers += [nn.Linear(width, h), activation()]
+        width = h
+    if out:
+        layers.append(nn.Linear(width, out))
+        width = out
+    return nn.Sequential(*layers), width
+
+
+def is_set(block: dict) -> bool:
+    return "present" in block["fields"]
+
+
+class SetEncoder(nn.Module):
+    """``[..., obs_dim] -> [..., hidden[-1]]``: per-entity MLPs pooled per set block, then an MLP."""
+
+    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type):
+        super().__init__()
+        if not layout:
+            raise ValueError("a set network needs the observation layout of its group (an env that describes it)")
+        self.signature = [(b["name"], tuple(b["fields"]), is_set(b)) for b in layout]
+        width = hidden[0]
+        self.entity = nn.ModuleDict({b["name"]: _mlp(len(b["fields"]), (width, width), activation)[0]
+                                     for b in layout if is_set(b)})
+        fixed = sum(len(b["fields"]) for b in layout if not is_set(b))
+        self.trunk, self.out_dim = _mlp(fixed + 2 * width * len(self.entity), hidden, activation)
+        self.use_layout(layout)
+
+    def use_layout(self, layout: Layout) -> None:
+        """Read observations of ``layout`` from now on: the same blocks and fields as the one the
+        encoder was built for, any number of slots in its set blocks."""
+        signature = [(b["name"], tuple(b["fields"]), is_set(b)) for b in layout]
+        fixed_slots = [b for b in layout if not is_set(b) and b["slots"] != 1]
+        if signature != self.signature or fixed_slots:
+            raise ValueError(f"a set network reads the blocks {[(n, list(f)) for n, f, _ in self.signature]} with any "
+                             f"number of entities; this layout has {[(b['name'], b['slots'], list(b['fields'])) for b in layout]}")
+        fixed, sets, start = [], [], 0
+        for b in layout:
+            size = b["slots"] * len(b["fields"])
+            if is_set(b):
+                sets.append((b["name"], start, b["slots"], len(b["fields"]), b["fields"].index("present")))
+            else:
+                fixed.extend(range(start, start + size))
+            start += size
+        self.layout, self.observation_dim, self._sets = [dict(b) for b in layout], start, sets
+        device = self.trunk[0].weight.device
+        self.register_buffer("_fixed", torch.tensor(fixed, dtype=torch.long, device=device), persistent=False)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        if observation.shape[-1] != self.observation_dim:
+            raise ValueError(f"the set network reads observations of size {self.observation_dim} (its layout); got "
+                             f"{observation.shape[-1]}: point it at the env's layout with use_layout")
+        parts = [observation.index_select(-1, self._fixed)]
+        for name, start, slots, n_fields, present in self._sets:
+            width = self.entity[name][-2].out_features
+            if slots == 0:
+                parts.append(observation.new_zeros(*observation.shape[:-1], 2 * width))
+                continue
+            entities = observation[..., start:start + slots * n_fields].unflatten(-1, (slots, n_fields))
+            mask = entities[..., present:present + 1] > 0.5
+            h = self.entity[name](entities)
+            count = mask.sum(-2).clamp(min=1)
+            mean = torch.where(mask, h, 0.0).sum(-2) / count
+            top = torch.where(mask, h, torch.finfo(h.dtype).min).amax(-2)
+            parts += [mean, torch.where(mask.any(-2), top, 0.0)]
+        return self.trunk(torch.cat(parts, -1))
+
+
+class SetPolicy(nn.Module):
+    """``[..., n_agents, obs_dim] -> [..., n_agents, out]``, one network for every agent."""
+
+    def __init__(self, layout: Layout, out: int, hidden: Sequence[int], activation: type):
+        super().__init__()
+        self.encoder = SetEncoder(layout, hidden, activation)
+        self.head = nn.Linear(self.encoder.out_dim, out)  # last: the final-layer init applies here
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.head(self.encoder(observation))
+
+
+class SetCritic(nn.Module):
+    """A centralised value over any number of agents: each agent's encoding beside the mean of
+    all of theirs (``per_agent``), or the mean alone, one value for the team (``shared``);
+    ``[..., n_agents, obs_dim] -> [..., n_agents, 1]``."""
+
+    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, per_agent: bool):
+        super().__init__()
+        self.encoder = SetEncoder(layout, hidden, activation)
+        self.per_agent = per_agent
+        width = self.encoder.out_dim
+        self.head = nn.Sequential(nn.Linear(2 * width if per_agent else width, width), activation(), nn.Linear(width, 1))
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        own = self.encoder(observation)
+        team = own.mean(-2, keepdim=True)
+        if self.per_agent:
+            return self.head(torch.cat([own, team.expand_as(own)], -1))
+        return self.head(team).expand(*own.shape[:-1], 1)

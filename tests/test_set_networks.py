@@ -1,0 +1,134 @@
+"""Count-invariant networks (``MAPPO(network="set")``): the order of entities and agents and the
+number of either change nothing but what they should, and one model acts in every count."""
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings, strategies as st
+
+from meancrft_rl.algos import MAPPO
+from meancrft_rl.algos.checkpoint import layout_blocks
+from meancrft_rl.algos.set_networks import SetCritic, SetEncoder, SetPolicy
+from meancrft_rl.envs import UAVEnv, UGVEnv
+from meancrft_rl.mission.controllers import ModelController
+
+ENV = dict(n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1)
+
+
+@pytest.fixture(scope="module")
+def model():
+    m = MAPPO(UGVEnv(num_envs=16, seed=0, **ENV), "ugv", network="set", frames_per_batch=512, minibatch_size=256,
+              verbose=0)
+    return m.learn(512)  # trained a little: weights away from their initial symmetry
+
+
+def _observations(n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=0):
+    env = UGVEnv(num_envs=8, n_ugvs=n_ugvs, n_targets=n_targets, n_obstacles=n_obstacles, n_terrain=n_terrain, seed=seed)
+    return env, env.reset()["ugv", "observation"]
+
+
+def _permute_block(obs, layout, name, order):
+    block = layout[name]
+    out = obs.clone()
+    entities = obs[..., block.slice].unflatten(-1, (block.slots, len(block.fields)))
+    out[..., block.slice] = entities[..., order, :].flatten(-2)
+    return out
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.permutations(range(4)), st.permutations(range(3)), st.permutations(range(2)))
+def test_permuting_entities_changes_no_action(model, targets, obstacles, others):
+    env, obs = _observations(n_ugvs=3, n_targets=4)
+    model.use_observation_layout(env.observation_layout("ugv"))
+    layout = env.observation_layout("ugv")
+    permuted = obs
+    for name, order in (("targets", targets), ("obstacles", obstacles), ("others", others)):
+        permuted = _permute_block(permuted, layout, name, list(order))
+    np.testing.assert_allclose(model.predict(permuted.numpy()), model.predict(obs.numpy()), atol=1e-5)
+
+
+def test_permuting_agents_permutes_their_actions_and_values(model):
+    env, obs = _observations(n_ugvs=3)
+    model.use_observation_layout(env.observation_layout("ugv"))
+    order = [2, 0, 1]
+    np.testing.assert_allclose(model.predict(obs[:, order].numpy()), model.predict(obs.numpy())[:, order], atol=1e-5)
+    blocks = layout_blocks(env.observation_layout("ugv"))
+    for per_agent in (False, True):
+        critic = SetCritic(blocks, (16, 16), torch.nn.Tanh, per_agent=per_agent)
+        torch.testing.assert_close(critic(obs[:, order]), critic(obs)[:, order], atol=1e-5, rtol=0)
+        if not per_agent:  # one value for the team, whatever the agents' order
+            torch.testing.assert_close(critic(obs)[:, :1].expand(-1, 3, -1), critic(obs))
+
+
+def test_absent_slots_change_nothing():
+    """The same entities with more (absent) slots give the same output: the count of slots is free."""
+    env2, obs2 = _observations(n_obstacles=2, seed=3)
+    small, large = env2.observation_layout("ugv"), layout_blocks(env2.observation_layout("ugv"))
+    large = [dict(b, slots=5) if b["name"] == "obstacles" else b for b in large]
+    policy = SetPolicy(layout_blocks(small), 4, (16, 16), torch.nn.Tanh)
+    block = small["obstacles"]
+    pad = torch.zeros(*obs2.shape[:-1], 3 * len(block.fields))
+    pad[..., block.fields.index("gap")::len(block.fields)] = 1.0  # absent slots: zeros, gap 1
+    padded = torch.cat([obs2[..., :block.stop], pad, obs2[..., block.stop:]], -1)
+    expected = policy(obs2)
+    policy.encoder.use_layout(large)
+    torch.testing.assert_close(policy(padded), expected, atol=1e-6, rtol=0)
+
+
+@pytest.mark.parametrize("n_ugvs", [1, 2, 4])
+@pytest.mark.parametrize("entities", [(1, 1, 0), (6, 6, 2)])
+def test_one_model_acts_in_every_count(model, tmp_path, n_ugvs, entities):
+    model.save(tmp_path / "ugv.pt")
+    n_targets, n_obstacles, n_terrain = entities
+    env = UGVEnv(num_envs=4, n_ugvs=n_ugvs, n_targets=n_targets, n_obstacles=n_obstacles, n_terrain=n_terrain, seed=1)
+    loaded = MAPPO.load(tmp_path / "ugv.pt", env=env, verbose=0)
+    assert loaded.spec.n_agents == n_ugvs and loaded.spec.observation_dim == env.observation_layout("ugv").dim
+    rollout = env.rollout(5, loaded.deterministic_policy())
+    action = rollout["ugv", "action"]
+    assert action.shape == (4, 5, n_ugvs, 2) and torch.isfinite(action).all() and action.abs().max() <= 1
+    loaded.learn(512)  # and trains there
+
+
+def test_save_and_load_without_an_env_predict_the_same(model, tmp_path):
+    env, obs = _observations()
+    model.use_observation_layout(env.observation_layout("ugv"))
+    model.save(tmp_path / "m.pt")
+    loaded = MAPPO.load(tmp_path / "m.pt", verbose=0)
+    np.testing.assert_allclose(loaded.predict(obs.numpy()), model.predict(obs.numpy()), atol=1e-6)
+    loaded.predict(np.zeros((5, 3, obs.shape[-1]), np.float32))  # any number of agents
+
+
+def test_the_mission_controller_acts_for_all_agents_at_once(model):
+    env, obs = _observations(n_ugvs=4, n_targets=3)
+    controller = ModelController(model, env.observation_layout("ugv"))
+    assert controller.n_agents is None
+    np.testing.assert_allclose(controller(obs.numpy()), model.predict(obs.numpy()), atol=1e-6)
+
+
+def test_a_uav_model_with_a_per_agent_critic_trains():
+    model = MAPPO(UAVEnv(num_envs=16, n_ugvs=2, n_uavs=4), "uav", network="set", critic="per_agent",
+                  frames_per_batch=512, minibatch_size=256, verbose=0).learn(512)
+    assert model.num_updates > 0 and np.isfinite(model.last_losses["loss"])
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(network="set", recurrent=True), "network='set' is one feed-forward policy"),
+    (dict(network="set", share_params=False), "network='set' is one feed-forward policy"),
+    (dict(network="deep"), "network"),
+])
+def test_bad_network_settings_name_the_problem(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        MAPPO(UGVEnv(num_envs=2), "ugv", **kwargs)
+
+
+def test_layouts_a_set_network_cannot_read_are_refused(model, tmp_path):
+    with pytest.raises(ValueError, match="fixed-slot networks"):
+        MAPPO(UGVEnv(num_envs=2), "ugv", verbose=0).use_observation_layout(UGVEnv(num_envs=2).observation_layout("ugv"))
+    with pytest.raises(ValueError, match="a set network reads the blocks"):
+        model.use_observation_layout(UAVEnv(num_envs=2).observation_layout("uav"))
+    encoder = SetEncoder(layout_blocks(UGVEnv(num_envs=2).observation_layout("ugv")), (8, 8), torch.nn.Tanh)
+    with pytest.raises(ValueError, match="reads observations of size"):
+        encoder(torch.zeros(3, encoder.observation_dim + 1))
+    model.save(tmp_path / "ugv.pt")
+    with pytest.raises(ValueError, match="unknown group 'ugv'"):
+        MAPPO.load(tmp_path / "ugv.pt", env=UAVEnv(num_envs=2), verbose=0)
