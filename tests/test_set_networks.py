@@ -54,7 +54,7 @@ def test_permuting_agents_permutes_their_actions_and_values(model):
     np.testing.assert_allclose(model.predict(obs[:, order].numpy()), model.predict(obs.numpy())[:, order], atol=1e-5)
     blocks = layout_blocks(env.observation_layout("ugv"))
     for per_agent in (False, True):
-        critic = SetCritic(blocks, (16, 16), torch.nn.Tanh, per_agent=per_agent)
+        critic = SetCritic(blocks, (16, 16), torch.nn.Tanh, 8, per_agent=per_agent)
         torch.testing.assert_close(critic(obs[:, order]), critic(obs)[:, order], atol=1e-5, rtol=0)
         if not per_agent:  # one value for the team, whatever the agents' order
             torch.testing.assert_close(critic(obs)[:, :1].expand(-1, 3, -1), critic(obs))
@@ -65,7 +65,7 @@ def test_absent_slots_change_nothing():
     env2, obs2 = _observations(n_obstacles=2, seed=3)
     small, large = env2.observation_layout("ugv"), layout_blocks(env2.observation_layout("ugv"))
     large = [dict(b, slots=5) if b["name"] == "obstacles" else b for b in large]
-    policy = SetPolicy(layout_blocks(small), 4, (16, 16), torch.nn.Tanh)
+    policy = SetPolicy(layout_blocks(small), 4, (16, 16), torch.nn.Tanh, 8)
     block = small["obstacles"]
     pad = torch.zeros(*obs2.shape[:-1], 3 * len(block.fields))
     pad[..., block.fields.index("gap")::len(block.fields)] = 1.0  # absent slots: zeros, gap 1
@@ -126,7 +126,7 @@ def test_layouts_a_set_network_cannot_read_are_refused(model, tmp_path):
         MAPPO(UGVEnv(num_envs=2), "ugv", verbose=0).use_observation_layout(UGVEnv(num_envs=2).observation_layout("ugv"))
     with pytest.raises(ValueError, match="a set network reads the blocks"):
         model.use_observation_layout(UAVEnv(num_envs=2).observation_layout("uav"))
-    encoder = SetEncoder(layout_blocks(UGVEnv(num_envs=2).observation_layout("ugv")), (8, 8), torch.nn.Tanh)
+    encoder = SetEncoder(layout_blocks(UGVEnv(num_envs=2).observation_layout("ugv")), (8, 8), torch.nn.Tanh, 4)
     with pytest.raises(ValueError, match="reads observations of size"):
         encoder(torch.zeros(3, encoder.observation_dim + 1))
     model.save(tmp_path / "ugv.pt")

@@ -100,6 +100,8 @@ class MAPPOConfig:
     (:mod:`~meancrft_rl.algos.set_networks`) invariant to the order and number of entities and of
     agents, so one model acts for any vehicle and target count (``MAPPO.load(path, env)`` into an
     env with other counts). Needs ``share_params`` and an env that describes its observation layout."""
+    entity_width: int = 32
+    """``network="set"``: width of the two-layer MLP every entity goes through before pooling."""
     recurrent: bool = False
     """GRU policy and critic (the paper's pseudo-code): ``hidden[:-1]`` MLP layers, then TorchRL's
     ``GRUModule`` of ``hidden[-1]`` units. Needs ``share_params``."""
@@ -144,7 +146,7 @@ class MAPPOConfig:
         check_number(field("entropy_coeff"), self.entropy_coeff, minimum=0)
         check_number(field("imitation_coef"), self.imitation_coef, minimum=0)
         check_number(field("imitation_coef_end"), self.imitation_coef_end, minimum=0, maximum=self.imitation_coef)
-        for name in ("imitation_frames", "epochs", "frames_per_batch", "minibatch_size", "sequence_length"):
+        for name in ("imitation_frames", "epochs", "frames_per_batch", "minibatch_size", "sequence_length", "entity_width"):
             check_number(field(name), getattr(self, name), integer=True, positive=True)
         if self.minibatch_size > self.frames_per_batch:
             raise ValueError(f"MAPPO minibatch_size ({self.minibatch_size}) must not exceed frames_per_batch "
@@ -262,7 +264,7 @@ class MAPPO(MultiAgentAlgorithm):
             _orthogonal_init(self.actor_module, hidden_gain, cfg.policy_final_gain)
         else:
             if cfg.network == "set":
-                policy_net = SetPolicy(self.observation_layout, 2 * act_dim, cfg.hidden, activation).to(self.device)
+                policy_net = SetPolicy(self.observation_layout, 2 * act_dim, cfg.hidden, activation, cfg.entity_width).to(self.device)
             else:
                 policy_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
                                            centralized=False, share_params=cfg.share_params, **mlp_kwargs)
@@ -286,7 +288,8 @@ class MAPPO(MultiAgentAlgorithm):
             critic_net = recurrent_critic(self.group, n, obs_dim, cfg.hidden, activation, cfg.critic == "per_agent",
                                           value_key).to(self.device)
         elif cfg.network == "set":
-            critic_net = SetCritic(self.observation_layout, cfg.hidden, activation, cfg.critic == "per_agent").to(self.device)
+            critic_net = SetCritic(self.observation_layout, cfg.hidden, activation, cfg.entity_width,
+                                   cfg.critic == "per_agent").to(self.device)
         elif cfg.critic == "shared":
             critic_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=1, n_agents=n, centralized=True,
                                        share_params=True, **mlp_kwargs)

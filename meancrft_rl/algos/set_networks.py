@@ -40,14 +40,15 @@ def is_set(block: dict) -> bool:
 
 
 class SetEncoder(nn.Module):
-    """``[..., obs_dim] -> [..., hidden[-1]]``: per-entity MLPs pooled per set block, then an MLP."""
+    """``[..., obs_dim] -> [..., hidden[-1]]``: per-entity MLPs (two layers of ``entity_width``)
+    pooled per set block, then an MLP of ``hidden``."""
 
-    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type):
+    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, entity_width: int):
         super().__init__()
         if not layout:
             raise ValueError("a set network needs the observation layout of its group (an env that describes it)")
         self.signature = [(b["name"], tuple(b["fields"]), is_set(b)) for b in layout]
-        width = hidden[0]
+        width = entity_width
         self.entity = nn.ModuleDict({b["name"]: _mlp(len(b["fields"]), (width, width), activation)[0]
                                      for b in layout if is_set(b)})
         fixed = sum(len(b["fields"]) for b in layout if not is_set(b))
@@ -97,9 +98,9 @@ class SetEncoder(nn.Module):
 class SetPolicy(nn.Module):
     """``[..., n_agents, obs_dim] -> [..., n_agents, out]``, one network for every agent."""
 
-    def __init__(self, layout: Layout, out: int, hidden: Sequence[int], activation: type):
+    def __init__(self, layout: Layout, out: int, hidden: Sequence[int], activation: type, entity_width: int):
         super().__init__()
-        self.encoder = SetEncoder(layout, hidden, activation)
+        self.encoder = SetEncoder(layout, hidden, activation, entity_width)
         self.head = nn.Linear(self.encoder.out_dim, out)  # last: the final-layer init applies here
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
@@ -111,9 +112,9 @@ class SetCritic(nn.Module):
     all of theirs (``per_agent``), or the mean alone, one value for the team (``shared``);
     ``[..., n_agents, obs_dim] -> [..., n_agents, 1]``."""
 
-    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, per_agent: bool):
+    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, entity_width: int, per_agent: bool):
         super().__init__()
-        self.encoder = SetEncoder(layout, hidden, activation)
+        self.encoder = SetEncoder(layout, hidden, activation, entity_width)
         self.per_agent = per_agent
         width = self.encoder.out_dim
         self.head = nn.Sequential(nn.Linear(2 * width if per_agent else width, width), activation(), nn.Linear(width, 1))
