@@ -6,13 +6,14 @@ import pytest
 import torch
 from hypothesis import given, settings, strategies as st
 
-from meancrft_rl.algos import MAPPO
+from meancrft_rl.algos import MADDPG, MAPPO
 from meancrft_rl.algos.checkpoint import layout_blocks
-from meancrft_rl.algos.set_networks import SetCritic, SetEncoder, SetPolicy
+from meancrft_rl.algos.set_networks import SetCritic, SetEncoder, SetPolicy, SetQCritic
 from meancrft_rl.envs import UAVEnv, UGVEnv
 from meancrft_rl.mission.controllers import ModelController
 
 ENV = dict(n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1)
+MADDPG_SET = dict(network="set", share_actor_params=True, actor_agent_id=False)
 
 
 @pytest.fixture(scope="module")
@@ -132,3 +133,38 @@ def test_layouts_a_set_network_cannot_read_are_refused(model, tmp_path):
     model.save(tmp_path / "ugv.pt")
     with pytest.raises(ValueError, match="unknown group 'ugv'"):
         MAPPO.load(tmp_path / "ugv.pt", env=UAVEnv(num_envs=2), verbose=0)
+
+
+def test_a_maddpg_set_model_trains_and_acts_in_other_counts(tmp_path):
+    model = MADDPG(UGVEnv(num_envs=16, seed=0, **ENV), "ugv", frames_per_batch=256, warmup_frames=256, batch_size=128,
+                   verbose=0, **MADDPG_SET).learn(512)
+    assert model.num_updates > 0
+    model.save(tmp_path / "m.pt")
+    env = UGVEnv(num_envs=4, n_ugvs=4, n_targets=5, n_obstacles=6, n_terrain=2, seed=2)
+    loaded = MADDPG.load(tmp_path / "m.pt", env=env, verbose=0)
+    action = env.rollout(4, loaded.deterministic_policy())["ugv", "action"]
+    assert action.shape == (4, 4, 4, 2) and torch.isfinite(action).all() and action.abs().max() <= 1
+    assert loaded.learn(256).num_timesteps == 768
+
+
+def test_the_set_q_critic_is_agent_equivariant_and_takes_each_agents_own_action_gradient():
+    env, obs = _observations(n_ugvs=3)
+    critic = SetQCritic(layout_blocks(env.observation_layout("ugv")), 2, (16, 16), torch.nn.Tanh, 8)
+    action = torch.randn(8, 3, 2)
+    order = [1, 2, 0]
+    torch.testing.assert_close(critic(obs[:, order], action[:, order]), critic(obs, action)[:, order], atol=1e-5, rtol=0)
+    with_grad = action.clone().requires_grad_(True)
+    q = critic(obs, with_grad)
+    torch.testing.assert_close(q, critic(obs, action), atol=1e-6, rtol=0)  # the same values
+    grad = torch.autograd.grad(q[:, 0].sum(), with_grad)[0]
+    assert grad[:, 0].abs().sum() > 0 and (grad[:, 1:] == 0).all()  # Q_0 moves with a_0 only (paper eq. 3)
+    q_all = SetQCritic(layout_blocks(env.observation_layout("ugv")), 2, (16, 16), torch.nn.Tanh, 8,
+                       own_action_grad=False)(obs, with_grad)
+    assert torch.autograd.grad(q_all[:, 0].sum(), with_grad)[0][:, 1:].abs().sum() > 0
+
+
+@pytest.mark.parametrize("kwargs", [dict(network="set"), dict(MADDPG_SET, critic="per_agent"),
+                                    dict(MADDPG_SET, actor_agent_id=True)])
+def test_maddpg_set_networks_need_one_shared_actor_and_the_agent_centric_critic(kwargs):
+    with pytest.raises(ValueError, match="network='set' acts for any number of agents"):
+        MADDPG(UGVEnv(num_envs=2), "ugv", **kwargs)

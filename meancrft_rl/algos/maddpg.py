@@ -76,6 +76,7 @@ from ..validation import check_bool, check_choice, check_layers, check_number, c
 from .base import MultiAgentAlgorithm
 from .checkpoint import read_torch_file
 from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic, PerAgentCritic
+from .set_networks import SetPolicy, SetQCritic
 from .replay import CompactReplayBuffer
 
 __all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic", "PerAgentCritic"]
@@ -104,7 +105,10 @@ class MADDPGConfig:
     ``annealing_frames``, ``ou_theta``; ``warmup_actions`` ("random" | "policy").
     Networks: ``share_actor_params``, ``actor_agent_id``, ``critic`` ("agent_centric": one network
     shared by the agents, own observation and action first | "per_agent": a network per agent,
-    the paper's | "multi_head": one trunk, one output per agent), ``policy_gradient`` ("own" | "all").
+    the paper's | "multi_head": one trunk, one output per agent), ``policy_gradient`` ("own" | "all");
+    ``network`` ("mlp": fixed-slot MLPs | "set": deep sets for any number of agents and entities,
+    :mod:`~meancrft_rl.algos.set_networks`, with one shared actor and the agent-centric
+    :class:`~meancrft_rl.algos.set_networks.SetQCritic`), ``entity_width`` (its per-entity MLP).
     Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``, ``replay_observation_dtype``
     ("float32" | "float16": how observations are stored; they are sampled as float32).
     Imitation: ``imitation_coef`` weighs the squared distance between the actor's action and a
@@ -135,6 +139,8 @@ class MADDPGConfig:
     share_actor_params: bool = False
     actor_agent_id: bool = True
     critic: str = "agent_centric"
+    network: str = "mlp"
+    entity_width: int = 32
     policy_gradient: str = "own"
     storage: str = "memory"
     memmap_dir: Optional[str] = None
@@ -186,6 +192,12 @@ class MADDPGConfig:
         for name in ("share_actor_params", "actor_agent_id"):
             check_bool(field(name), getattr(self, name))
         check_choice(field("critic"), self.critic, sorted(CRITICS))
+        check_choice(field("network"), self.network, ("mlp", "set"))
+        check_number(field("entity_width"), self.entity_width, integer=True, positive=True)
+        if self.network == "set" and (not self.share_actor_params or self.actor_agent_id or self.critic != "agent_centric"):
+            raise ValueError("MADDPG network='set' acts for any number of agents: one shared actor without agent ids "
+                             "and the agent-centric critic (share_actor_params=True, actor_agent_id=False, "
+                             "critic='agent_centric')")
         check_choice(field("policy_gradient"), self.policy_gradient, ("own", "all"))  # own: paper eq. 3
         check_choice(field("storage"), self.storage, ("memory", "memmap"))
         if self.memmap_dir is not None and not isinstance(self.memmap_dir, str):
@@ -234,14 +246,19 @@ class MADDPG(MultiAgentAlgorithm):
         n, obs_dim, act_dim = s.n_agents, s.observation_dim, s.action_dim
         activation = _ACTIVATIONS[c.activation]
         obs_key, act_key = self.key("observation"), self.key("action")
+        if c.network == "set":
+            actor = SetPolicy(self.observation_layout, act_dim, c.hidden, activation, c.entity_width)
+            critic = SetQCritic(self.observation_layout, act_dim, c.hidden, activation, c.entity_width,
+                                own_action_grad=c.policy_gradient == "own")
+        else:
+            actor = Actor(n, obs_dim, act_dim, c.hidden, activation, c.share_actor_params, c.actor_agent_id)
+            critic = CRITICS[c.critic](n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own")
         self.actor = TensorDictSequential(
-            TensorDictModule(Actor(n, obs_dim, act_dim, c.hidden, activation, c.share_actor_params, c.actor_agent_id),
-                             in_keys=[obs_key], out_keys=[self.key("param")]),
+            TensorDictModule(actor, in_keys=[obs_key], out_keys=[self.key("param")]),
             TanhModule(in_keys=[self.key("param")], out_keys=[act_key], low=s.action_low, high=s.action_high),
         ).to(self.device)
-        self.critic = TensorDictModule(
-            CRITICS[c.critic](n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own"),
-            in_keys=[obs_key, act_key], out_keys=[self.key("state_action_value")]).to(self.device)
+        self.critic = TensorDictModule(critic, in_keys=[obs_key, act_key],
+                                       out_keys=[self.key("state_action_value")]).to(self.device)
 
         action_spec = Composite(
             {g: Composite(action=Bounded(s.action_low, s.action_high, shape=(n, act_dim), device=self.device), shape=(n,))})

@@ -125,3 +125,34 @@ class SetCritic(nn.Module):
         if self.per_agent:
             return self.head(torch.cat([own, team.expand_as(own)], -1))
         return self.head(team).expand(*own.shape[:-1], 1)
+
+
+class SetQCritic(nn.Module):
+    """MADDPG's ``Q_i(x, a_1..a_N)`` over any number of agents: agent i's observation and action
+    encoded beside the mean encoding of every agent's, one network shared by the agents;
+    ``(observation [..., n, obs_dim], action [..., n, A]) -> [..., n, 1]``.
+
+    With ``own_action_grad`` and actions that require a gradient (the actor loss), ``Q_i`` sees
+    only ``a_i`` with its gradient (paper eq. 3); the values are unchanged.
+    """
+
+    def __init__(self, layout: Layout, action_dim: int, hidden: Sequence[int], activation: type, entity_width: int,
+                 own_action_grad: bool = True):
+        super().__init__()
+        self.encoder = SetEncoder(layout, hidden, activation, entity_width)
+        width = self.encoder.out_dim
+        self.own_action_grad = own_action_grad
+        self.joint = nn.Sequential(nn.Linear(width + action_dim, width), activation())
+        self.head = nn.Sequential(nn.Linear(2 * width, width), activation(), nn.Linear(width, 1))
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        seen = self.encoder(observation)
+        own = self.joint(torch.cat([seen, action], -1))
+        n = own.shape[-2]
+        if self.own_action_grad and action.requires_grad:
+            # Agent i's team mean holds its own encoding with the gradient, the others' without it.
+            held = self.joint(torch.cat([seen, action.detach()], -1))
+            team = (held.sum(-2, keepdim=True) - held + own) / n
+        else:
+            team = own.mean(-2, keepdim=True).expand_as(own)
+        return self.head(torch.cat([own, team], -1))
