@@ -7,7 +7,10 @@ Each variant trains MAPPO (the ``algo=mappo`` preset's UGV stage) with 2 UGVs at
 the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch) or on the paper's entity
 ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn per episode), then flies 500 fresh
 episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with 1-6
-obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2). A model is loaded into each cell's
+obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2). A 10 m zone holds the targets; the
+vehicles start and the obstacles lie in a 20 m arena around it (``arena_radius``: a 12 m one, the
+least that holds a 3 m obstacle, places 0.4-0.6 of the 1-3 obstacles asked for, a 20 m one all of
+them). A model is loaded into each cell's
 env as it is: the MLP acts only where the layout is the one it trained on; the set network acts
 everywhere, at agent counts it never trained on (zero-shot).
 """
@@ -35,6 +38,7 @@ RANGES = dict(n_ugvs=2, n_targets=(1, 6), n_obstacles=(1, 6), n_terrain=(0, 2), 
 VARIANTS = {"MLP, one count": ("mlp", ONE_COUNT), "MLP, paper ranges": ("mlp", RANGES),
             "deep sets, one count": ("set", ONE_COUNT), "deep sets, paper ranges": ("set", RANGES)}
 CELLS = [(n, radius, obstacles) for radius, obstacles in ((25.0, (1, 6)), (10.0, (1, 3))) for n in (1, 2, 4)]
+ARENA = {25.0: None, 10.0: 20.0}  # zone radius -> arena radius
 EPISODES = 500
 
 
@@ -76,7 +80,8 @@ def main() -> None:
                 minutes.setdefault(variant, []).append(train(network, counts, args.frames, seed, path) / 60)
                 rates.setdefault((variant, "train"), []).append(success(path, counts, seed))
                 for n, radius, obstacles in CELLS:
-                    cell = dict(n_ugvs=n, n_targets=(1, 6), n_obstacles=obstacles, n_terrain=(0, 2), zone_radius=radius)
+                    cell = dict(n_ugvs=n, n_targets=(1, 6), n_obstacles=obstacles, n_terrain=(0, 2), zone_radius=radius,
+                                arena_radius=ARENA[radius])
                     rates.setdefault((variant, (n, radius, obstacles)), []).append(success(path, cell, seed))
                 print({k: v for k, v in rates.items() if k[0] == variant}, flush=True)
     refusals = sorted({v[len("env refuses: "):] for values in rates.values() for v in values
@@ -94,14 +99,15 @@ def main() -> None:
         f"MAPPO (`algo=mappo` preset) trained {args.frames:,} frames with 2 UGVs at R = 25 m, on one count (2 targets, "
         "3 obstacles, 1 terrain patch) or on the paper's entity ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn "
         f"per episode), {seeds_text}; success on {EPISODES} fresh episodes per cell (150-step limit; targets 1-6, terrain "
-        "0-2). One seed: the 95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
+        "0-2; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the 95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
         "Training minutes per run: " + ", ".join(f"{v} {sum(m) / len(m):.1f}" for v, m in minutes.items()) + ".", "",
-        "| UGVs | R | obstacles | " + " | ".join(VARIANTS) + " |",
+        "| UGVs | zone R (arena) | obstacles | " + " | ".join(VARIANTS) + " |",
         "|---:|---:|---|" + "---|" * len(VARIANTS),
         "| 2 | 25 | its training env | " + " | ".join(cell(rates[v, "train"]) for v in VARIANTS) + " |",
     ]
     for n, radius, obstacles in CELLS:
-        lines.append(f"| {n} | {radius:.0f} | {obstacles[0]}-{obstacles[1]} | "
+        arena = "" if ARENA[radius] is None else f" ({ARENA[radius]:.0f})"
+        lines.append(f"| {n} | {radius:.0f}{arena} | {obstacles[0]}-{obstacles[1]} | "
                      + " | ".join(cell(rates[v, (n, radius, obstacles)]) for v in VARIANTS) + " |")
     if refusals:
         lines += ["", "The env refuses: " + "; ".join(refusals) + "."]

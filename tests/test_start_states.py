@@ -261,3 +261,30 @@ def test_uniform_placement_is_seeded_and_ignores_n_clusters():
 def test_target_placement_must_be_clustered_or_uniform(value):
     with pytest.raises(ValueError, match=rf"^target_placement must be one of \['clustered', 'uniform'\], got {re.escape(repr(value))}$"):
         MissionScenarioConfig(target_placement=value).validate()
+
+
+@pytest.mark.parametrize("make", [
+    lambda: UGVEnv(num_envs=200, n_ugvs=4, n_targets=(1, 6), n_obstacles=(1, 3), n_terrain=(0, 2), zone_radius=10.0,
+                   arena_radius=20.0, seed=3),
+    lambda: UAVEnv(num_envs=200, n_ugvs=1, n_uavs=2, n_targets=(2, 4), n_obstacles=(1, 3), zone_radius=10.0,
+                   arena_radius=20.0, seed=3),
+])
+def test_an_arena_beyond_the_zone_keeps_the_targets_in_the_zone(make):
+    env = make()
+    s, p = env.task.state, env.task.physics
+    assert env.task.world.half_size == 20.0  # the walls bound the arena
+    targets = np.concatenate([s.ground_pos[s.ground_valid], s.aerial_pos[s.aerial_valid]])
+    assert np.linalg.norm(targets, axis=-1).max() <= 10.0 - p.target_radius + 1e-9
+    assert np.linalg.norm(s.obstacle_pos[s.obstacle_valid], axis=-1).max() <= 20.0 - p.obstacle_radius
+    assert np.linalg.norm(s.obstacle_pos[s.obstacle_valid], axis=-1).max() > 10.0  # obstacles use the room
+    assert np.linalg.norm(s.ugv_pos, axis=-1).max() <= 20.0
+    assert_nothing_in_contact(env)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(zone_radius=10.0), r"arena_radius >= 12.0"),
+    (dict(zone_radius=10.0, arena_radius=9.0), r"arena_radius must be a finite number >= 10.0"),
+])
+def test_an_arena_that_cannot_hold_the_obstacles_is_refused_with_the_fix(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        UGVEnv(num_envs=2, **kwargs)

@@ -48,6 +48,7 @@ class UGVEnvSchema:
     n_obstacles: Any = MISSING
     n_terrain: Any = MISSING
     zone_radius: float = MISSING
+    arena_radius: Optional[float] = None  # room beyond the zone for vehicles and obstacles (null: the zone)
     max_steps: int = MISSING
     reward: RewardSchema = field(default_factory=RewardSchema)  # RewardConfig's defaults unless set
 

@@ -26,6 +26,7 @@ class UAVEnv(MultiGroupEnv):
     ``target_reach`` (metres, edge to edge; default the battery's round trip,
     ``World.launch_reach``) bounds how far from its take-off point each UAV's first target
     lies; ``math.inf`` draws targets anywhere in the zone, some beyond the battery's reach.
+    ``arena_radius``: room beyond the zone for the vehicles and obstacles, as in ``UGVEnv``.
     """
 
     def __init__(
@@ -44,8 +45,9 @@ class UAVEnv(MultiGroupEnv):
         physics: Optional[PhysicsConfig] = None,
         reward: Optional[RewardConfig] = None,
         device: str = "cpu",
+        arena_radius: Optional[float] = None,
     ):
-        scenario = self.scenario(n_ugvs, n_uavs, n_targets, n_obstacles, n_terrain, zone_radius, physics)
+        scenario = self.scenario(n_ugvs, n_uavs, n_targets, n_obstacles, n_terrain, zone_radius, physics, arena_radius)
         if isinstance(ugv_demos, (str, PathLike)):
             ugv_demos = load_demos(ugv_demos)
         task = UAVTask(scenario, reward or RewardConfig(), num_envs=num_envs, max_steps=max_steps, seed=seed, ugv_demos=ugv_demos,
@@ -55,8 +57,8 @@ class UAVEnv(MultiGroupEnv):
     @staticmethod
     def scenario(n_ugvs: int = 2, n_uavs: int = 4, n_targets: CountSpec = 4, n_obstacles: CountSpec = 2,
                  n_terrain: CountSpec = 0, zone_radius: float = 25.0, physics: Optional[PhysicsConfig] = None,
-                 **_) -> ScenarioConfig:
+                 arena_radius: Optional[float] = None, **_) -> ScenarioConfig:
         """The scenario of ``UAVEnv(**kwargs)`` (other keywords are ignored)."""
         return ScenarioConfig(n_ugvs=n_ugvs, n_uavs=n_uavs, n_ground_targets=0, n_aerial_targets=n_targets,
                               n_obstacles=n_obstacles, n_terrain=n_terrain, zone_radius=zone_radius,
-                              physics=physics or PhysicsConfig())
+                              arena_radius=arena_radius, physics=physics or PhysicsConfig())

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Tuple, Union
+from typing import Optional, Tuple, Union
 
 from ..validation import check_choice, check_number
 
@@ -165,7 +165,10 @@ class ScenarioConfig:
 
     The training arenas are one zone: a disc of radius ``zone_radius`` in which vehicles,
     targets and obstacles are placed, inside a square of side ``2 * zone_radius`` whose
-    walls stop the vehicles. Counts are :data:`CountSpec` values.
+    walls stop the vehicles. ``arena_radius`` (at least ``zone_radius``) gives the arena room
+    beyond the zone: the targets stay in the zone, the vehicles start and the obstacles and
+    terrain lie in the arena's disc, the walls bound its square (a 10 m zone cannot hold 3 m
+    obstacles with room to pass them; a 12 m arena can). Counts are :data:`CountSpec` values.
     """
 
     n_ugvs: int = 2
@@ -175,7 +178,14 @@ class ScenarioConfig:
     n_obstacles: CountSpec = 3
     n_terrain: CountSpec = 1
     zone_radius: float = 25.0
+    arena_radius: Optional[float] = None
+    """The arena's radius (metres); ``None``: the zone's."""
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+
+    @property
+    def arena(self) -> float:
+        """The radius of the disc vehicles start in and obstacles lie in (and half the walls' side)."""
+        return self.zone_radius if self.arena_radius is None else self.arena_radius
 
     def validate(self) -> "ScenarioConfig":
         if not isinstance(self.physics, PhysicsConfig):
@@ -190,16 +200,19 @@ class ScenarioConfig:
         count_range("n_obstacles", self.n_obstacles, 0, MAX_OBSTACLES)
         count_range("n_terrain", self.n_terrain, 0, MAX_TERRAIN)
         check_number("zone_radius", self.zone_radius, positive=True)
+        if self.arena_radius is not None:
+            check_number("arena_radius", self.arena_radius, minimum=self.zone_radius)
         capacity = self.n_ugvs * self.physics.ugv_capacity
         if self.n_uavs > capacity:
             raise ValueError(
                 f"n_uavs={self.n_uavs} is more than the UGVs can carry: "
                 f"{self.n_ugvs} UGVs x capacity {self.physics.ugv_capacity} = {capacity}"
             )
-        if self.zone_radius < 4 * self.physics.obstacle_radius:
+        if self.arena < 4 * self.physics.obstacle_radius:
             raise ValueError(
                 f"zone_radius={self.zone_radius} is too small to hold obstacles of radius "
-                f"{self.physics.obstacle_radius}: it must be at least {4 * self.physics.obstacle_radius}"
+                f"{self.physics.obstacle_radius}: it must be at least {4 * self.physics.obstacle_radius}, "
+                f"or give the arena room beyond the zone with arena_radius >= {4 * self.physics.obstacle_radius}"
             )
         return self
 

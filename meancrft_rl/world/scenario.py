@@ -218,8 +218,9 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
              ugv_start: np.ndarray | None = None, aerial_reach: float | None = None) -> WorldState:
     """Draw ``batch`` fresh training-arena episodes.
 
-    The arena is the zone: a disc of ``config.zone_radius`` around the origin. UGVs start
-    within ``start_radius`` of the centre (default: anywhere in the zone), or at ``ugv_start``
+    The arena is a disc of ``config.arena`` around the origin (the zone's ``zone_radius`` unless
+    ``arena_radius`` gives it more room): targets lie in the zone, obstacles and terrain in the
+    arena. UGVs start within ``start_radius`` of the centre (default: anywhere in the arena), or at ``ugv_start``
     (``[batch, n_ugvs, 2]``, e.g. the first positions of recorded demos), with their UAVs
     carried, shared out round-robin within capacity. With ``aerial_reach``, aerial target ``j``
     lies within that gap (edge to edge) of the start of UAV ``j mod n_uavs``: every UAV starts
@@ -229,7 +230,7 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     UGVs or targets too many for the start disc or the zone are refused with a ``ValueError``.
     """
     phys, G = config.physics, config.n_ugvs
-    start_disk = config.zone_radius - phys.ugv_radius
+    start_disk = config.arena - phys.ugv_radius
     if start_radius is not None:
         start_disk = min(start_radius, start_disk)
     wider = "a larger zone_radius" + ("" if start_radius is None else
@@ -315,7 +316,7 @@ def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, re
         # Obstacles and terrain that find no place are left out of the episode (masked out).
         nonlocal slots
         counts = sample_counts(rng, B, spec, name, 0, max_count)
-        pos, ok = placer.place(max_count, radius, R - radius - 2 * vehicle, kind, gap_static)
+        pos, ok = placer.place(max_count, radius, config.arena - radius - 2 * vehicle, kind, gap_static)
         valid = ok & (np.arange(max_count) < counts[:, None])
         placer.mark_invalid(valid, slots)
         slots += max_count

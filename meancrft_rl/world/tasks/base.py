@@ -162,8 +162,8 @@ class Task:
 
 
 def training_world(scenario: ScenarioConfig, num_envs: int, seed: int) -> World:
-    """A one-zone arena: the square of half-side ``zone_radius`` around the scenario's disc."""
-    return World(scenario.physics, scenario.zone_radius, partial(generate, scenario), num_envs, seed)
+    """A one-zone arena: the square of half-side ``scenario.arena`` around the scenario's disc."""
+    return World(scenario.physics, scenario.arena, partial(generate, scenario), num_envs, seed)
 
 
 def min_count(name: str, spec, minimum: int, task: str) -> None:

@@ -140,7 +140,7 @@ def check_demos(demos: np.ndarray, scenario: ScenarioConfig) -> np.ndarray:
         raise ValueError(f"ugv_demos hold {demos.shape[2]} UGVs but the scenario has n_ugvs={scenario.n_ugvs}")
     if not np.isfinite(demos).all():
         raise ValueError("ugv_demos contain NaN or infinite positions")
-    if np.abs(demos).max() > scenario.zone_radius + 1e-6:
+    if np.abs(demos).max() > scenario.arena + 1e-6:
         raise ValueError(
-            f"ugv_demos leave the arena: max |coordinate| {np.abs(demos).max():.2f} > zone_radius {scenario.zone_radius}")
+            f"ugv_demos leave the arena: max |coordinate| {np.abs(demos).max():.2f} > its radius {scenario.arena}")
     return demos
