@@ -5,7 +5,8 @@ network (``MAPPO(network="set")``).
 
 Each variant trains MAPPO (the ``algo=mappo`` preset's UGV stage) with 2 UGVs at R = 25 m, on
 the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch) or on the paper's entity
-ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn per episode), then flies 500 fresh
+ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn per episode), the set network also
+across 1, 2 and 4 UGVs (``set_env`` to the next count every 8 batches), then flies 500 fresh
 episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with 1-6
 obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2). A 10 m zone holds the targets; the
 vehicles start and the obstacles lie in a 20 m arena around it (``arena_radius``: a 12 m one, the
@@ -35,8 +36,11 @@ from meancrft_rl.world import RewardConfig  # noqa: E402
 
 ONE_COUNT = dict(n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, zone_radius=25.0)
 RANGES = dict(n_ugvs=2, n_targets=(1, 6), n_obstacles=(1, 6), n_terrain=(0, 2), zone_radius=25.0)
+ACROSS_UGVS = dict(RANGES, n_ugvs=(1, 2, 4))  # a tuple of UGV counts: trained in turn
 VARIANTS = {"MLP, one count": ("mlp", ONE_COUNT), "MLP, paper ranges": ("mlp", RANGES),
-            "deep sets, one count": ("set", ONE_COUNT), "deep sets, paper ranges": ("set", RANGES)}
+            "deep sets, one count": ("set", ONE_COUNT), "deep sets, paper ranges": ("set", RANGES),
+            "deep sets, paper ranges, 1/2/4 UGVs": ("set", ACROSS_UGVS)}
+CHUNK_BATCHES = 8
 CELLS = [(n, radius, obstacles) for radius, obstacles in ((25.0, (1, 6)), (10.0, (1, 3))) for n in (1, 2, 4)]
 ARENA = {25.0: None, 10.0: 20.0}  # zone radius -> arena radius
 EPISODES = 500
@@ -44,9 +48,17 @@ EPISODES = 500
 
 def train(network: str, counts: dict, frames: int, seed: int, path: Path) -> float:
     hyper = presets("mappo", "ugv")[0]
-    env = UGVEnv(num_envs=256, seed=seed, max_steps=100, reward=RewardConfig(**reward_changes("ugv")), **counts)
+    ugv_counts = counts["n_ugvs"] if isinstance(counts["n_ugvs"], tuple) else (counts["n_ugvs"],)
+    reward = RewardConfig(**reward_changes("ugv"))
+    envs = [UGVEnv(num_envs=256, seed=seed + 1000 * i, max_steps=100, reward=reward, **dict(counts, n_ugvs=n))
+            for i, n in enumerate(ugv_counts)]
     started = time.perf_counter()
-    MAPPO(env, "ugv", seed=seed, network=network, verbose=0, **hyper).learn(frames).save(path)
+    model = MAPPO(envs[0], "ugv", seed=seed, network=network, verbose=0, **hyper)
+    chunk = CHUNK_BATCHES * model.config.frames_per_batch
+    while model.num_timesteps < frames:
+        model.set_env(envs[model.num_timesteps // chunk % len(envs)])
+        model.learn(min(chunk, frames - model.num_timesteps))
+    model.save(path)
     return time.perf_counter() - started
 
 
@@ -78,7 +90,8 @@ def main() -> None:
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
                 minutes.setdefault(variant, []).append(train(network, counts, args.frames, seed, path) / 60)
-                rates.setdefault((variant, "train"), []).append(success(path, counts, seed))
+                home = dict(counts, n_ugvs=2)  # the 2-UGV env of its training
+                rates.setdefault((variant, "train"), []).append(success(path, home, seed))
                 for n, radius, obstacles in CELLS:
                     cell = dict(n_ugvs=n, n_targets=(1, 6), n_obstacles=obstacles, n_terrain=(0, 2), zone_radius=radius,
                                 arena_radius=ARENA[radius])
@@ -98,12 +111,13 @@ def main() -> None:
         f"`python benchmarks/count_invariance.py --frames {args.frames} --seeds {args.seeds} --docs` on {machine()}. "
         f"MAPPO (`algo=mappo` preset) trained {args.frames:,} frames with 2 UGVs at R = 25 m, on one count (2 targets, "
         "3 obstacles, 1 terrain patch) or on the paper's entity ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn "
-        f"per episode), {seeds_text}; success on {EPISODES} fresh episodes per cell (150-step limit; targets 1-6, terrain "
+        f"per episode), or on those ranges with 1, 2 and 4 UGVs in turn (`set_env` every {CHUNK_BATCHES} batches), "
+        f"{seeds_text}; success on {EPISODES} fresh episodes per cell (150-step limit; targets 1-6, terrain "
         "0-2; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the 95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
         "Training minutes per run: " + ", ".join(f"{v} {sum(m) / len(m):.1f}" for v, m in minutes.items()) + ".", "",
         "| UGVs | zone R (arena) | obstacles | " + " | ".join(VARIANTS) + " |",
         "|---:|---:|---|" + "---|" * len(VARIANTS),
-        "| 2 | 25 | its training env | " + " | ".join(cell(rates[v, "train"]) for v in VARIANTS) + " |",
+        "| 2 | 25 | its training env (2 UGVs) | " + " | ".join(cell(rates[v, "train"]) for v in VARIANTS) + " |",
     ]
     for n, radius, obstacles in CELLS:
         arena = "" if ARENA[radius] is None else f" ({ARENA[radius]:.0f})"

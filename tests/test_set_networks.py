@@ -168,3 +168,26 @@ def test_the_set_q_critic_is_agent_equivariant_and_takes_each_agents_own_action_
 def test_maddpg_set_networks_need_one_shared_actor_and_the_agent_centric_critic(kwargs):
     with pytest.raises(ValueError, match="network='set' acts for any number of agents"):
         MADDPG(UGVEnv(num_envs=2), "ugv", **kwargs)
+
+
+def test_set_env_trains_one_mappo_model_across_agent_and_entity_counts():
+    model = MAPPO(UGVEnv(num_envs=16, seed=0, **ENV), "ugv", network="set", frames_per_batch=256, minibatch_size=128,
+                  verbose=0)
+    for n_ugvs in (1, 4, 2):
+        env = UGVEnv(num_envs=16, n_ugvs=n_ugvs, n_targets=(1, 6), n_obstacles=(1, 6), n_terrain=(0, 2), seed=n_ugvs)
+        model.set_env(env)
+        assert model.spec.n_agents == n_ugvs and model.observation_layout == layout_blocks(env.observation_layout("ugv"))
+        model.learn(256)
+    assert model.num_timesteps == 768 and model.num_updates > 0
+
+
+def test_set_env_keeps_the_counts_where_the_model_needs_them():
+    with pytest.raises(ValueError, match=r"n_agents: model has 2, environment has 3.*fixed-slot networks"):
+        MAPPO(UGVEnv(num_envs=4), "ugv", verbose=0).set_env(UGVEnv(num_envs=4, n_ugvs=3))
+    with pytest.raises(ValueError, match="the replay buffer"):
+        MADDPG(UGVEnv(num_envs=4), "ugv", verbose=0, **MADDPG_SET).set_env(UGVEnv(num_envs=4, n_ugvs=3))
+    with pytest.raises(ValueError, match="unknown group 'ugv'"):
+        MAPPO(UGVEnv(num_envs=4), "ugv", network="set", verbose=0).set_env(UAVEnv(num_envs=4))
+    same = MADDPG(UGVEnv(num_envs=4), "ugv", verbose=0, noise="ou")
+    same.set_env(UGVEnv(num_envs=4, seed=7))  # the same counts: fine, with the OU state declared again
+    assert same.learn(same.config.frames_per_batch).num_timesteps == same.config.frames_per_batch

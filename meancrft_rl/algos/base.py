@@ -204,6 +204,36 @@ class MultiAgentAlgorithm:
         """Whether the networks take any number of agents and entities (``network="set"``)."""
         return getattr(self.config, "network", "mlp") == "set"
 
+    def set_env(self, env) -> None:
+        """Train and act in ``env`` from now on (as SB3's ``set_env``): an env with the model's specs
+        and observation layout, or, for count-invariant networks (``network="set"``), one with
+        other numbers of agents and entities; e.g. to train across counts, one ``learn`` call per env."""
+        env = as_torchrl_env(env)
+        fixed_by = self._counts_fixed_by()
+        try:
+            check_compatible(f"this {type(self).__name__}", self.spec, self.observation_layout, env,
+                             any_count=fixed_by is None)
+        except ValueError as error:
+            raise ValueError(f"{error} (set_env keeps the counts for {fixed_by})") from None
+        previous = self.env
+        self.env = env
+        try:
+            self._check_other_groups()
+        except ValueError:
+            self.env = previous
+            raise
+        if self.count_invariant:
+            self.use_observation_layout(layout_signature(env, self.group))
+            self.spec = GroupSpec.of(env, self.group)
+        self._env_changed()
+
+    def _counts_fixed_by(self) -> Optional[str]:
+        """What makes :meth:`set_env` keep the numbers of agents and entities; ``None``: it takes any."""
+        return None if self.count_invariant else "the fixed-slot networks (network='set' reads any count)"
+
+    def _env_changed(self) -> None:
+        """Hook: :meth:`set_env` gave the model another env."""
+
     def use_observation_layout(self, layout) -> None:
         """Count-invariant networks: read observations of ``layout`` (an ``ObservationLayout`` or
         its plain data) from now on, e.g. a mission's, with other numbers of entities than training had."""
@@ -458,7 +488,7 @@ class MultiAgentAlgorithm:
         any_count = payload["config"].get("network") == "set" and env is not None
         if env is not None:
             env = as_torchrl_env(env)
-            check_compatible(path, spec, payload["observation_layout"], env, any_count=any_count)
+            check_compatible(f"the checkpoint {path}", spec, payload["observation_layout"], env, any_count=any_count)
         model = cls(env, spec.group, other_policies=other_policies, teacher=teacher, seed=payload["seed"], device=device,
                     verbose=verbose, collector_workers=collector_workers, _spec=None if any_count else spec,
                     _layout=payload["observation_layout"], **payload["config"])

@@ -95,20 +95,21 @@ def layout_difference(saved: Layout, current: Layout) -> Optional[str]:
     return None
 
 
-def check_compatible(path: PathType, spec: GroupSpec, layout: Layout, env: EnvBase, any_count: bool = False) -> None:
-    """Refuse an environment whose group spec or observation layout differs from the checkpoint's;
-    with ``any_count`` (count-invariant networks) the number of agents and of entities may differ."""
+def check_compatible(source: str, spec: GroupSpec, layout: Layout, env: EnvBase, any_count: bool = False) -> None:
+    """Refuse an environment whose group spec or observation layout differs from those ``source``
+    (e.g. ``"the checkpoint <path>"``) was trained on; with ``any_count`` (count-invariant
+    networks) the number of agents and of entities may differ."""
     counts = ("n_agents", "observation_dim") if any_count else ()
     differences = [d for d in spec.differences(GroupSpec.of(env, spec.group)) if not d.startswith(counts)]
     if differences:
-        raise ValueError(f"the checkpoint {path} was trained on other specs than this environment's: "
+        raise ValueError(f"{source} was trained on other specs than this environment's: "
                          + "; ".join(differences))
     current = layout_signature(env, spec.group)
     if any_count:
         layout, current = _any_entity_count(layout), _any_entity_count(current)
     difference = layout_difference(layout, current)
     if difference:
-        raise ValueError(f"the checkpoint {path} was trained on another observation layout: {difference}")
+        raise ValueError(f"{source} was trained on another observation layout: {difference}")
 
 
 def _any_entity_count(layout: Layout) -> Layout:

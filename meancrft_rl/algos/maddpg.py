@@ -287,6 +287,16 @@ class MADDPG(MultiAgentAlgorithm):
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=c.critic_lr)
         self.replay_buffer = self._make_replay_buffer()
 
+    def _counts_fixed_by(self) -> Optional[str]:
+        if self.count_invariant:
+            return "the replay buffer, which holds transitions of one agent count and observation size " \
+                   "(MADDPG.load(path, env) starts a model with a fresh one in any count)"
+        return super()._counts_fixed_by()
+
+    def _env_changed(self) -> None:
+        if self.config.noise == "ou":
+            self.env = self._ou_env(self.env)
+
     def _ou_env(self, env):
         """The env with an ``is_init`` flag (restarts the OU process per episode) and the OU state
         (``_ou_prev_noise``, ``_ou_steps``) declared as env state, so the collector carries it
