@@ -349,13 +349,10 @@ RECURRENT = dict(TINY, recurrent=True, sequence_length=4, hidden=(16, 8))
 
 def recurrent_batch(**kwargs):
     """One collected batch [16 envs, 8 steps] in which episodes of different lengths end and restart."""
-    from torchrl.collectors import Collector
-
     from meancrft_rl.algos.groups import with_group_signals
 
     model = MAPPO(tiny_env(max_steps=3, n_targets=[1, 2]), verbose=0, **dict(RECURRENT, **kwargs))
-    collector = Collector(model._collection_env(), model._collection_policy(), frames_per_batch=128, total_frames=128,
-                          auto_register_policy_transforms=False)
+    collector = model._collector(frames_per_batch=128, total=128)
     batch = next(iter(collector))
     collector.shutdown()
     assert batch.shape == (16, 8) and batch["is_init"][:, 1:].any() and not batch["is_init"].all()

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import pickle
 import time
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Optional, Union
@@ -22,30 +21,19 @@ import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
-from torchrl.collectors import Collector, MultiSyncCollector
-from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.collectors import Collector
+from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ..io import PathType, atomic_path
 from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callback
 from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, layout_blocks, layout_signature,
                          read_checkpoint, set_env_random_state)
+from .collection import make_collector
 from .episode_stats import EpisodeStats
 from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
 from .imitation import ImitationLoss
 from .set_networks import SetEncoder
-
-
-class _EnvCopy:
-    """Builds, in a collector's worker process, a copy of an environment seeded anew."""
-
-    def __init__(self, env: EnvBase, seed: int, transform=None):
-        self.blob, self.seed, self.transform = pickle.dumps(env), seed, transform
-
-    def __call__(self) -> EnvBase:
-        env = pickle.loads(self.blob)
-        env.set_seed(self.seed)
-        return env if self.transform is None else TransformedEnv(env, self.transform.clone())
 
 
 def learner_device(device) -> torch.device:
@@ -263,11 +251,6 @@ class MultiAgentAlgorithm:
     def _collection_policy(self) -> TensorDictModuleBase:
         return TensorDictSequential(self._exploration_policy(), *self.other_policies.values())
 
-    def _collection_env(self) -> EnvBase:
-        """The environment the collector steps (recurrent policies add their transforms)."""
-        transform = self._collection_transform()
-        return self.env if transform is None else TransformedEnv(self.env, transform)
-
     # -------------------------------------------------------------------------- learn
     def learn(self, total_timesteps: int, callback: Optional[Union[BaseCallback, list]] = None,
               progress_bar: bool = False) -> "MultiAgentAlgorithm":
@@ -326,22 +309,8 @@ class MultiAgentAlgorithm:
         return self
 
     def _collector(self, frames_per_batch: int, total: int):
-        if self.collector_workers == 1:
-            return Collector(self._collection_env(), self._collection_policy(), frames_per_batch=frames_per_batch,
-                             total_frames=total, device=self.device, auto_register_policy_transforms=False)
-        transform = self._collection_transform()
-        seeds = np.random.SeedSequence([self.seed, self.num_timesteps]).generate_state(self.collector_workers)
-        try:
-            envs = [_EnvCopy(self.env, int(s), transform) for s in seeds]
-        except (TypeError, AttributeError, pickle.PicklingError) as error:
-            raise ValueError(f"collector_workers={self.collector_workers} sends a copy of the environment to each "
-                             f"worker process, and this {type(self.env).__name__} cannot be pickled ({error}); "
-                             f"use collector_workers=1") from None
-        # cat_results=0: the workers' [num_envs, T] batches joined as [workers * num_envs, T],
-        # the layout of a one-process batch; num_threads: the learner keeps the threads it has
-        # (TorchRL would set one per worker).
-        return MultiSyncCollector(envs, self._collection_policy(), frames_per_batch=frames_per_batch, total_frames=total,
-                                  device=self.device, cat_results=0, num_threads=torch.get_num_threads())
+        return make_collector(self.env, self._collection_transform(), self._collection_policy(), frames_per_batch,
+                              total, self.device, self.collector_workers, [self.seed, self.num_timesteps])
 
     def _collection_transform(self):
         """The transform the collection env adds to ``self.env`` (recurrent policies), or ``None``."""
