@@ -50,7 +50,10 @@ def test_maddpg_workers_act_with_the_trained_weights_after_the_warmup():
 
 
 @pytest.mark.parametrize("recurrent", [False, True])
-def test_mappo_workers_collect_with_the_current_policy_from_seeds_of_their_own(recurrent):
+def test_mappo_workers_collect_with_the_current_policy_from_seeds_of_their_own(recurrent, monkeypatch):
+    import torchrl
+
+    monkeypatch.setattr(torchrl, "_THREAD_POOL_INIT", 4)  # as when torchrl was imported before threads were set
     env = UGVEnv(num_envs=8, seed=0)
     model = MAPPO(env, "ugv", collector_workers=2, frames_per_batch=256, minibatch_size=128, recurrent=recurrent,
                   sequence_length=8, verbose=0)

@@ -288,6 +288,7 @@ class MultiAgentAlgorithm:
             callbacks.append(ProgressBarCallback())
         callback = CallbackList(callbacks)
         callback.init_callback(self)
+        threads = torch.get_num_threads()  # TorchRL's multi-process collectors change them, and back, their own way
         collector = self._collector(frames_per_batch, total)
         self.episode_stats = EpisodeStats(self.group)
         callback.on_training_start(total_timesteps)
@@ -305,6 +306,7 @@ class MultiAgentAlgorithm:
         else:
             collector.shutdown()
         finally:
+            torch.set_num_threads(threads)
             callback.on_training_end()
         return self
 
