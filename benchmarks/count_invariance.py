@@ -10,8 +10,8 @@ across 1, 2 and 4 UGVs (``set_env`` to the next count every 8 batches), then fli
 episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with 1-6
 obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2). A 10 m zone holds the targets; the
 vehicles start and the obstacles lie in a 20 m arena around it (``arena_radius``: a 12 m one, the
-least that holds a 3 m obstacle, places 0.4-0.6 of the 1-3 obstacles asked for, a 20 m one all of
-them). A model is loaded into each cell's
+least that holds a 3 m obstacle, places fewer than half of the 1-3 obstacles asked for, a 20 m one
+about all of them, ``docs/environments.md``). A model is loaded into each cell's
 env as it is: the MLP acts only where the layout is the one it trained on; the set network acts
 everywhere, at agent counts it never trained on (zero-shot).
 """

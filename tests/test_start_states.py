@@ -288,3 +288,14 @@ def test_an_arena_beyond_the_zone_keeps_the_targets_in_the_zone(make):
 def test_an_arena_that_cannot_hold_the_obstacles_is_refused_with_the_fix(kwargs, message):
     with pytest.raises(ValueError, match=message):
         UGVEnv(num_envs=2, **kwargs)
+
+
+def test_a_20_m_arena_places_about_every_obstacle_a_12_m_one_fewer_than_half():
+    """The numbers of docs/environments.md: 4 UGVs, 1-6 targets, 1-3 obstacles (2 on average asked
+    for) and 0-2 terrain patches around a 10 m zone, 400 episodes, seed 0."""
+    placed = {}
+    for arena in (12.0, 20.0):
+        env = UGVEnv(num_envs=400, n_ugvs=4, n_targets=(1, 6), n_obstacles=(1, 3), n_terrain=(0, 2), zone_radius=10.0,
+                     arena_radius=arena, seed=0)
+        placed[arena] = env.task.state.obstacle_valid.sum(axis=1).mean()
+    assert placed[12.0] == pytest.approx(0.41) and placed[20.0] == pytest.approx(1.965)

@@ -233,7 +233,7 @@ class MultiAgentAlgorithm:
             for encoder in (m for m in module.modules() if isinstance(m, SetEncoder)):
                 encoder.use_layout(blocks)
         self.observation_layout = blocks
-        self.spec = dataclasses.replace(self.spec, observation_dim=encoder.observation_dim)
+        self.spec = dataclasses.replace(self.spec, observation_dim=sum(b["slots"] * len(b["fields"]) for b in blocks))
 
     # -------------------------------------------------------------------------- keys
     def key(self, name: str) -> tuple[str, str]:
