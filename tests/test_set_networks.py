@@ -191,3 +191,23 @@ def test_set_env_keeps_the_counts_where_the_model_needs_them():
     same = MADDPG(UGVEnv(num_envs=4), "ugv", verbose=0, noise="ou")
     same.set_env(UGVEnv(num_envs=4, seed=7))  # the same counts: fine, with the OU state declared again
     assert same.learn(same.config.frames_per_batch).num_timesteps == same.config.frames_per_batch
+
+
+PAPER_UAV_POINTS = [(1, 2), (2, 8), (4, 16)]
+"""The (UGVs, UAVs) points of the paper-scale UAV targets (issue: policies at the paper's scale)."""
+
+
+def test_one_uav_set_model_trains_at_every_count_and_radius_of_the_papers_ranges():
+    """R = 25 m with 1-6 obstacles, R = 10 m (in a 20 m arena) with 1-3: every point accepted,
+    trained on, and acted in with the same weights."""
+    worlds = [dict(zone_radius=25.0, n_obstacles=(1, 6)), dict(zone_radius=10.0, arena_radius=20.0, n_obstacles=(1, 3))]
+    first = UAVEnv(num_envs=8, n_ugvs=2, n_uavs=8, seed=0, **worlds[1])
+    model = MAPPO(first, "uav", network="set", frames_per_batch=128, minibatch_size=64, verbose=0)
+    for world in worlds:
+        for n_ugvs, n_uavs in PAPER_UAV_POINTS:
+            env = UAVEnv(num_envs=8, n_ugvs=n_ugvs, n_uavs=n_uavs, seed=n_uavs, **world)
+            model.set_env(env)
+            model.learn(128)
+            action = env.rollout(3, model.deterministic_policy())["uav", "action"]
+            assert action.shape == (8, 3, n_uavs, 2) and torch.isfinite(action).all() and action.abs().max() <= 1
+    assert model.num_timesteps == 6 * 128 and model.num_updates > 0

@@ -268,6 +268,8 @@ def test_target_placement_must_be_clustered_or_uniform(value):
                    arena_radius=20.0, seed=3),
     lambda: UAVEnv(num_envs=200, n_ugvs=1, n_uavs=2, n_targets=(2, 4), n_obstacles=(1, 3), zone_radius=10.0,
                    arena_radius=20.0, seed=3),
+    lambda: UAVEnv(num_envs=200, n_ugvs=2, n_uavs=8, n_obstacles=(1, 3), zone_radius=10.0, arena_radius=20.0, seed=3),
+    lambda: UAVEnv(num_envs=200, n_ugvs=4, n_uavs=16, n_obstacles=(1, 3), zone_radius=10.0, arena_radius=20.0, seed=3),
 ])
 def test_an_arena_beyond_the_zone_keeps_the_targets_in_the_zone(make):
     env = make()
@@ -279,6 +281,23 @@ def test_an_arena_beyond_the_zone_keeps_the_targets_in_the_zone(make):
     assert np.linalg.norm(s.obstacle_pos[s.obstacle_valid], axis=-1).max() > 10.0  # obstacles use the room
     assert np.linalg.norm(s.ugv_pos, axis=-1).max() <= 20.0
     assert_nothing_in_contact(env)
+
+
+def test_uav_training_starts_the_ugvs_near_the_centre_or_in_an_arena_beyond_the_zone():
+    """Without demos: within 0.3 zone_radius, or anywhere in the arena (a 10 m zone cannot hold
+    four UGVs with their take-off pads), as UGVTask's starts, which the demos replay."""
+    near = UAVEnv(num_envs=400, n_ugvs=2, n_uavs=4, zone_radius=25.0, seed=0)
+    assert near.task.start_radius == 7.5
+    assert np.linalg.norm(near.task.state.ugv_pos, axis=-1).max() <= 7.5
+    wide = UAVEnv(num_envs=400, n_ugvs=4, n_uavs=16, n_obstacles=(1, 3), zone_radius=10.0, arena_radius=20.0, seed=0)
+    assert wide.task.start_radius is None
+    outside = np.linalg.norm(wide.task.state.ugv_pos, axis=-1) > 10.0
+    assert 0.5 < outside.mean() < 0.9  # a 20 m disc beyond a 10 m zone: about 3/4 of its area
+
+
+def test_a_zone_too_crowded_for_its_ugvs_names_the_arena_as_a_fix():
+    with pytest.raises(ValueError, match=r"too crowded: 4 targets and 4 UGVs .* or an arena_radius beyond the zone"):
+        UAVEnv(num_envs=2, n_ugvs=4, n_uavs=16, n_obstacles=(1, 3), zone_radius=10.0, arena_radius=12.0)
 
 
 @pytest.mark.parametrize("kwargs, message", [

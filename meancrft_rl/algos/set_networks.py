@@ -72,13 +72,16 @@ class SetEncoder(nn.Module):
                 fixed.extend(range(start, start + size))
             start += size
         self.layout, self.observation_dim, self._sets = [dict(b) for b in layout], start, sets
-        device = self.trunk[0].weight.device
-        self.register_buffer("_fixed", torch.tensor(fixed, dtype=torch.long, device=device), persistent=False)
+        # A plain attribute, not a buffer: TorchRL's losses keep a copy of their modules' buffers
+        # (TensorDict.from_module) and would go on indexing with the layout they were built on.
+        self._fixed = torch.tensor(fixed, dtype=torch.long)
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         if observation.shape[-1] != self.observation_dim:
             raise ValueError(f"the set network reads observations of size {self.observation_dim} (its layout); got "
                              f"{observation.shape[-1]}: point it at the env's layout with use_layout")
+        if self._fixed.device != observation.device:
+            self._fixed = self._fixed.to(observation.device)
         parts = [observation.index_select(-1, self._fixed)]
         for name, start, slots, n_fields, present in self._sets:
             width = self.entity[name][-2].out_features

@@ -176,16 +176,18 @@ def place_ugvs(placer: Placer, count: int, footprint: float, disk: float, retry:
     return pos, ok
 
 
-def check_fill(config: ScenarioConfig) -> None:
+def check_fill(config: ScenarioConfig, start_disk: float) -> None:
     """Refuse a training zone whose targets and UGV footprints (with their gaps) cover more than
-    :data:`MAX_FILL` of it."""
+    :data:`MAX_FILL` of it. UGVs starting within ``start_disk`` of the centre count by the share
+    of that disc the zone covers: in an arena beyond the zone, some start outside it."""
     phys, G, R = config.physics, config.n_ugvs, config.zone_radius
     n_targets = config.max_ground_targets + config.max_aerial_targets
-    fill = (n_targets * phys.target_radius**2 + G * (ugv_footprint(phys, config.n_uavs) + START_GAP)**2) / R**2
+    in_zone = G * min(1.0, (R / start_disk) ** 2)
+    fill = (n_targets * phys.target_radius**2 + in_zone * (ugv_footprint(phys, config.n_uavs) + START_GAP)**2) / R**2
     if fill > MAX_FILL:
         raise ValueError(f"the zone is too crowded: {n_targets} targets and {G} UGVs with their gaps would cover "
                          f"{fill:.0%} of it, more than the {MAX_FILL:.0%} that can be placed reliably; use fewer targets "
-                         f"or UGVs or a larger zone_radius (now {R:g} m)")
+                         f"or UGVs, a larger zone_radius (now {R:g} m) or an arena_radius beyond the zone")
 
 
 def draw_placed(draw, rng: np.random.Generator, batch: int, advice: dict[str, str]) -> WorldState:
@@ -233,15 +235,14 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     start_disk = config.arena - phys.ugv_radius
     if start_radius is not None:
         start_disk = min(start_radius, start_disk)
-    wider = "a larger zone_radius" + ("" if start_radius is None else
-                                      f" (start_radius={start_radius:g} m: UAVTask starts UGVs within 0.3 zone_radius)")
+    wider = "a larger zone_radius" + ("" if start_radius is None else f" (UGVs start within {start_radius:g} m of the centre)")
     if ugv_start is None:
         check_room(phys, G, config.n_uavs, start_disk, "the zone's centre", f"use fewer UGVs or {wider}")
     else:
         ugv_start = np.array(ugv_start, dtype=np.float64)
         if ugv_start.shape != (batch, G, 2):
             raise ValueError(f"ugv_start must have shape {(batch, G, 2)}, got {ugv_start.shape}")
-    check_fill(config)
+    check_fill(config, start_disk)
     # An aerial target keeps START_GAP off the footprint of the UGV its UAV rides, whatever the reach.
     shortest = ugv_footprint(phys, config.n_uavs) + START_GAP - phys.uav_radius
     if aerial_reach is not None and config.max_aerial_targets and aerial_reach < shortest:

@@ -28,6 +28,10 @@ class UAVTask(Task):
     arena of the same zone radius), one demo episode drawn per env episode, or a scripted
     straight-line path when no demos are given.
 
+    Without demos, the UGVs start within ``start_radius`` of the zone's centre: by default 0.3
+    ``zone_radius``, or anywhere in the arena when ``arena_radius`` gives room beyond the zone
+    (a small zone cannot hold several UAV-carrying UGVs; the recorded demos start there too).
+
     Each UAV starts with a target within ``target_reach`` (a gap in metres; default
     ``World.launch_reach``, the round trip the battery allows) of its take-off point: the
     mission launches a UAV only to such a target, so this is the flight the policy will fly
@@ -46,7 +50,9 @@ class UAVTask(Task):
             raise ValueError(f"UAVTask needs n_uavs >= 1, got {scenario.n_uavs}")
         if target_reach is not None and not (is_real(target_reach) and target_reach > 0):
             raise ValueError(f"target_reach must be > 0 metres (math.inf: anywhere in the zone), got {target_reach!r}")
-        self.start_radius = 0.3 * scenario.zone_radius if start_radius is None else start_radius
+        if start_radius is None and scenario.arena == scenario.zone_radius:
+            start_radius = 0.3 * scenario.zone_radius
+        self.start_radius = start_radius  # None: anywhere in the arena beyond the zone, as UGVTask's starts
         self.demos = None if ugv_demos is None else check_demos(ugv_demos, scenario)
         if self.demos is None:
             log.info("UAVTask: no UGV demos given; UGVs drive a scripted straight-line path")
