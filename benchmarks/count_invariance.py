@@ -1,19 +1,25 @@
-"""UGV success at the paper's vehicle and entity counts: the fixed-slot MLP against the deep-set
-network (``MAPPO(network="set")``).
+"""Success at the paper's vehicle and entity counts: the fixed-slot MLP against the deep-set
+network (``network="set"``), for the UGVs or the UAVs.
 
-    python benchmarks/count_invariance.py [--frames 1000000] [--seeds 0,1,2] [--docs]
+    python benchmarks/count_invariance.py [--group ugv|uav] [--frames 1000000] [--seeds 0,1,2] [--docs]
 
-Each variant trains MAPPO (the ``algo=mappo`` preset's UGV stage) with 2 UGVs at R = 25 m, on
-the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch) or on the paper's entity
-ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn per episode), the set network also
-across 1, 2 and 4 UGVs (``set_env`` to the next count every 8 batches), then flies 500 fresh
-episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with 1-6
-obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2). A 10 m zone holds the targets; the
-vehicles start and the obstacles lie in a 20 m arena around it (``arena_radius``: a 12 m one, the
-least that holds a 3 m obstacle, places fewer than half of the 1-3 obstacles asked for, a 20 m one
-about all of them, ``docs/environments.md``). A model is loaded into each cell's
-env as it is: the MLP acts only where the layout is the one it trained on; the set network acts
-everywhere, at agent counts it never trained on (zero-shot).
+``--group ugv``: each variant trains MAPPO (the ``algo=mappo`` preset's UGV stage) with 2 UGVs
+at R = 25 m, on the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch) or on the
+paper's entity ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn per episode), the set
+network also across 1, 2 and 4 UGVs (``set_env`` to the next env every 8 batches), then flies 500
+fresh episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with
+1-6 obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2).
+
+``--group uav``: MAPPO's UAV stage on the fast preset's count (2 UGVs, 4 UAVs, 4 aerial targets,
+2 obstacles, R = 25 m), the set network also across every cell, then 500 episodes in each cell
+of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8), (4, 16), R = 25 m with 1-6 obstacles and
+R = 10 m with 1-3 (4 aerial targets). The UGVs drive the scripted straight-line routes of
+``UAVEnv`` without demos, the same in training and evaluation.
+
+A 10 m zone holds the targets; the vehicles start and the obstacles lie in a 20 m arena around it
+(``arena_radius``, ``docs/environments.md``). A model is loaded into each cell's env as it is: the
+MLP acts only where the layout is the one it trained on; the set network acts everywhere, at
+counts it never trained on (zero-shot) where it trained on one count.
 """
 
 from __future__ import annotations
@@ -31,29 +37,60 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.learning import presets, reward_changes  # noqa: E402
 from benchmarks.report import machine, mean_with_ci, rate_with_ci, update_section  # noqa: E402
 from meancrft_rl.algos import MAPPO, evaluate_policy  # noqa: E402
-from meancrft_rl.envs import UGVEnv  # noqa: E402
+from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 from meancrft_rl.world import RewardConfig  # noqa: E402
 
-ONE_COUNT = dict(n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, zone_radius=25.0)
-RANGES = dict(n_ugvs=2, n_targets=(1, 6), n_obstacles=(1, 6), n_terrain=(0, 2), zone_radius=25.0)
-ACROSS_UGVS = dict(RANGES, n_ugvs=(1, 2, 4))  # a tuple of UGV counts: trained in turn
-VARIANTS = {"MLP, one count": ("mlp", ONE_COUNT), "MLP, paper ranges": ("mlp", RANGES),
-            "deep sets, one count": ("set", ONE_COUNT), "deep sets, paper ranges": ("set", RANGES),
-            "deep sets, paper ranges, 1/2/4 UGVs": ("set", ACROSS_UGVS)}
-CHUNK_BATCHES = 8
-CELLS = [(n, radius, obstacles) for radius, obstacles in ((25.0, (1, 6)), (10.0, (1, 3))) for n in (1, 2, 4)]
 ARENA = {25.0: None, 10.0: 20.0}  # zone radius -> arena radius
+OBSTACLES = {25.0: (1, 6), 10.0: (1, 3)}  # a 10 m zone cannot hold six 3 m obstacles with room to pass
+RADII = (25.0, 10.0)
 EPISODES = 500
+CHUNK_BATCHES = 8
 
 
-def train(network: str, counts: dict, frames: int, seed: int, path: Path) -> float:
-    hyper = presets("mappo", "ugv")[0]
-    ugv_counts = counts["n_ugvs"] if isinstance(counts["n_ugvs"], tuple) else (counts["n_ugvs"],)
-    reward = RewardConfig(**reward_changes("ugv"))
-    envs = [UGVEnv(num_envs=256, seed=seed + 1000 * i, max_steps=100, reward=reward, **dict(counts, n_ugvs=n))
-            for i, n in enumerate(ugv_counts)]
+def world(radius: float) -> dict:
+    return dict(zone_radius=radius, arena_radius=ARENA[radius], n_obstacles=OBSTACLES[radius])
+
+
+def ugv_cell(n_ugvs: int, radius: float) -> dict:
+    return dict(n_ugvs=n_ugvs, n_targets=(1, 6), n_terrain=(0, 2), **world(radius))
+
+
+def uav_cell(vehicles: tuple[int, int], radius: float) -> dict:
+    return dict(n_ugvs=vehicles[0], n_uavs=vehicles[1], n_targets=4, n_terrain=0, **world(radius))
+
+
+UGV_ONE_COUNT = dict(n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, zone_radius=25.0)
+UGV_RANGES = dict(n_ugvs=2, n_targets=(1, 6), n_obstacles=(1, 6), n_terrain=(0, 2), zone_radius=25.0)
+UAV_ONE_COUNT = dict(n_ugvs=2, n_uavs=4, n_targets=4, n_obstacles=2, n_terrain=0, zone_radius=25.0)
+UAV_POINTS = ((1, 2), (2, 8), (4, 16))
+
+GROUPS = {
+    # group: (env class, cells {(counts, radius): env kwargs}, variants {name: (network, [training env kwargs])})
+    "ugv": (UGVEnv,
+            {(n, r): ugv_cell(n, r) for r in RADII for n in (1, 2, 4)},
+            {"MLP, one count": ("mlp", [UGV_ONE_COUNT]), "MLP, paper ranges": ("mlp", [UGV_RANGES]),
+             "deep sets, one count": ("set", [UGV_ONE_COUNT]), "deep sets, paper ranges": ("set", [UGV_RANGES]),
+             "deep sets, paper ranges, 1/2/4 UGVs": ("set", [dict(UGV_RANGES, n_ugvs=n) for n in (1, 2, 4)])}),
+    "uav": (UAVEnv,
+            {(p, r): uav_cell(p, r) for r in RADII for p in UAV_POINTS},
+            {"MLP, one count": ("mlp", [UAV_ONE_COUNT]), "deep sets, one count": ("set", [UAV_ONE_COUNT]),
+             "deep sets, every cell": ("set", [uav_cell(p, r) for r in RADII for p in UAV_POINTS])}),
+}
+
+
+def home(trained_on: list[dict]) -> dict:
+    """The training env a model is first scored in: the first with 2 UGVs."""
+    return next(kwargs for kwargs in trained_on if kwargs["n_ugvs"] == 2)
+
+
+def train(group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path) -> float:
+    """Train one model, ``set_env`` to the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches."""
+    env_class = GROUPS[group][0]
+    reward = RewardConfig(**reward_changes(group))
+    envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=100, reward=reward, **kwargs)
+            for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
-    model = MAPPO(envs[0], "ugv", seed=seed, network=network, verbose=0, **hyper)
+    model = MAPPO(envs[0], group, seed=seed, network=network, verbose=0, **presets("mappo", group)[0])
     chunk = CHUNK_BATCHES * model.config.frames_per_batch
     while model.num_timesteps < frames:
         model.set_env(envs[model.num_timesteps // chunk % len(envs)])
@@ -62,40 +99,47 @@ def train(network: str, counts: dict, frames: int, seed: int, path: Path) -> flo
     return time.perf_counter() - started
 
 
-def success(path: Path, env_kwargs: dict, seed: int):
+def success(group: str, path: Path, env_kwargs: dict, seed: int, episodes: int):
     """The success rate on the cell's episodes; a string when the env or the model refuses the cell."""
     try:
-        env = UGVEnv(num_envs=EPISODES, seed=10_000 + seed, max_steps=150, **env_kwargs)
+        env = GROUPS[group][0](num_envs=episodes, seed=10_000 + seed, max_steps=150, **env_kwargs)
     except ValueError as error:  # a start state the arena cannot hold
         return f"env refuses: {error}"
     try:
         model = MAPPO.load(path, env=env, verbose=0)
     except ValueError:  # a fixed-slot model in another layout
         return "cannot act (another layout)"
-    return evaluate_policy(model, env, n_eval_episodes=EPISODES)["success_rate"]
+    return evaluate_policy(model, env, n_eval_episodes=episodes)["success_rate"]
+
+
+def cell_label(group: str, key) -> tuple[str, str]:
+    counts, radius = key
+    vehicles = str(counts) if group == "ugv" else f"{counts[0]}, {counts[1]}"
+    arena = "" if ARENA[radius] is None else f" ({ARENA[radius]:.0f})"
+    return vehicles, f"{radius:.0f}{arena} | {OBSTACLES[radius][0]}-{OBSTACLES[radius][1]}"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--group", choices=sorted(GROUPS), default="ugv")
     parser.add_argument("--frames", type=int, default=1_000_000)
     parser.add_argument("--seeds", default="0")
+    parser.add_argument("--episodes", type=int, default=EPISODES, help="fresh episodes per cell")
     parser.add_argument("--docs", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    seeds = [int(s) for s in args.seeds.split(",")]
+    group, seeds = args.group, [int(s) for s in args.seeds.split(",")]
+    _, cells, variants = GROUPS[group]
     rates: dict = {}  # (variant, cell) -> [success per seed, or why the cell has none]
     minutes: dict = {}
     with tempfile.TemporaryDirectory() as scratch:
-        for variant, (network, counts) in VARIANTS.items():
+        for variant, (network, trained_on) in variants.items():
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
-                minutes.setdefault(variant, []).append(train(network, counts, args.frames, seed, path) / 60)
-                home = dict(counts, n_ugvs=2)  # the 2-UGV env of its training
-                rates.setdefault((variant, "train"), []).append(success(path, home, seed))
-                for n, radius, obstacles in CELLS:
-                    cell = dict(n_ugvs=n, n_targets=(1, 6), n_obstacles=obstacles, n_terrain=(0, 2), zone_radius=radius,
-                                arena_radius=ARENA[radius])
-                    rates.setdefault((variant, (n, radius, obstacles)), []).append(success(path, cell, seed))
+                minutes.setdefault(variant, []).append(train(group, network, trained_on, args.frames, seed, path) / 60)
+                rates.setdefault((variant, "home"), []).append(success(group, path, home(trained_on), seed, args.episodes))
+                for key, kwargs in cells.items():
+                    rates.setdefault((variant, key), []).append(success(group, path, kwargs, seed, args.episodes))
                 print({k: v for k, v in rates.items() if k[0] == variant}, flush=True)
     refusals = sorted({v[len("env refuses: "):] for values in rates.values() for v in values
                        if isinstance(v, str) and v.startswith("env refuses")})
@@ -103,32 +147,32 @@ def main() -> None:
     def cell(values):
         if isinstance(values[0], str):
             return "env refuses (below)" if values[0].startswith("env refuses") else values[0]
-        return rate_with_ci(values[0], EPISODES) if len(values) == 1 else mean_with_ci(values)
+        return rate_with_ci(values[0], args.episodes) if len(values) == 1 else mean_with_ci(values)
 
     seeds_text = f"{len(seeds)} seed{'s' if len(seeds) > 1 else ''} ({args.seeds})"
+    vehicles = "UGVs" if group == "ugv" else "UGVs, UAVs"
     lines = [
-        "## One network for every count (UGVs, deep sets against the fixed-slot MLP)", "",
-        f"`python benchmarks/count_invariance.py --frames {args.frames} --seeds {args.seeds} --docs` on {machine()}. "
-        f"MAPPO (`algo=mappo` preset) trained {args.frames:,} frames with 2 UGVs at R = 25 m, on one count (2 targets, "
-        "3 obstacles, 1 terrain patch) or on the paper's entity ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn "
-        f"per episode), or on those ranges with 1, 2 and 4 UGVs in turn (`set_env` every {CHUNK_BATCHES} batches), "
-        f"{seeds_text}; success on {EPISODES} fresh episodes per cell (150-step limit; targets 1-6, terrain "
-        "0-2; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the 95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
+        f"## One network for every count ({group.upper()}s, deep sets against the fixed-slot MLP)", "",
+        f"`python benchmarks/count_invariance.py --group {group} --frames {args.frames} --seeds {args.seeds}"
+        f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'} --docs` "
+        f"on {machine()}. MAPPO (`algo=mappo` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
+        f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
+        "episodes per cell, 150-step limit; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the "
+        "95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
         "Training minutes per run: " + ", ".join(f"{v} {sum(m) / len(m):.1f}" for v, m in minutes.items()) + ".", "",
-        "| UGVs | zone R (arena) | obstacles | " + " | ".join(VARIANTS) + " |",
-        "|---:|---:|---|" + "---|" * len(VARIANTS),
-        "| 2 | 25 | its training env (2 UGVs) | " + " | ".join(cell(rates[v, "train"]) for v in VARIANTS) + " |",
+        f"| {vehicles} | zone R (arena) | obstacles | " + " | ".join(variants) + " |",
+        "|---:|---:|---|" + "---|" * len(variants),
+        "| 2 | 25 | its training env (2 UGVs) | " + " | ".join(cell(rates[v, "home"]) for v in variants) + " |",
     ]
-    for n, radius, obstacles in CELLS:
-        arena = "" if ARENA[radius] is None else f" ({ARENA[radius]:.0f})"
-        lines.append(f"| {n} | {radius:.0f}{arena} | {obstacles[0]}-{obstacles[1]} | "
-                     + " | ".join(cell(rates[v, (n, radius, obstacles)]) for v in VARIANTS) + " |")
+    for key in cells:
+        label, place = cell_label(group, key)
+        lines.append(f"| {label} | {place} | " + " | ".join(cell(rates[v, key]) for v in variants) + " |")
     if refusals:
         lines += ["", "The env refuses: " + "; ".join(refusals) + "."]
     table = "\n".join(lines)
     print(table)
     if args.docs:
-        update_section("count_invariance", table)
+        update_section(f"count_invariance_{group}" if group == "uav" else "count_invariance", table)
 
 
 if __name__ == "__main__":
