@@ -1,6 +1,6 @@
 """From the paper's system to ``meancrft_plus``, one improvement at a time (``docs/paper.md``).
 
-    python -m meancrft_rl.ablation --paper-runs runs/p0 runs/p1 runs/p2 --learn-runs runs/l0 runs/l1 runs/l2
+    python -m meancrft_rl.ablation --paper-runs runs/p0 runs/p1 runs/p2 --learn-runs runs/l0 runs/l1 runs/l2 --jobs 2
 
 Every step adds one improvement to the step before, in this order: the mission switches of
 ``meancrft_plus`` (:data:`~meancrft_rl.mission.config.SWITCHES`; no retraining), the scripted
@@ -9,10 +9,11 @@ recovery controller, the training (the models of ``preset=learn`` runs instead o
 paper's uniform; that changes the task, not the method). Each step flies the models of every
 run (one per training seed) on the same paper-world episodes (``preset=paper``: 2000 m, 10
 targets, 2 UGVs + 8 UAVs, R = 25 m); ``--scripted`` adds the scripted navigation as a second
-series of the mission steps. ``--combine`` joins the ``ablation.csv`` of several such calls (one
-per seed, run side by side) into one table. Writes ``ablation.csv`` (one row per step and run),
-``ablation.md`` (mean and 95% interval per step: over the runs when there are several, over
-the episodes for one) and ``ablation.png`` (the paper's four panels as bars).
+series of the mission steps. ``--jobs`` evaluates the (step, run) pairs in that many processes;
+``--combine`` joins the ``ablation.csv`` of several calls (e.g. one per seed) into one table.
+Writes ``ablation.csv`` (one row per step and run), ``ablation.md`` (mean and 95% interval per
+step: over the runs when there are several, over the episodes for one) and ``ablation.png``
+(the paper's four panels as bars).
 """
 
 from __future__ import annotations
@@ -84,40 +85,59 @@ def _models(run: Path):
     from .algos import load_model
     from .cli.evaluate import training_layouts
 
-    if not (run / "config.yaml").is_file():
-        raise ValueError(f"{run} is not a train.py run (no config.yaml)")
+    _check_run(run)
     models = {g: load_model(run / f"{g}_model.pt", verbose=0) for g in ("ugv", "uav")}
     return models, training_layouts(OmegaConf.load(run / "config.yaml").env)
 
 
 def run_ablation(paper_runs: Sequence[Path], learn_runs: Sequence[Path], episodes: int = 1000, seed: int = 50_000,
-                 scripted: bool = False, out: Optional[Path] = None) -> list[dict]:
-    """One row per step, run and series (``series``: the runs' algorithm, or ``scripted``)."""
-    from .mission.evaluate import evaluate_methods
+                 scripted: bool = False, out: Optional[Path] = None, jobs: int = 1) -> list[dict]:
+    """One row per step, run and series (``series``: the runs' algorithm, or ``scripted``);
+    ``jobs`` processes evaluate the (step, run) pairs side by side, with the same rows as one."""
+    from joblib import Parallel, delayed
 
     if not paper_runs and not learn_runs and not scripted:
         raise ValueError("nothing to evaluate: give --paper-runs, --learn-runs or --scripted")
-    worlds, rows = {}, []
-    runs = {"paper": [Path(r) for r in paper_runs], "learn": [Path(r) for r in learn_runs]}
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    runs = {"paper": [str(r) for r in paper_runs], "learn": [str(r) for r in learn_runs]}
+    for run in runs["paper"] + runs["learn"]:
+        _check_run(Path(run))
+    worlds = {placement: mission_world(placement)[0] for placement in dict.fromkeys(s.placement for s in STEPS)}
+    pairs = []
     for i, step in enumerate(STEPS):
-        if step.placement not in worlds:
-            worlds[step.placement] = mission_world(step.placement)[0]
-        world = worlds[step.placement]
-        jobs = [(str(run), *_models(run)) for run in runs[step.models]]
+        pairs += [(i, run) for run in runs[step.models]]
         if scripted and step.models == "paper" and not step.recovering:
-            jobs.append(("scripted", "scripted", None))
-        for name, controllers, layouts in jobs:
-            started = time.perf_counter()
-            recover = ("ugv", "uav") if step.recovering and controllers != "scripted" else ()
-            metrics = evaluate_methods(world, [step.method], controllers, episodes=episodes, seed=seed, layouts=layouts,
-                                       recover=recover)[step.method]
-            series = "scripted" if controllers == "scripted" else type(controllers["ugv"]).__name__.lower()
-            rows.append({"step": i, "x": step.label, "method": series, "run": name, "episodes": metrics["episodes"],
-                         "seconds": round(time.perf_counter() - started, 1),
-                         **{k: metrics[k]["total"] if k == "collisions_per_1k" else metrics[k] for k in METRICS}})
-        if out is not None:
-            write(out, rows)
+            pairs.append((i, "scripted"))
+    rows = Parallel(n_jobs=jobs)(delayed(_evaluate)(worlds[STEPS[i].placement], i, run, episodes, seed, jobs > 1)
+                                 for i, run in pairs)
+    if out is not None:
+        write(out, rows)
     return rows
+
+
+def _check_run(run: Path) -> None:
+    if not (run / "config.yaml").is_file():
+        raise ValueError(f"{run} is not a train.py run (no config.yaml)")
+
+
+def _evaluate(world, index: int, run: str, episodes: int, seed: int, one_thread: bool) -> dict:
+    """The row of step ``index`` flown by the models of ``run`` (or ``"scripted"``)."""
+    import torch
+
+    from .mission.evaluate import evaluate_methods
+
+    if one_thread:  # a worker process beside others: one core each
+        torch.set_num_threads(1)
+    step, started = STEPS[index], time.perf_counter()
+    controllers, layouts = ("scripted", None) if run == "scripted" else _models(Path(run))
+    recover = ("ugv", "uav") if step.recovering and controllers != "scripted" else ()
+    metrics = evaluate_methods(world, [step.method], controllers, episodes=episodes, seed=seed, layouts=layouts,
+                               recover=recover)[step.method]
+    series = "scripted" if controllers == "scripted" else type(controllers["ugv"]).__name__.lower()
+    return {"step": index, "x": step.label, "method": series, "run": run, "episodes": metrics["episodes"],
+            "seconds": round(time.perf_counter() - started, 1),
+            **{k: metrics[k]["total"] if k == "collisions_per_1k" else metrics[k] for k in METRICS}}
 
 
 def write(out: Path, rows: list[dict]) -> None:
@@ -192,12 +212,14 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--scripted", action="store_true", help="also fly the mission steps with scripted navigation")
     parser.add_argument("--combine", nargs="*", type=Path, default=None,
                         help="instead: join the ablation.csv of these folders (e.g. one call per seed) into --out")
+    parser.add_argument("--jobs", type=int, default=1, help="processes evaluating (step, run) pairs side by side")
     parser.add_argument("--out", type=Path, default=Path("runs/ablation"))
     args = parser.parse_args(argv)
     if args.combine is not None:
         rows = combine(args.combine, args.out)
     else:
-        rows = run_ablation(args.paper_runs, args.learn_runs, args.episodes, args.seed, args.scripted, args.out)
+        rows = run_ablation(args.paper_runs, args.learn_runs, args.episodes, args.seed, args.scripted, args.out,
+                            args.jobs)
     print(markdown(rows))
     print(f"wrote {args.out}/ablation.csv, ablation.md and ablation.png")
 

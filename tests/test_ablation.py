@@ -59,10 +59,22 @@ def test_one_call_writes_the_table_the_csv_and_the_figure(trained_run, tmp_path,
     assert "| 0. paper (preset=paper) | mappo | 2 × 2 |" in (tmp_path / "joined" / "ablation.md").read_text()
 
 
+def test_jobs_side_by_side_give_the_rows_of_one(trained_run, tmp_path, monkeypatch):
+    """The worlds are built in the caller and handed to the worker processes with the run paths."""
+    monkeypatch.setattr(ablation, "mission_world",
+                        lambda placement: (MissionConfig(dataclasses.replace(TINY, target_placement=placement),
+                                                         zone_radius=12.0, max_steps=60), None))
+    one, two = (ablation.run_ablation([trained_run], [trained_run], episodes=2, scripted=True, jobs=n) for n in (1, 2))
+    drop = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
+    assert drop(two) == drop(one) and len(one) == len(ablation.STEPS) + len(SWITCHES) + 1
+
+
 def test_bad_inputs_are_named(tmp_path):
     with pytest.raises(ValueError, match="nothing to evaluate"):
         ablation.run_ablation([], [], episodes=2)
     with pytest.raises(ValueError, match="is not a train.py run"):
         ablation.run_ablation([tmp_path], [], episodes=2)
+    with pytest.raises(ValueError, match="jobs must be a positive integer, got 0"):
+        ablation.run_ablation([], [], episodes=2, scripted=True, jobs=0)
     with pytest.raises(ValueError, match="holds no ablation.csv"):
         ablation.combine([tmp_path], tmp_path / "out")
