@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.learning import presets, reward_changes  # noqa: E402
 from benchmarks.report import machine, mean_with_ci, rate_with_ci, update_section  # noqa: E402
-from meancrft_rl.algos import MAPPO, evaluate_policy  # noqa: E402
+from meancrft_rl.algos import MAPPO, evaluate_policy, learn_across  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 from meancrft_rl.world import RewardConfig  # noqa: E402
 
@@ -84,17 +84,14 @@ def home(trained_on: list[dict]) -> dict:
 
 
 def train(group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path) -> float:
-    """Train one model, ``set_env`` to the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches."""
+    """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches (``learn_across``)."""
     env_class = GROUPS[group][0]
     reward = RewardConfig(**reward_changes(group))
     envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=100, reward=reward, **kwargs)
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
     model = MAPPO(envs[0], group, seed=seed, network=network, verbose=0, **presets("mappo", group)[0])
-    chunk = CHUNK_BATCHES * model.config.frames_per_batch
-    while model.num_timesteps < frames:
-        model.set_env(envs[model.num_timesteps // chunk % len(envs)])
-        model.learn(min(chunk, frames - model.num_timesteps))
+    learn_across(model, envs, frames, switch_every=CHUNK_BATCHES * model.config.frames_per_batch)
     model.save(path)
     return time.perf_counter() - started
 

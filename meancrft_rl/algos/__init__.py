@@ -4,6 +4,7 @@ The algorithms know TorchRL specs and keys, nothing of UAVs or UGVs: they train 
 one group of any TorchRL multi-agent environment (or PettingZoo ``ParallelEnv``).
 """
 
+from .across import learn_across
 from .base import FrozenPolicy, MultiAgentAlgorithm, algorithm_class, load_model
 from .groups import GroupSpec, as_torchrl_env, group_names
 from .callbacks import (BaseCallback, CallbackList, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger,
@@ -15,5 +16,6 @@ from .mappo import MAPPO, MAPPOConfig
 __all__ = [
     "BaseCallback", "CallbackList", "CheckpointCallback", "EvalCallback", "FrozenPolicy", "GroupSpec", "LambdaCallback",
     "MADDPG", "MADDPGConfig", "MAPPO", "MAPPOConfig", "MetricsLogger", "MultiAgentAlgorithm", "ProgressBarCallback",
-    "StopTrainingOnSuccessRate", "algorithm_class", "as_torchrl_env", "evaluate_policy", "group_names", "load_model",
+    "StopTrainingOnSuccessRate", "algorithm_class", "as_torchrl_env", "evaluate_policy", "group_names", "learn_across",
+    "load_model",
 ]

@@ -197,12 +197,13 @@ class EvalCallback(BaseCallback):
         self.best_success_rate, self.best_mean_reward = -math.inf, -math.inf
         self.last_result: dict[str, Any] = {}
         self.evaluations: list[tuple[int, dict[str, Any]]] = []
-        self._next_eval = eval_freq
+        self._next_eval, self._scheduled_for = eval_freq, None
 
     def _init_callback(self) -> None:
         if self.callback_after_eval is not None:
             self.callback_after_eval.init_callback(self.model)
-        self._next_eval = self.model.num_timesteps + self.eval_freq
+        if self._scheduled_for is not self.model:  # later learn() calls of the model keep the schedule
+            self._next_eval, self._scheduled_for = self.model.num_timesteps + self.eval_freq, self.model
 
     def _on_iteration_end(self) -> bool:
         if self.num_timesteps < self._next_eval:
@@ -263,10 +264,11 @@ class CheckpointCallback(BaseCallback):
         if save_freq < 1:
             raise ValueError(f"save_freq must be positive, got {save_freq}")
         self.save_freq, self.save_path, self.name_prefix = save_freq, Path(save_path), name_prefix
-        self._next = save_freq
+        self._next, self._scheduled_for = save_freq, None
 
     def _init_callback(self) -> None:
-        self._next = self.model.num_timesteps + self.save_freq
+        if self._scheduled_for is not self.model:  # later learn() calls of the model keep the schedule
+            self._next, self._scheduled_for = self.model.num_timesteps + self.save_freq, self.model
 
     def _on_iteration_end(self) -> bool:
         if self.num_timesteps >= self._next:

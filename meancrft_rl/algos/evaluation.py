@@ -9,12 +9,14 @@ group(s); a model's ``other_policies`` (``{group: module}``) act for the other g
 from __future__ import annotations
 
 import warnings
+from contextlib import contextmanager
 from typing import Any, Protocol, Union
 
 import numpy as np
 from tensordict import TensorDictBase
 
 from ..evaluation import collect_episodes
+from .checkpoint import layout_signature
 from .groups import as_torchrl_env
 
 
@@ -32,6 +34,8 @@ def evaluate_policy(model: Predictor, env, n_eval_episodes: int = 100, determini
     ``nan`` when the env has none; ``info`` holds the mean over episodes of every other scalar
     ``("info", key)`` entry at the step each episode ended. With ``return_episodes`` also the
     per-episode arrays (:func:`~meancrft_rl.evaluation.collect_episodes`).
+    A count-invariant model (``network="set"``) reads ``env``'s observation layout for the
+    evaluation, whatever counts it trains in (:func:`~meancrft_rl.algos.learn_across`).
     """
     env = as_torchrl_env(env)
     others = list(getattr(model, "other_policies", {}).values())
@@ -42,7 +46,8 @@ def evaluate_policy(model: Predictor, env, n_eval_episodes: int = 100, determini
             td = other(td)
         return td
 
-    episodes = collect_episodes(env, policy, n_eval_episodes)
+    with reading_layout_of(model, env):
+        episodes = collect_episodes(env, policy, n_eval_episodes)
     result: dict[str, Any] = {}
     for key, value in episodes.items():
         if key.startswith("return_"):
@@ -56,3 +61,20 @@ def evaluate_policy(model: Predictor, env, n_eval_episodes: int = 100, determini
     result["episodes"] = n_eval_episodes
     result["info"] = {k: float(v.mean()) for k, v in episodes.items() if not k.startswith("return_") and k != "success"}
     return (result, episodes) if return_episodes else result
+
+
+@contextmanager
+def reading_layout_of(model, env):
+    """Inside the block, a count-invariant model reads the observations of ``env``'s layout; its
+    own layout is back afterwards. Other models are left as they are."""
+    layout = layout_signature(env, model.group) if getattr(model, "count_invariant", False) else None
+    if layout is None or layout == model.observation_layout:
+        yield
+        return
+    previous, spec = model.observation_layout, model.spec
+    model.use_observation_layout(layout)
+    try:
+        yield
+    finally:
+        model.use_observation_layout(previous)
+        model.spec = spec

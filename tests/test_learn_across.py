@@ -1,0 +1,83 @@
+"""``learn_across``: one count-invariant model trained in turn in envs of other counts, the env
+set by the frame count, the callbacks' schedules running on across the envs."""
+
+import pytest
+
+from meancrft_rl.algos import EvalCallback, LambdaCallback, MAPPO, evaluate_policy, learn_across
+from meancrft_rl.envs import UGVEnv
+
+COUNTS = (1, 2, 4)
+
+
+def _envs(num_envs=8):
+    return [UGVEnv(num_envs=num_envs, n_ugvs=n, n_targets=(1, 3), n_obstacles=(1, 3), seed=n) for n in COUNTS]
+
+
+def _model(env):
+    return MAPPO(env, "ugv", network="set", frames_per_batch=64, minibatch_size=32, epochs=1, verbose=0)
+
+
+def _agents_per_batch():
+    seen = []
+    return seen, LambdaCallback(on_batch=lambda model, batch: seen.append(batch["ugv", "observation"].shape[-2]))
+
+
+def test_the_env_changes_every_switch_every_frames_in_turn():
+    envs = _envs()
+    model = _model(envs[1])
+    seen, callback = _agents_per_batch()
+    learn_across(model, envs, 7 * 64, switch_every=128, callback=callback)
+    assert seen == [1, 1, 2, 2, 4, 4, 1] and model.num_timesteps == 7 * 64
+
+
+def test_a_resumed_model_goes_on_in_the_env_of_its_frame_count():
+    envs = _envs()
+    model = _model(envs[0])
+    learn_across(model, envs, 192, switch_every=128)  # stopped in the middle of the second env's stretch
+    seen, callback = _agents_per_batch()
+    learn_across(model, envs, 192, switch_every=128, callback=callback)
+    assert seen == [2, 4, 4]
+
+
+def test_the_evaluation_schedule_runs_on_across_the_envs():
+    envs = _envs()
+    model = _model(envs[1])
+    evaluation = EvalCallback(_envs(4)[1], n_eval_episodes=4, eval_freq=192, verbose=0)
+    learn_across(model, envs, 6 * 64, switch_every=128, callback=evaluation)
+    assert [frames for frames, _ in evaluation.evaluations] == [192, 384]
+
+
+def test_a_callback_that_stops_ends_training_in_every_env():
+    envs = _envs()
+    model = _model(envs[0])
+    learn_across(model, envs, 640, switch_every=128, callback=LambdaCallback(on_batch=lambda m, b: m.num_timesteps < 192))
+    assert model.num_timesteps == 128  # the third batch said stop: dropped untrained, and no other env begins
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(envs=[]), "at least one env"),
+    (dict(switch_every=100), r"switch_every must be a positive multiple of the model's frames_per_batch \(64\), got 100"),
+    (dict(switch_every=0), "switch_every must be a positive multiple"),
+    (dict(total_timesteps=0), "total_timesteps must be a positive integer, got 0"),
+])
+def test_bad_arguments_are_named(kwargs, message):
+    envs = _envs(2)
+    arguments = {**dict(envs=envs, total_timesteps=64, switch_every=128), **kwargs}
+    with pytest.raises(ValueError, match=message):
+        learn_across(_model(envs[0]), **arguments)
+
+
+def test_a_fixed_slot_model_refuses_other_counts_and_says_why():
+    envs = _envs(2)
+    model = MAPPO(envs[1], "ugv", frames_per_batch=64, minibatch_size=32, verbose=0)
+    with pytest.raises(ValueError, match="fixed-slot networks"):
+        learn_across(model, envs, 64, switch_every=64)
+
+
+def test_an_evaluation_in_other_counts_leaves_the_models_own_layout():
+    envs = _envs()
+    model = _model(envs[1])
+    layout, spec = model.observation_layout, model.spec
+    result = evaluate_policy(model, envs[2], n_eval_episodes=8)
+    assert 0.0 <= result["success_rate"] <= 1.0
+    assert model.observation_layout == layout and model.spec == spec
