@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
-from .algos import CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy
+from .algos import CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger, evaluate_policy, learn_across
 from .algos.callbacks import log_scalars
 from .metrics import task_metrics
 from .policies import ScriptedPolicy
@@ -34,6 +34,8 @@ class StageSettings:
     label: str = "model"
     """The name of the curves' series and title, e.g. the algorithm's."""
     progress_bar: bool = False
+    switch_every: Optional[int] = None
+    """With ``train_group``'s ``envs``: frames in each of them before the next (``learn_across``)."""
 
 
 @dataclass
@@ -84,7 +86,8 @@ def final_evaluation(model, env, episodes: int) -> dict[str, Any]:
 
 
 def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_env, *, resumed: bool = False,
-                loggers: Sequence[Any] = (), stop: Optional[Callable[[Any], bool]] = None) -> StageResult:
+                loggers: Sequence[Any] = (), stop: Optional[Callable[[Any], bool]] = None,
+                envs: Sequence[Any] = ()) -> StageResult:
     """Train ``model`` (a new or resumed algorithm over its training env) up to
     ``settings.total_timesteps`` frames and write the stage's files to ``out``:
     ``metrics_<group>.csv`` (appended to when ``resumed``), ``<group>/best_model.pt`` and
@@ -98,6 +101,10 @@ def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_
     model is saved as ``<group>_interrupted.pt``, with its replay buffer beside it, and no final
     evaluation runs. Otherwise the model's training memory is released and the saved final model
     is evaluated on ``final_eval_env`` (``settings.eval_episodes`` episodes).
+
+    ``envs``: train in these in turn, ``settings.switch_every`` frames each (:func:`learn_across`,
+    e.g. other vehicle counts for a count-invariant model) instead of the model's env, which the
+    model is given back before it is saved.
     """
     group = model.group
 
@@ -110,8 +117,12 @@ def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_
                               best_model_save_path=out / group, verbose=1, loggers=loggers, prefix=f"{group}/")
     checkpoints = CheckpointCallback(max(settings.eval_freq, model.frames_per_batch), out / group, name_prefix="checkpoint")
     halt = LambdaCallback(on_batch=lambda m, batch: not stopped(), on_update=lambda m, losses: not stopped())
-    if remaining and not stopped():
-        model.learn(remaining, callback=[metrics, evaluation, checkpoints, halt], progress_bar=settings.progress_bar)
+    callbacks, home = [metrics, evaluation, checkpoints, halt], model.env
+    if remaining and not stopped() and envs:
+        learn_across(model, envs, remaining, settings.switch_every, callback=callbacks, progress_bar=settings.progress_bar)
+        model.set_env(home)
+    elif remaining and not stopped():
+        model.learn(remaining, callback=callbacks, progress_bar=settings.progress_bar)
     interrupted = stopped()
     path = model.save(out / f"{group}_{'interrupted' if interrupted else 'model'}.pt")
     training_curves(out / f"training_curve_{group}.png", {settings.label: metrics.rows},

@@ -353,3 +353,38 @@ def test_preset_paper_runs_end_to_end_for_both_algorithms(tmp_path, algo, small)
     model = train.algorithm_class(algo).load(tmp_path / "uav_model.pt")
     assert (model.config.recurrent if algo == "mappo" else model.config.critic == "per_agent")
     assert "| meancrft/" in (tmp_path / "report.md").read_text()
+
+
+def test_env_variants_train_one_set_model_across_vehicle_counts_in_both_stages(tmp_path, monkeypatch):
+    """env.variants: each stage trains in turn in env.<group> with the variant's keys changed,
+    the UAV stage on demos recorded for each variant's UGVs, and evaluates in env.<group>."""
+    switches = []
+    learn = MAPPO.learn
+    monkeypatch.setattr(MAPPO, "learn", lambda self, *a, **k: switches.append((self.group, self.spec.n_agents))
+                        or learn(self, *a, **k))
+    cfg = _cfg("group=uav", "algo.hyperparameters.network=set",
+               "env.variant_batches=1", "total_timesteps=2048",
+               "env.variants.ugv=[{n_ugvs:1},{n_ugvs:3}]",
+               "env.variants.uav=[{n_ugvs:1,n_uavs:2},{n_ugvs:3,n_uavs:6,zone_radius:30.0}]")
+    results = train.run(cfg, tmp_path)
+    assert switches == [("ugv", 1), ("ugv", 3)] * 2 + [("uav", 2), ("uav", 6)] * 2  # 512-frame batches
+    assert np.load(tmp_path / "ugv_demos_variant0.npz")["ugv_positions"].shape[2] == 1
+    assert np.load(tmp_path / "ugv_demos_variant1.npz")["ugv_positions"].shape[2] == 3
+    for group, agents in (("ugv", 2), ("uav", 4)):  # saved with, and evaluated in, env.<group>'s counts
+        assert MAPPO.load(tmp_path / f"{group}_model.pt").spec.n_agents == agents
+        assert 0.0 <= results[group]["success_rate"] <= 1.0
+
+
+@pytest.mark.parametrize("override, message", [
+    ("env.variants.ugv=[{n_ugv:1}]", r"env.variants.ugv changes \['n_ugv'\], which are not env.ugv keys"),
+    ("env.variants.ugv=[{num_envs:4}]", r"changes \['num_envs'\]"),
+    ("env.variant_batches=0", "env.variant_batches must be a positive integer, got 0"),
+])
+def test_bad_env_variants_are_named(tmp_path, override, message):
+    with pytest.raises(ValueError, match=message):
+        train.run(_cfg("group=ugv", override), tmp_path)
+
+
+def test_variants_in_other_counts_need_a_set_network(tmp_path):
+    with pytest.raises(ValueError, match="fixed-slot networks"):
+        train.run(_cfg("group=ugv", "env.variants.ugv=[{n_ugvs:1}]"), tmp_path)

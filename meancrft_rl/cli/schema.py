@@ -81,6 +81,10 @@ class EnvSchema:
     uav: UAVEnvSchema = MISSING
     eval_num_envs: int = MISSING
     mission: MissionWorldSchema = MISSING
+    # A stage's training envs: env.<group> with each dict's keys changed, in turn (learn_across),
+    # e.g. env.variants.ugv=[{n_ugvs:1},{n_ugvs:4}]; empty: env.<group> alone. Evaluations use env.<group>.
+    variants: Dict[str, List[Dict[str, Any]]] = field(default_factory=lambda: {"ugv": [], "uav": []})
+    variant_batches: int = 8  # batches in one variant before the next
 
 
 @dataclass

@@ -15,7 +15,7 @@ import sys
 import threading
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import hydra
 import torch
@@ -83,6 +83,13 @@ class Stage:
             extra["num_envs"] = num_envs
         return instantiate(self.cfg.env[self.group], seed=seed, **extra, _convert_="all")
 
+    def variant_envs(self, variant_extras: Sequence[dict] = ()) -> list:
+        """The stage's training envs of ``env.variants.<group>`` (``[]``: its env alone), each with
+        its entry of ``variant_extras`` (e.g. the demos recorded for its counts)."""
+        variants = [OmegaConf.to_container(v, resolve=True) for v in self.cfg.env.variants.get(self.group, [])]
+        extras = list(variant_extras) or [{}] * len(variants)
+        return [self.make_env(self.cfg.seed + 1_000 * (i + 1), **{**v, **extras[i]}) for i, v in enumerate(variants)]
+
     def evaluation_env(self, seed_offset: int, **extra):
         return self.make_env(self.cfg.seed + seed_offset, num_envs=min(self.cfg.env.eval_num_envs, self.cfg.eval_episodes),
                              **extra)
@@ -92,9 +99,10 @@ class Stage:
         number depends on the model alone, not on how many periodic evaluations drew before."""
         return self.evaluation_env(40_000, **extra)
 
-    def run(self, resume: Optional[str] = None, **env_extra):
+    def run(self, resume: Optional[str] = None, variant_extras: Sequence[dict] = (), **env_extra):
         cfg = self.cfg
         env = self.make_env(cfg.seed, **env_extra)
+        variant_envs = self.variant_envs(variant_extras)
         hyper = group_hyperparameters(cfg.algo, self.group)
         teacher = imitation_teacher(env, self.group, hyper)
         if resume:
@@ -103,10 +111,10 @@ class Stage:
             model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, device=cfg.device,
                               collector_workers=cfg.collector.workers, **hyper)
         settings = StageSettings(stage_timesteps(cfg, self.group), cfg.eval_freq, cfg.eval_episodes, cfg.algo.name,
-                                 cfg.progress_bar)
+                                 cfg.progress_bar, switch_every=cfg.env.variant_batches * model.frames_per_batch)
         stage = train_group(model, self.out, settings, self.evaluation_env(10_000, **env_extra),
                             self.final_evaluation_env(**env_extra), resumed=bool(resume), loggers=self.loggers,
-                            stop=self.interrupt.should_stop)
+                            stop=self.interrupt.should_stop, envs=variant_envs)
         if stage.interrupted:
             log.warning("interrupted: saved %s; continue with resume=%s", stage.path, stage.path)
             raise KeyboardInterrupt
@@ -146,6 +154,7 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     for group in (g for g in stages if g in TRAINING_STAGES):
         group_hyperparameters(cfg.algo, group)
         stage_timesteps(cfg, group)
+    check_variants(cfg.env)
     if {"ugv", "uav"} <= set(stages) and cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
         raise ValueError(f"env.ugv.n_ugvs={cfg.env.ugv.n_ugvs} and env.uav.n_ugvs={cfg.env.uav.n_ugvs} must match: "
                          "the UAV stage replays the UGV model's trajectories")
@@ -169,14 +178,32 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
             else:
                 stage = Stage(cfg, out, group, loggers.stage(group), interrupt)
                 resume = cfg.resume if resume_group == group else None
-                extra = {"ugv_demos": _record_demos(cfg, out, ugv_checkpoint)} if group == "uav" else {}
-                models[group], results[group], _ = stage.run(resume, **extra)
+                extra, variant_extras = {}, []
+                if group == "uav":
+                    extra = {"ugv_demos": _record_demos(cfg, out, ugv_checkpoint)}
+                    variant_extras = [{"ugv_demos": _record_demos(cfg, out, ugv_checkpoint, dict(variant), i)}
+                                      for i, variant in enumerate(cfg.env.variants.uav)]
+                models[group], results[group], _ = stage.run(resume, variant_extras, **extra)
             if group == "ugv":
                 ugv_checkpoint = str(out / "ugv_model.pt")
             atomic_write_text(out / "results.json", json.dumps(results, indent=2))
     finally:
         loggers.close()
     return results
+
+
+def check_variants(env: DictConfig) -> None:
+    """``env.variants``: lists of changes to ``env.<group>`` keys, for the training groups."""
+    if not (isinstance(env.variant_batches, int) and env.variant_batches >= 1):
+        raise ValueError(f"env.variant_batches must be a positive integer, got {env.variant_batches!r}")
+    for group, variants in env.variants.items():
+        if group not in TRAINING_STAGES:
+            raise ValueError(f"env.variants has group {group!r}; its groups are {list(TRAINING_STAGES)}")
+        for variant in variants:
+            unknown = sorted(set(variant) - set(env[group]) | set(variant) & {"_target_", "num_envs", "seed"})
+            if unknown:
+                raise ValueError(f"env.variants.{group} changes {unknown}, which are not env.{group} keys a variant "
+                                 f"can change; those are {sorted(set(env[group]) - {'_target_', 'num_envs'})}")
 
 
 def _finished_stages(out: Path, groups: list[str]) -> dict[str, tuple]:
@@ -187,14 +214,17 @@ def _finished_stages(out: Path, groups: list[str]) -> dict[str, tuple]:
             if g in previous and (out / f"{g}_model.pt").is_file()}
 
 
-def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str):
+def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str, variant: Optional[dict] = None,
+                  index: Optional[int] = None):
+    """The UGV model's demos in ``env.ugv`` (with a UAV variant's UGV count and zone, for it)."""
     if not Path(ugv_checkpoint).is_file():
         raise ValueError(f"ugv_model={ugv_checkpoint} does not exist")
-    env = Stage(cfg, out, "ugv", []).make_env(cfg.seed + 20_000)
+    arena = {k: variant[k] for k in ("n_ugvs", "zone_radius", "arena_radius") if k in variant} if variant else {}
+    env = Stage(cfg, out, "ugv", []).make_env(cfg.seed + 20_000 + (0 if index is None else 1_000 * (index + 1)), **arena)
     ugv_model = load_model(ugv_checkpoint, env=env)  # whichever algorithm trained it
     if ugv_model.group != "ugv":
         raise ValueError(f"ugv_model={ugv_checkpoint} is a model of group {ugv_model.group!r}, not 'ugv'")
-    path = out / "ugv_demos.npz"
+    path = out / ("ugv_demos.npz" if index is None else f"ugv_demos_variant{index}.npz")
     demos = record_ugv_demos(env, ugv_model.deterministic_policy(), cfg.demo_episodes, path)
     log.info("recorded %d UGV demo episodes to %s", len(demos), path)
     return demos
