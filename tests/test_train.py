@@ -388,3 +388,14 @@ def test_bad_env_variants_are_named(tmp_path, override, message):
 def test_variants_in_other_counts_need_a_set_network(tmp_path):
     with pytest.raises(ValueError, match="fixed-slot networks"):
         train.run(_cfg("group=ugv", "env.variants.ugv=[{n_ugvs:1}]"), tmp_path)
+
+
+def test_env_paper_counts_builds_every_variant_of_the_papers_counts_and_radii(tmp_path):
+    cfg = _cfg("env=paper_counts", "env.ugv.num_envs=4", "env.uav.num_envs=4", base=[])
+    cells = set()
+    for group in ("ugv", "uav"):
+        for env in train.Stage(cfg, tmp_path, group).variant_envs():
+            s = env.task.scenario
+            cells.add((group, s.n_ugvs, s.n_uavs if group == "uav" else 0, s.zone_radius, s.arena))
+    assert cells == {("ugv", n, 0, r, a) for n in (1, 2, 4) for r, a in ((25.0, 25.0), (10.0, 20.0))} | {
+        ("uav", g, u, r, a) for g, u in ((1, 2), (2, 8), (4, 16)) for r, a in ((25.0, 25.0), (10.0, 20.0))}
