@@ -216,10 +216,10 @@ def _finished_stages(out: Path, groups: list[str]) -> dict[str, tuple]:
 
 def _record_demos(cfg: DictConfig, out: Path, ugv_checkpoint: str, variant: Optional[dict] = None,
                   index: Optional[int] = None):
-    """The UGV model's demos in ``env.ugv`` (with a UAV variant's UGV count and zone, for it)."""
+    """The UGV model's demos in ``env.ugv`` (with a UAV variant's UGV count, zone and obstacles, for it)."""
     if not Path(ugv_checkpoint).is_file():
         raise ValueError(f"ugv_model={ugv_checkpoint} does not exist")
-    arena = {k: variant[k] for k in ("n_ugvs", "zone_radius", "arena_radius") if k in variant} if variant else {}
+    arena = {k: variant[k] for k in ("n_ugvs", "zone_radius", "arena_radius", "n_obstacles") if k in variant} if variant else {}
     env = Stage(cfg, out, "ugv", []).make_env(cfg.seed + 20_000 + (0 if index is None else 1_000 * (index + 1)), **arena)
     ugv_model = load_model(ugv_checkpoint, env=env)  # whichever algorithm trained it
     if ugv_model.group != "ugv":
