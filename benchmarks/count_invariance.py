@@ -1,7 +1,7 @@
 """Success at the paper's vehicle and entity counts: the fixed-slot MLP against the deep-set
 network (``network="set"``), for the UGVs or the UAVs.
 
-    python benchmarks/count_invariance.py [--group ugv|uav] [--frames 1000000] [--seeds 0,1,2] [--docs]
+    python benchmarks/count_invariance.py [--group ugv|uav] [--algo mappo|maddpg] [--frames 1000000] [--seeds 0,1,2] [--docs]
 
 ``--group ugv``: each variant trains MAPPO (the ``algo=mappo`` preset's UGV stage) with 2 UGVs
 at R = 25 m, on the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch) or on the
@@ -15,6 +15,10 @@ fresh episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGV
 of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8), (4, 16), R = 25 m with 1-6 obstacles and
 R = 10 m with 1-3 (4 aerial targets). The UGVs drive the scripted straight-line routes of
 ``UAVEnv`` without demos, the same in training and evaluation.
+
+``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
+actor (``share_actor_params=True, actor_agent_id=False``); its replay buffer holds one agent
+count, so the variants trained across counts are MAPPO's only.
 
 A 10 m zone holds the targets; the vehicles start and the obstacles lie in a 20 m arena around it
 (``arena_radius``, ``docs/environments.md``). A model is loaded into each cell's env as it is: the
@@ -36,7 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.learning import presets, reward_changes  # noqa: E402
 from benchmarks.report import machine, mean_with_ci, rate_with_ci, update_section  # noqa: E402
-from meancrft_rl.algos import MAPPO, evaluate_policy, learn_across  # noqa: E402
+from meancrft_rl.algos import MADDPG, MAPPO, evaluate_policy, learn_across  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 from meancrft_rl.world import RewardConfig  # noqa: E402
 
@@ -83,27 +87,37 @@ def home(trained_on: list[dict]) -> dict:
     return next(kwargs for kwargs in trained_on if kwargs["n_ugvs"] == 2)
 
 
-def train(group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path) -> float:
+ALGOS = {"mappo": MAPPO, "maddpg": MADDPG}
+SET_OPTIONS = {"mappo": {}, "maddpg": dict(share_actor_params=True, actor_agent_id=False)}
+
+
+def variants_of(group: str, algo: str) -> dict:
+    """The variants an algorithm can train: MADDPG's replay buffer keeps one count."""
+    return {name: v for name, v in GROUPS[group][2].items() if algo == "mappo" or len(v[1]) == 1}
+
+
+def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path) -> float:
     """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches (``learn_across``)."""
     env_class = GROUPS[group][0]
     reward = RewardConfig(**reward_changes(group))
     envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=100, reward=reward, **kwargs)
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
-    model = MAPPO(envs[0], group, seed=seed, network=network, verbose=0, **presets("mappo", group)[0])
+    options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {})}
+    model = ALGOS[algo](envs[0], group, seed=seed, network=network, verbose=0, **options)
     learn_across(model, envs, frames, switch_every=CHUNK_BATCHES * model.config.frames_per_batch)
     model.save(path)
     return time.perf_counter() - started
 
 
-def success(group: str, path: Path, env_kwargs: dict, seed: int, episodes: int):
+def success(algo: str, group: str, path: Path, env_kwargs: dict, seed: int, episodes: int):
     """The success rate on the cell's episodes; a string when the env or the model refuses the cell."""
     try:
         env = GROUPS[group][0](num_envs=episodes, seed=10_000 + seed, max_steps=150, **env_kwargs)
     except ValueError as error:  # a start state the arena cannot hold
         return f"env refuses: {error}"
     try:
-        model = MAPPO.load(path, env=env, verbose=0)
+        model = ALGOS[algo].load(path, env=env, verbose=0)
     except ValueError:  # a fixed-slot model in another layout
         return "cannot act (another layout)"
     return evaluate_policy(model, env, n_eval_episodes=episodes)["success_rate"]
@@ -119,6 +133,7 @@ def cell_label(group: str, key) -> tuple[str, str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--group", choices=sorted(GROUPS), default="ugv")
+    parser.add_argument("--algo", choices=sorted(ALGOS), default="mappo")
     parser.add_argument("--frames", type=int, default=1_000_000)
     parser.add_argument("--seeds", default="0")
     parser.add_argument("--episodes", type=int, default=EPISODES, help="fresh episodes per cell")
@@ -126,17 +141,17 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     group, seeds = args.group, [int(s) for s in args.seeds.split(",")]
-    _, cells, variants = GROUPS[group]
+    cells, variants, algo = GROUPS[group][1], variants_of(group, args.algo), args.algo
     rates: dict = {}  # (variant, cell) -> [success per seed, or why the cell has none]
     minutes: dict = {}
     with tempfile.TemporaryDirectory() as scratch:
         for variant, (network, trained_on) in variants.items():
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
-                minutes.setdefault(variant, []).append(train(group, network, trained_on, args.frames, seed, path) / 60)
-                rates.setdefault((variant, "home"), []).append(success(group, path, home(trained_on), seed, args.episodes))
+                minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path) / 60)
+                rates.setdefault((variant, "home"), []).append(success(algo, group, path, home(trained_on), seed, args.episodes))
                 for key, kwargs in cells.items():
-                    rates.setdefault((variant, key), []).append(success(group, path, kwargs, seed, args.episodes))
+                    rates.setdefault((variant, key), []).append(success(algo, group, path, kwargs, seed, args.episodes))
                 print({k: v for k, v in rates.items() if k[0] == variant}, flush=True)
     refusals = sorted({v[len("env refuses: "):] for values in rates.values() for v in values
                        if isinstance(v, str) and v.startswith("env refuses")})
@@ -149,10 +164,10 @@ def main() -> None:
     seeds_text = f"{len(seeds)} seed{'s' if len(seeds) > 1 else ''} ({args.seeds})"
     vehicles = "UGVs" if group == "ugv" else "UGVs, UAVs"
     lines = [
-        f"## One network for every count ({group.upper()}s, deep sets against the fixed-slot MLP)", "",
-        f"`python benchmarks/count_invariance.py --group {group} --frames {args.frames} --seeds {args.seeds}"
+        f"## One network for every count ({group.upper()}s, {algo.upper()}, deep sets against the fixed-slot MLP)", "",
+        f"`python benchmarks/count_invariance.py --group {group} --algo {algo} --frames {args.frames} --seeds {args.seeds}"
         f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'} --docs` "
-        f"on {machine()}. MAPPO (`algo=mappo` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
+        f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
         "episodes per cell, 150-step limit; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the "
         "95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
@@ -169,7 +184,8 @@ def main() -> None:
     table = "\n".join(lines)
     print(table)
     if args.docs:
-        update_section(f"count_invariance_{group}" if group == "uav" else "count_invariance", table)
+        default = group == "ugv" and algo == "mappo"  # the section's name before --group and --algo
+        update_section("count_invariance" if default else f"count_invariance_{group}_{algo}", table)
 
 
 if __name__ == "__main__":
