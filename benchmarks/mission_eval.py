@@ -70,6 +70,7 @@ def main() -> None:
                         help="comma-separated: scripted and/or shipped models (meancrft_rl.zoo.names())")
     parser.add_argument("--k", default="all",
                         help="coalitions per zone (K) for the MEANCRFT methods: 'all' and/or integers")
+    parser.add_argument("--jobs", type=int, default=1, help="processes flying shares of each row's episodes")
     parser.add_argument("--docs", action="store_true", help="write the table into docs/benchmarks.md")
     parser.add_argument("--stall-takeover", action="store_true",
                         help="the MEANCRFT methods with the stall_takeover switch added (meancrft -> meancrft+stall_takeover; "
@@ -91,7 +92,8 @@ def main() -> None:
                 config = MissionConfig(scenario=PAPER, coalitions_per_zone=None if k == "all" else int(k), max_steps=6000)
                 started = time.perf_counter()
                 chosen = method(name)
-                metrics = evaluate_methods(config, [chosen], spec, episodes=args.episodes, seed=0, layouts=layouts)[chosen.name]
+                metrics = evaluate_methods(config, [chosen], spec, episodes=args.episodes, seed=0, layouts=layouts,
+                                           jobs=args.jobs)[chosen.name]
                 seconds = time.perf_counter() - started
                 rows.append({"controller": label, "method": name, "K": k, "seconds": round(seconds, 1), **metrics})
                 print(json.dumps(rows[-1]), flush=True)
@@ -102,9 +104,10 @@ def main() -> None:
         lines = [
             "## Mission evaluation (`env=paper` world)", "",
             f"`python benchmarks/mission_eval.py --episodes {args.episodes} --controllers {args.controllers} --k {args.k} "
-            f"--docs` on {machine()}. "
+            f"--jobs {args.jobs} --docs` on {machine()}. "
             "The `env=paper` world (not `preset=paper`): 2000 m world, 10 targets in 2-4 clusters, 2 UGVs + 8 UAVs, R = 25 m, step limit 6000; "
-            f"{args.episodes} episodes per row as one batched rollout (seed 0, the same maps for every row); the shipped "
+            f"{args.episodes} episodes per row as one batched rollout (seed 0, the same maps for every row"
+            f"{'' if args.jobs == 1 else f'; {args.jobs} processes, each a share of them'}); the shipped "
             "models (`meancrft_rl.zoo`) fly with learned navigation alone.", "",
             "| controller | method | K | seconds | completion [95% CI] | accuracy | steps/episode | completion time | "
             "collisions/1k | UAVs lost/episode |",

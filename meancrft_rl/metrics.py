@@ -8,6 +8,7 @@ metric is a few lines that can be checked against hand-computed numbers.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Sequence
 
 import numpy as np
 
@@ -42,6 +43,11 @@ class EpisodeRecords:
 
     def __len__(self) -> int:
         return len(self.completed)
+
+    @classmethod
+    def concatenate(cls, parts: Sequence["EpisodeRecords"]) -> "EpisodeRecords":
+        """The episodes of ``parts``, in order."""
+        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(cls)})
 
 
 def completion_rate(r: EpisodeRecords) -> float:

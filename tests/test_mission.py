@@ -553,6 +553,22 @@ def test_evaluation_is_deterministic_for_a_fixed_seed():
     assert any(a[m][k] != c[m][k] for m in a for k in METRIC_KEYS), "another seed gives other episodes"
 
 
+def test_processes_side_by_side_give_the_metrics_of_one():
+    """Each process draws every episode and flies its share; nothing is drawn once an episode runs."""
+    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=300)
+    one = evaluate_methods(config, [BEFORE_TAKEOVER, "no_zones"], "scripted", episodes=7, seed=3)
+    for jobs in (2, 3):
+        assert evaluate_methods(config, [BEFORE_TAKEOVER, "no_zones"], "scripted", episodes=7, seed=3, jobs=jobs) == one
+    with pytest.raises(ValueError, match="jobs must be a positive integer, got 0"):
+        evaluate_methods(config, ["iadrl"], "scripted", episodes=2, jobs=0)
+
+
+def test_episode_records_concatenate_in_order():
+    parts = [EpisodeRecords(np.array([True]), *[np.array([4])] * 6), EpisodeRecords(np.array([False, True]), *[np.array([5, 6])] * 6)]
+    joined = EpisodeRecords.concatenate(parts)
+    assert joined.completed.tolist() == [True, False, True] and joined.steps.tolist() == [4, 5, 6] and len(joined) == 3
+
+
 # --------------------------------------------------------------- 8. configs and bad input
 SMALL = MissionConfig(ONE_ZONE, zone_radius=25.0, max_steps=100)
 

@@ -127,7 +127,8 @@ def evaluate_mission(cfg: DictConfig, out: Path, models: Optional[dict] = None, 
             controllers["scripted"] = ("scripted", ())
     seed = int(cfg.seed) + 30_000  # episodes no training stage has drawn
     results, timings = evaluate_controllers(mission, compared, controllers, episodes=int(cfg.mission.episodes),
-                                            seed=seed, layouts=layouts, progress_bar=bool(cfg.progress_bar))
+                                            seed=seed, layouts=layouts, progress_bar=bool(cfg.progress_bar),
+                                            jobs=int(cfg.mission.jobs))
     for key, m in results.items():
         log.info("%s: %s", key, json.dumps(m))
     write_metrics(out, results)

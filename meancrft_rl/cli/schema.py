@@ -140,6 +140,7 @@ class MissionEvalSchema:
     launch_reach: Optional[float] = None  # take-off distance (metres) of the MEANCRFT methods that carry UAVs to reach
     battery_margin: Optional[float] = None  # metres a UAV keeps when it turns back (None: PhysicsConfig's 5 m)
     media: bool = True  # zones picture and mission GIF
+    jobs: int = 1  # processes flying shares of the episodes side by side (the same metrics as one)
 
 
 @dataclass

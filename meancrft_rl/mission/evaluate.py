@@ -85,20 +85,35 @@ def rollout(task: MissionTask, controllers: Mapping[str, Controller], progress=N
 
 def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodConfig]], controllers: ControllerSpec,
                      episodes: int = 1000, seed: int = 0, layouts: Optional[dict[str, ObservationLayout]] = None,
-                     progress_bar: bool = False, recover: Sequence[str] = ()) -> dict[str, dict]:
+                     progress_bar: bool = False, recover: Sequence[str] = (), jobs: int = 1) -> dict[str, dict]:
     """Metrics (:func:`~meancrft_rl.metrics.mission_metrics`) of each method on the same
-    ``episodes`` episodes, each method as one batched rollout (``recover``: :func:`make_controllers`)."""
+    ``episodes`` episodes, each method as one batched rollout (``recover``: :func:`make_controllers`).
+
+    ``jobs`` processes fly contiguous shares of the episodes side by side: each draws all of them
+    (the same seed) and keeps its share, and no episode draws anything once started, so the
+    episodes and, with per-episode controllers, the metrics are those of one process."""
     if not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if not isinstance(jobs, (int, np.integer)) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
     resolved = [resolve_method(m) for m in methods]
     if not resolved:
         raise ValueError("no methods to evaluate")
     results = {}
     for m in resolved:
-        task = MissionTask(config, m, num_envs=int(episodes), seed=seed, layouts=layouts)
         progress = _progress(progress_bar, int(episodes), m.name)
         try:
-            records = rollout(task, make_controllers(controllers, task, recover), progress)
+            if jobs == 1:
+                records = _fly(config, m, controllers, int(episodes), seed, layouts, recover, None, progress)
+            else:
+                from joblib import Parallel, delayed
+
+                shares = [rows for rows in np.array_split(np.arange(int(episodes)), jobs) if rows.size]
+                parts = Parallel(n_jobs=len(shares))(delayed(_fly)(config, m, controllers, int(episodes), seed, layouts,
+                                                                   recover, rows) for rows in shares)
+                records = EpisodeRecords.concatenate(parts)
+                if progress is not None:
+                    progress.update(int(episodes))
         finally:
             if progress is not None:
                 progress.close()
@@ -106,17 +121,29 @@ def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodC
     return results
 
 
+def _fly(config: MissionConfig, method: MethodConfig, controllers: ControllerSpec, episodes: int, seed: int,
+         layouts, recover: Sequence[str], rows: Optional[np.ndarray], progress=None) -> EpisodeRecords:
+    """The records of the episodes ``rows`` (all: ``None``) of the ``episodes`` drawn with ``seed``."""
+    task = MissionTask(config, method, num_envs=episodes, seed=seed, layouts=layouts)
+    if rows is not None:
+        import torch
+
+        torch.set_num_threads(1)  # a worker process beside the others: one core each
+        task.keep(np.isin(np.arange(episodes), rows))
+    return rollout(task, make_controllers(controllers, task, recover), progress)
+
+
 def evaluate_controllers(config: MissionConfig, methods: Sequence[Union[str, MethodConfig]],
                          controllers: Mapping[str, tuple[ControllerSpec, Sequence[str]]], episodes: int = 1000,
                          seed: int = 0, layouts: Optional[dict[str, ObservationLayout]] = None,
-                         progress_bar: bool = False) -> tuple[dict[str, dict], dict[str, float]]:
+                         progress_bar: bool = False, jobs: int = 1) -> tuple[dict[str, dict], dict[str, float]]:
     """:func:`evaluate_methods` for each ``{label: (controllers, recovered groups)}``: metrics keyed
     ``"<method>/<label>"`` and the seconds each label took."""
     results, seconds = {}, {}
     for label, (spec, recover) in controllers.items():
         started = time.perf_counter()
         metrics = evaluate_methods(config, methods, spec, episodes=episodes, seed=seed, layouts=layouts,
-                                   progress_bar=progress_bar, recover=recover)
+                                   progress_bar=progress_bar, recover=recover, jobs=jobs)
         seconds[label] = time.perf_counter() - started
         results.update({f"{name}/{label}": m for name, m in metrics.items()})
     return results, seconds
