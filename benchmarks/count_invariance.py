@@ -174,7 +174,7 @@ def main() -> None:
         "Training minutes per run: " + ", ".join(f"{v} {sum(m) / len(m):.1f}" for v, m in minutes.items()) + ".", "",
         f"| {vehicles} | zone R (arena) | obstacles | " + " | ".join(variants) + " |",
         "|---:|---:|---|" + "---|" * len(variants),
-        "| 2 | 25 | its training env (2 UGVs) | " + " | ".join(cell(rates[v, "home"]) for v in variants) + " |",
+        "| 2 | 25 | its (first) training env with 2 UGVs | " + " | ".join(cell(rates[v, "home"]) for v in variants) + " |",
     ]
     for key in cells:
         label, place = cell_label(group, key)

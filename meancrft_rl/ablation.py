@@ -109,10 +109,12 @@ def run_ablation(paper_runs: Sequence[Path], learn_runs: Sequence[Path], episode
         pairs += [(i, run) for run in runs[step.models]]
         if scripted and step.models == "paper" and not step.recovering:
             pairs.append((i, "scripted"))
-    rows = Parallel(n_jobs=jobs)(delayed(_evaluate)(worlds[STEPS[i].placement], i, run, episodes, seed, jobs > 1)
-                                 for i, run in pairs)
-    if out is not None:
-        write(out, rows)
+    rows = []
+    for row in Parallel(n_jobs=jobs, return_as="generator")(
+            delayed(_evaluate)(worlds[STEPS[i].placement], i, run, episodes, seed, jobs > 1) for i, run in pairs):
+        rows.append(row)
+        if out is not None:  # after every row: an interrupted ablation keeps what it finished
+            write(out, rows)
     return rows
 
 

@@ -2,6 +2,7 @@
 set by the frame count, the callbacks' schedules running on across the envs."""
 
 import pytest
+import torch
 
 from meancrft_rl.algos import EvalCallback, LambdaCallback, MAPPO, evaluate_policy, learn_across
 from meancrft_rl.envs import UGVEnv
@@ -81,3 +82,33 @@ def test_an_evaluation_in_other_counts_leaves_the_models_own_layout():
     result = evaluate_policy(model, envs[2], n_eval_episodes=8)
     assert 0.0 <= result["success_rate"] <= 1.0
     assert model.observation_layout == layout and model.spec == spec
+
+
+def test_a_stop_asked_on_the_last_update_of_a_stretch_starts_no_other_env():
+    envs = _envs()
+    model = _model(envs[0])
+    seen, record = _agents_per_batch()
+    halt = LambdaCallback(on_update=lambda m, losses: m.num_timesteps < 128)  # asked during the stretch's last batch
+    learn_across(model, envs, 640, switch_every=128, callback=[record, halt])
+    assert seen == [1, 1] and model.num_timesteps == 128
+
+
+def test_the_episodes_depend_on_the_frame_count_alone():
+    def first_observations(seed_env):
+        envs = _envs()
+        model = _model(envs[0])
+        envs[0].set_seed(seed_env)  # whatever state the envs are in, each stretch is seeded anew
+        seen = []
+        learn_across(model, envs, 64, switch_every=64,
+                     callback=LambdaCallback(on_batch=lambda m, batch: seen.append(batch["ugv", "observation"].clone())))
+        return seen[0]
+
+    first = first_observations(1)
+    assert torch.equal(first, first_observations(2)) and first.abs().sum() > 0
+
+
+def test_one_progress_bar_spans_every_stretch(capsys):
+    envs = _envs()
+    learn_across(_model(envs[0]), envs, 4 * 64, switch_every=64, progress_bar=True)
+    bars = capsys.readouterr().err
+    assert bars.count("256/256") >= 1 and "64/64" not in bars

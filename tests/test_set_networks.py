@@ -190,6 +190,9 @@ def test_set_env_keeps_the_counts_where_the_model_needs_them():
         MAPPO(UGVEnv(num_envs=4), "ugv", network="set", verbose=0).set_env(UAVEnv(num_envs=4))
     same = MADDPG(UGVEnv(num_envs=4), "ugv", verbose=0, noise="ou")
     same.set_env(UGVEnv(num_envs=4, seed=7))  # the same counts: fine, with the OU state declared again
+    wrapped = same.env
+    same.set_env(same.env)  # its own env back (train_group after learn_across): not wrapped twice
+    assert same.env is wrapped
     assert same.learn(same.config.frames_per_batch).num_timesteps == same.config.frames_per_batch
 
 

@@ -5,16 +5,63 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import numpy as np
+
+from .callbacks import CallbackList, ProgressBarCallback, as_callback
+
+
+class _Stretches(CallbackList):
+    """The caller's callbacks over every stretch: remembers a request to stop, whichever hook made it."""
+
+    def __init__(self, callbacks):
+        super().__init__(callbacks)
+        self.stop_requested = False
+
+    def _on_batch(self, batch) -> bool:
+        return self._keep_going(super()._on_batch(batch))
+
+    def _on_update(self, losses) -> bool:
+        return self._keep_going(super()._on_update(losses))
+
+    def _on_iteration_end(self) -> bool:
+        return self._keep_going(super()._on_iteration_end())
+
+    def _keep_going(self, going: bool) -> bool:
+        self.stop_requested |= not going
+        return going
+
+
+class _OneBar(ProgressBarCallback):
+    """One progress bar over all the stretches (each stretch is a ``learn`` call)."""
+
+    def __init__(self, total: int):
+        super().__init__()
+        self.total = total
+
+    def on_training_start(self, total_timesteps: int) -> None:
+        if getattr(self, "_stack", None) is None:
+            super().on_training_start(self.total)
+
+    def on_training_end(self) -> None:
+        pass  # closed by close()
+
+    def close(self) -> None:
+        if getattr(self, "_stack", None) is not None:
+            super().on_training_end()
+
 
 def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int, callback=None,
                  progress_bar: bool = False):
     """Train ``model`` for ``total_timesteps`` frames, in ``envs[k]`` for the frames ``k * switch_every``
     up to ``(k + 1) * switch_every`` (cycling), each through :meth:`set_env` and one ``learn`` call.
 
-    The env of a stretch depends only on the model's frame count, so a resumed model goes on in
-    the env it was in. ``callback`` is the same object in every ``learn`` call (its evaluation and
-    checkpoint schedules run on across the envs); one returning ``False`` ends training. Returns
-    ``model``.
+    Each stretch's env is seeded from the model's seed and the stretch's first frame, so the
+    episodes depend on the frame count alone. A model resumed at a stretch boundary goes on as it
+    would have; one resumed inside a stretch goes on in that stretch's env with episodes seeded at
+    its frame count (not bit-exact). ``callback`` is the same object in every ``learn`` call: its
+    evaluation and checkpoint schedules run on across the envs (an ``EvalCallback`` with
+    ``eval_at_end`` evaluates at the end of each stretch), and a ``False`` from any of its hooks
+    ends training. Returns ``model``.
     """
     envs = list(envs)
     if not envs:
@@ -25,11 +72,16 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
     if not isinstance(total_timesteps, int) or total_timesteps < 1:
         raise ValueError(f"total_timesteps must be a positive integer, got {total_timesteps!r}")
     end = model.num_timesteps + total_timesteps
-    while model.num_timesteps < end:
-        start = model.num_timesteps
-        model.set_env(envs[start // switch_every % len(envs)])
-        stretch = min(switch_every - start % switch_every, end - start)
-        model.learn(stretch, callback=callback, progress_bar=progress_bar)
-        if model.num_timesteps - start < stretch:  # a callback stopped training
-            break
+    bar = _OneBar(total_timesteps) if progress_bar else None
+    callbacks = _Stretches(([] if callback is None else [as_callback(callback)]) + ([] if bar is None else [bar]))
+    try:
+        while model.num_timesteps < end and not callbacks.stop_requested:
+            start = model.num_timesteps
+            env = envs[start // switch_every % len(envs)]
+            env.set_seed(int(np.random.SeedSequence([model.seed, start]).generate_state(1)[0]))
+            model.set_env(env)
+            model.learn(min(switch_every - start % switch_every, end - start), callback=callbacks)
+    finally:
+        if bar is not None:
+            bar.close()
     return model

@@ -319,6 +319,7 @@ class MultiAgentAlgorithm:
         return None
 
     def _iterate(self, collector: Collector, callback: BaseCallback, start: float) -> None:
+        first = self.num_timesteps  # fps: the frames of this learn() call (a resumed model counts earlier ones)
         for batch in collector:
             batch = with_group_signals(batch, self.group)
             frames = batch.numel()
@@ -338,7 +339,7 @@ class MultiAgentAlgorithm:
                     break
             if self.collector_workers > 1:
                 collector.update_policy_weights_()  # the workers act with the weights just trained
-            self.fps = self.num_timesteps / max(time.perf_counter() - start, 1e-9)
+            self.fps = (self.num_timesteps - first) / max(time.perf_counter() - start, 1e-9)
             if stop or callback.on_iteration_end() is False:
                 break
 

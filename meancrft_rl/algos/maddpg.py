@@ -294,7 +294,7 @@ class MADDPG(MultiAgentAlgorithm):
         return super()._counts_fixed_by()
 
     def _env_changed(self) -> None:
-        if self.config.noise == "ou":
+        if self.config.noise == "ou" and not _declares_ou_state(self.env):  # e.g. set_env(model.env)
             self.env = self._ou_env(self.env)
 
     def _ou_env(self, env):
@@ -463,3 +463,9 @@ class MADDPG(MultiAgentAlgorithm):
             raise ValueError(f"the replay buffer {path} was recorded with buffer_size={capacity}, this model has "
                              f"buffer_size={self.config.buffer_size}")
         self.replay_buffer.load_state_dict(payload["state"])
+
+
+def _declares_ou_state(env) -> bool:
+    """Whether ``env`` is already wrapped by :meth:`MADDPG._ou_env`."""
+    transforms = getattr(getattr(env, "transform", None), "transforms", [])
+    return any(isinstance(t, InitTracker) and t.init_key == _OU_IS_INIT for t in transforms)

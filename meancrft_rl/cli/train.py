@@ -35,6 +35,8 @@ from .wandb_run import RunLoggers
 log = logging.getLogger("meancrft_rl.train")
 
 TRAINING_STAGES = ("ugv", "uav")
+MAX_VARIANTS = 9
+"""Training envs per stage in ``env.variants``: their seeds stay clear of the evaluation and demo envs'."""
 
 
 class Interrupt:
@@ -199,6 +201,8 @@ def check_variants(env: DictConfig) -> None:
     for group, variants in env.variants.items():
         if group not in TRAINING_STAGES:
             raise ValueError(f"env.variants has group {group!r}; its groups are {list(TRAINING_STAGES)}")
+        if len(variants) > MAX_VARIANTS:  # seeds + 1000 (i + 1) below the evaluations' +10_000, demos' below +30_000
+            raise ValueError(f"env.variants.{group} has {len(variants)} variants; at most {MAX_VARIANTS}")
         for variant in variants:
             unknown = sorted(set(variant) - set(env[group]) | set(variant) & {"_target_", "num_envs", "seed"})
             if unknown:

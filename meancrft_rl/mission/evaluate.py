@@ -110,7 +110,8 @@ def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodC
 
                 shares = [rows for rows in np.array_split(np.arange(int(episodes)), jobs) if rows.size]
                 parts = Parallel(n_jobs=len(shares))(delayed(_fly)(config, m, controllers, int(episodes), seed, layouts,
-                                                                   recover, rows) for rows in shares)
+                                                                   recover, rows, one_thread=len(shares) > 1)
+                                                     for rows in shares)
                 records = EpisodeRecords.concatenate(parts)
                 if progress is not None:
                     progress.update(int(episodes))
@@ -122,13 +123,15 @@ def evaluate_methods(config: MissionConfig, methods: Sequence[Union[str, MethodC
 
 
 def _fly(config: MissionConfig, method: MethodConfig, controllers: ControllerSpec, episodes: int, seed: int,
-         layouts, recover: Sequence[str], rows: Optional[np.ndarray], progress=None) -> EpisodeRecords:
+         layouts, recover: Sequence[str], rows: Optional[np.ndarray], progress=None,
+         one_thread: bool = False) -> EpisodeRecords:
     """The records of the episodes ``rows`` (all: ``None``) of the ``episodes`` drawn with ``seed``."""
-    task = MissionTask(config, method, num_envs=episodes, seed=seed, layouts=layouts)
-    if rows is not None:
+    if one_thread:  # a worker process beside the others: one core each
         import torch
 
-        torch.set_num_threads(1)  # a worker process beside the others: one core each
+        torch.set_num_threads(1)
+    task = MissionTask(config, method, num_envs=episodes, seed=seed, layouts=layouts)
+    if rows is not None:
         task.keep(np.isin(np.arange(episodes), rows))
     return rollout(task, make_controllers(controllers, task, recover), progress)
 
