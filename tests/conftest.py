@@ -4,7 +4,30 @@ import torch
 
 torch.set_num_threads(1)
 
+from meancrft_rl.mission.scenario import MissionScenarioConfig  # noqa: E402
 from meancrft_rl.world import PhysicsConfig, World, WorldState  # noqa: E402
+
+
+BEFORE_TAKEOVER = "meancrft+zoning+zone_order+split+carry_to_reach"
+"""``meancrft_plus`` without the stall takeover: the zone-to-zone behaviour most mission tests pin."""
+
+# One tight cluster (radius 8 m, so every target lies within 16 m of every other): a zone of
+# radius 25 m around any target covers them all, so the cover zoning gives exactly one zone.
+ONE_ZONE = MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1, cluster_radius=8.0,
+                                 obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
+# Three clusters, zones of radius 12 m: two or three zones per episode (checked per test).
+SEVERAL_ZONES = MissionScenarioConfig(world_size=160.0, n_ugvs=2, n_uavs=4, n_targets=6, n_clusters=3,
+                                      cluster_radius=8.0, obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
+
+
+def several_zone_task(k, seed=0):
+    """One SEVERAL_ZONES mission with zones of 12 m and K = ``k``, on a map of three zones."""
+    from meancrft_rl.mission import MissionConfig, MissionTask
+
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=k), BEFORE_TAKEOVER,
+                       num_envs=1, seed=seed)
+    assert task.orchestrator.zone_count[0] == 3
+    return task
 
 
 @pytest.fixture

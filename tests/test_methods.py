@@ -12,12 +12,10 @@ from meancrft_rl.mission import METHODS, MissionConfig, MissionTask
 from meancrft_rl.mission.config import MEANCRFT_LAUNCH_REACH, SWITCHES, MethodConfig, method, with_switches
 from meancrft_rl.mission.evaluate import make_controllers, rollout
 from meancrft_rl.mission.orchestrator import NO_ZONE
-from meancrft_rl.mission.scenario import MissionScenarioConfig
 from meancrft_rl.world import CARRIED, FLYING
 from meancrft_rl.metrics import completion_rate
 
-SEVERAL_ZONES = MissionScenarioConfig(world_size=160.0, n_ugvs=2, n_uavs=4, n_targets=6, n_clusters=3,
-                                      cluster_radius=8.0, obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
+from conftest import SEVERAL_ZONES
 
 
 def _differences(a: MethodConfig, b: MethodConfig) -> dict:

@@ -1,39 +1,22 @@
 """The mission (paper section 5): scripted missions that complete, the orchestrator's rules
-(zone clearing, landing pause, critical battery, lost UAVs), the metrics on hand-built
-records, determinism of an evaluation, method configs, bad input, the TorchRL boundary and
-the orchestrator's invariants (hypothesis)."""
-
-import dataclasses
-import re
+(zone clearing, landing pause, critical battery, lost UAVs); test_mission_invariants.py has the
+orchestrator's invariants and what the vehicles observe, test_mission_evaluation.py the metrics
+and the configs."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
-from torchrl.envs.utils import check_env_specs
 
-from meancrft_rl.envs.mission import MissionEnv
-from meancrft_rl.mission import METHODS, MethodConfig, MissionConfig, MissionTask
+from meancrft_rl.mission import MethodConfig, MissionConfig, MissionTask
 from meancrft_rl.mission.config import method as resolve_method
-from meancrft_rl.mission.evaluate import evaluate_methods, make_controllers, rollout
-from meancrft_rl.metrics import (METRIC_KEYS, EpisodeRecords, accuracy, collisions_per_1k, completion_rate,
-                                 completion_time, mission_metrics, steps_per_episode, uavs_lost)
+from meancrft_rl.mission.evaluate import make_controllers, rollout
+from meancrft_rl.metrics import accuracy, completion_rate, mission_metrics
 from meancrft_rl.mission.orchestrator import (CLEAR, DONE, GOAL_NONE, GOAL_TARGET, NO_ZONE, OPEN, STALL_STEPS, TAKEN,
                                              TRAVEL, WORK)
 from meancrft_rl.world import CARRIED, FLYING, LOST, PhysicsConfig
 from meancrft_rl.mission.scenario import MissionScenarioConfig
 
-BEFORE_TAKEOVER = "meancrft+zoning+zone_order+split+carry_to_reach"
-"""``meancrft_plus`` without the stall takeover: the zone-to-zone behaviour most tests here pin."""
+from conftest import BEFORE_TAKEOVER, ONE_ZONE, SEVERAL_ZONES, scene, several_zone_task, world_from
 
-from conftest import scene, world_from
-
-# One tight cluster (radius 8 m, so every target lies within 16 m of every other): a zone of
-# radius 25 m around any target covers them all, so the cover zoning gives exactly one zone.
-ONE_ZONE = MissionScenarioConfig(world_size=120.0, n_ugvs=2, n_uavs=4, n_targets=4, n_clusters=1, cluster_radius=8.0,
-                                 obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
-# Three clusters, zones of radius 12 m: two or three zones per episode (checked per test).
-SEVERAL_ZONES = MissionScenarioConfig(world_size=160.0, n_ugvs=2, n_uavs=4, n_targets=6, n_clusters=3,
-                                      cluster_radius=8.0, obstacles_per_cluster=(0, 1), terrain_per_cluster=0)
 # Hand-built scenes inside a mission: one UGV, aerial targets only, one zone, nothing in the way.
 HAND = dict(world_size=120.0, n_ugvs=1, n_targets=2, aerial_fraction=1.0, n_clusters=1, cluster_radius=8.0,
             obstacles_per_cluster=0, terrain_per_cluster=0)
@@ -140,12 +123,6 @@ def _settle(task):
 
 
 # ------------------------------------------------------------------- 2. the zone-clear rule
-def _several_zone_task(k, seed=0):
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=k), BEFORE_TAKEOVER, num_envs=1, seed=seed)
-    assert task.orchestrator.zone_count[0] == 3
-    return task
-
-
 def _reach_zone(task, zone):
     o, s = task.orchestrator, task.state
     s.ground_reached[0] |= s.ground_valid[0] & (o.ground_zone[0] == zone)
@@ -163,7 +140,7 @@ def _carry(task, a, carrier):
 
 
 def test_zone_is_not_clear_while_a_uav_of_its_group_is_airborne():
-    task = _several_zone_task(None)
+    task = several_zone_task(None)
     o, s = task.orchestrator, task.state
     # One group (K=None) owning every zone: it serves them in index order, zone 0 first.
     assert o.group_zone[0].tolist() == [0]
@@ -198,7 +175,7 @@ def test_zone_is_not_clear_while_a_uav_of_its_group_is_airborne():
 
 
 def test_only_the_groups_own_airborne_uavs_keep_its_zone_open():
-    task = _several_zone_task(1)
+    task = several_zone_task(1)
     o, s = task.orchestrator, task.state
     # The tour is cut into one stretch per group: zones 0 and 1 for group 0, zone 2 for group 1
     # (test_tour_is_cut_where_the_longest_job_is_shortest pins the rule); each starts with its first.
@@ -485,251 +462,6 @@ def test_rollout_records_a_lost_uav_as_an_incomplete_episode():
     assert m["steps_per_episode"] is None and m["completion_time"] == 50.0
 
 
-# ------------------------------------------------------------------- 6. metrics by hand
-def _records():
-    return EpisodeRecords(
-        completed=np.array([True, False, True, False]),
-        targets_reached=np.array([4, 2, 5, 0]),
-        targets_total=np.array([4, 4, 5, 3]),
-        collisions_agent_agent=np.array([1, 0, 2, 0]),
-        collisions_agent_obstacle=np.array([0, 3, 1, 1]),
-        steps=np.array([100, 300, 200, 300]),
-        uavs_lost=np.array([0, 2, 0, 1]),
-    )
-
-
-def test_each_metric_against_hand_computed_values():
-    r = _records()
-    assert len(r) == 4
-    assert completion_rate(r) == 0.5
-    # 3 agent-agent and 5 agent-obstacle events in 4 episodes: 750 and 1250 per 1,000.
-    assert collisions_per_1k(r) == {"agent_agent": 750.0, "agent_obstacle": 1250.0, "total": 2000.0}
-    assert steps_per_episode(r) == 150.0  # (100 + 200) / 2: completed episodes only
-    assert accuracy(r) == pytest.approx((1.0 + 0.5 + 1.0 + 0.0) / 4)  # 0.625
-    assert completion_time(r, max_steps=500) == (100 + 500 + 200 + 500) / 4  # 325
-    assert uavs_lost(r) == 0.75
-    m = mission_metrics(r, max_steps=500)
-    assert tuple(m) == METRIC_KEYS and set(m) == set(METRIC_KEYS)
-    assert m == {"completion_rate": 0.5, "collisions_per_1k": {"agent_agent": 750.0, "agent_obstacle": 1250.0,
-                                                               "total": 2000.0},
-                 "steps_per_episode": 150.0, "accuracy": pytest.approx(0.625), "completion_time": 325.0,
-                 "uavs_lost": 0.75, "episodes": 4}
-
-
-def test_metrics_when_no_episode_completed():
-    r = _records()
-    r.completed = np.zeros(4, dtype=bool)
-    assert completion_rate(r) == 0.0
-    assert steps_per_episode(r) is None
-    assert completion_time(r, max_steps=400) == 400.0
-    assert accuracy(r) == pytest.approx(0.625), "accuracy does not depend on completion"
-    assert mission_metrics(r, 400)["steps_per_episode"] is None
-
-
-def test_records_from_info_and_bad_records():
-    info = {"success": np.array([1, 0]), "targets_reached": np.array([3, 1]), "targets_total": np.array([3, 4]),
-            "collisions_agent_agent": np.array([0, 1]), "collisions_agent_obstacle": np.array([2, 0]),
-            "steps": np.array([10, 20]), "uavs_lost": np.array([0, 1]), "ignored": np.array([9, 9])}
-    r = EpisodeRecords.from_info(info)
-    assert r.completed.dtype == bool and r.completed.tolist() == [True, False]
-    assert accuracy(r) == pytest.approx((1.0 + 0.25) / 2)
-    with pytest.raises(ValueError, match=r"same length, got lengths \[2, 3\]"):
-        EpisodeRecords(np.ones(2, bool), *[np.zeros(2)] * 5, np.zeros(3))
-    empty = EpisodeRecords(*[np.zeros(0)] * 7)
-    with pytest.raises(ValueError, match="no episodes"):
-        mission_metrics(empty, 10)
-
-
-# ------------------------------------------------------------------------- 7. determinism
-def test_evaluation_is_deterministic_for_a_fixed_seed():
-    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=600)
-    a = evaluate_methods(config, [BEFORE_TAKEOVER, "iadrl"], "scripted", episodes=8, seed=3)
-    b = evaluate_methods(config, [BEFORE_TAKEOVER, "iadrl"], "scripted", episodes=8, seed=3)
-    assert a == b
-    assert list(a) == [BEFORE_TAKEOVER, "iadrl"]
-    for metrics in a.values():
-        assert tuple(metrics) == METRIC_KEYS and metrics["episodes"] == 8
-    c = evaluate_methods(config, [BEFORE_TAKEOVER, "iadrl"], "scripted", episodes=8, seed=4)
-    assert any(a[m][k] != c[m][k] for m in a for k in METRIC_KEYS), "another seed gives other episodes"
-
-
-def test_processes_side_by_side_give_the_metrics_of_one():
-    """Each process draws every episode and flies its share; nothing is drawn once an episode runs."""
-    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0, max_steps=300)
-    one = evaluate_methods(config, [BEFORE_TAKEOVER, "no_zones"], "scripted", episodes=7, seed=3)
-    for jobs in (2, 3):
-        assert evaluate_methods(config, [BEFORE_TAKEOVER, "no_zones"], "scripted", episodes=7, seed=3, jobs=jobs) == one
-    with pytest.raises(ValueError, match="jobs must be a positive integer, got 0"):
-        evaluate_methods(config, ["iadrl"], "scripted", episodes=2, jobs=0)
-
-
-def test_episode_records_concatenate_in_order():
-    parts = [EpisodeRecords(np.array([True]), *[np.array([4])] * 6), EpisodeRecords(np.array([False, True]), *[np.array([5, 6])] * 6)]
-    joined = EpisodeRecords.concatenate(parts)
-    assert joined.completed.tolist() == [True, False, True] and joined.steps.tolist() == [4, 5, 6] and len(joined) == 3
-
-
-# --------------------------------------------------------------- 8. configs and bad input
-SMALL = MissionConfig(ONE_ZONE, zone_radius=25.0, max_steps=100)
-
-
-@pytest.mark.parametrize("name", list(METHODS))
-def test_every_method_validates_and_builds_a_task(name):
-    config = METHODS[name]
-    assert config.name == name
-    assert config.validate() is config and resolve_method(name) is config
-    task = MissionTask(SMALL, name, num_envs=3, seed=1)
-    assert task.method is config
-    assert task.state.n_ugvs == (ONE_ZONE.n_ugvs if config.n_ugvs is None else config.n_ugvs)
-    assert task.state.n_uavs == (ONE_ZONE.n_uavs if config.n_uavs is None else config.n_uavs)
-    obs = task.observe()
-    assert obs["ugv"].shape == (3, task.state.n_ugvs, task.layouts["ugv"].dim)
-    assert obs["uav"].shape == (3, task.state.n_uavs, task.layouts["uav"].dim)
-    phases = task.info()["ugv_phase"]
-    assert phases.shape == (3, task.state.n_ugvs)
-    # Zoned methods start by travelling (a group left without a zone is done at once: meancrft_k1's
-    # second group on this one-zone map); no_zones works where the vehicles stand.
-    if config.zoning == "none":
-        assert (phases == WORK).all()
-    else:
-        assert ((phases == TRAVEL) | (phases == DONE)).all() and (phases[:, 0] == TRAVEL).all()
-
-
-def test_iadrl_uses_one_ugv_and_one_uav_on_the_same_map():
-    config = MissionConfig(SEVERAL_ZONES, zone_radius=12.0)
-    full = MissionTask(config, BEFORE_TAKEOVER, num_envs=4, seed=5)
-    iadrl = MissionTask(config, "iadrl", num_envs=4, seed=5)
-    assert (full.state.n_ugvs, full.state.n_uavs) == (2, 4)
-    assert (iadrl.state.n_ugvs, iadrl.state.n_uavs) == (1, 1)
-    for name in ("ground_pos", "ground_valid", "aerial_pos", "aerial_valid", "obstacle_pos", "obstacle_valid"):
-        np.testing.assert_array_equal(getattr(iadrl.state, name), getattr(full.state, name), err_msg=name)
-    np.testing.assert_array_equal(iadrl.state.ugv_pos[:, 0], full.state.ugv_pos[:, 0])
-    assert iadrl.state.uav_carrier.tolist() == [[0]] * 4
-    # Per-target zones: six targets, six zones.
-    assert iadrl.orchestrator.zone_count.tolist() == [6] * 4
-
-
-@pytest.mark.parametrize("build, message", [
-    (lambda: MissionTask(SMALL, "qmix"), "unknown method 'qmix'"),
-    (lambda: MissionTask(SMALL, MethodConfig("grid", zoning="grid")), "zoning must be one of .*, got 'grid'"),
-    (lambda: MissionTask(SMALL, MethodConfig(next_zone="random")), "next_zone must be one of .*, got 'random'"),
-    (lambda: MissionTask(SMALL, MethodConfig(n_ugvs=0)), "n_ugvs must be an integer >= 1, got 0"),
-    (lambda: MissionTask(SMALL, MethodConfig(coalitions_per_zone=True)), "coalitions_per_zone must be an integer >= 1, got True"),
-    (lambda: MissionTask(MissionConfig(ONE_ZONE, zone_radius=-5.0)), "zone_radius must be a positive finite number"),
-    (lambda: MissionTask(MissionConfig(ONE_ZONE, zone_radius=float("nan"))), "zone_radius must be a positive finite"),
-    (lambda: MissionTask(MissionConfig(ONE_ZONE, coalitions_per_zone=0)),
-     re.escape("coalitions_per_zone (K) must be an integer >= 1, got 0")),
-    (lambda: MissionTask(MissionConfig(ONE_ZONE, max_steps=0)), "max_steps must be a positive integer"),
-    (lambda: MissionTask(MissionConfig(ONE_ZONE, max_steps=True)), "max_steps must be a positive integer, got True"),
-    (lambda: MissionTask(MissionConfig(ONE_ZONE, zone_radius=True)), "zone_radius must be a positive finite number, got True"),
-    (lambda: MissionTask(MissionConfig(MissionScenarioConfig(n_ugvs=1, n_uavs=5))),
-     "n_uavs=5 is more than the UGVs can carry: 1 UGVs x capacity 4 = 4"),
-    (lambda: MissionScenarioConfig(n_ugvs=2, n_uavs=9).validate(), "n_uavs=9 is more than the UGVs can carry"),
-    (lambda: MissionTask(SMALL, num_envs=0), "num_envs"),
-    (lambda: evaluate_methods(SMALL, ["meancrft"], "scripted", episodes=0), "episodes must be a positive integer"),
-    (lambda: evaluate_methods(SMALL, [], "scripted", episodes=1), "no methods to evaluate"),
-    (lambda: make_controllers("random", MissionTask(SMALL)), "unknown controller 'random'"),
-])
-def test_bad_mission_input_names_the_problem(build, message):
-    with pytest.raises(ValueError, match=message):
-        build()
-
-
-@pytest.mark.parametrize("group", ["ugv", "uav"])
-def test_nan_actions_are_rejected_and_never_enter_the_state(group):
-    task = MissionTask(SMALL, num_envs=2, seed=0)
-    before = task.state.copy()
-    actions = {g: np.zeros((2, task.n_agents(g), 2)) for g in task.groups}
-    actions[group][1, 0, 0] = np.nan
-    with pytest.raises(ValueError, match=f"{group} action contains NaN or infinite values"):
-        task.step(actions)
-    np.testing.assert_array_equal(task.state.ugv_pos, before.ugv_pos)
-    np.testing.assert_array_equal(task.state.uav_pos, before.uav_pos)
-    assert task.state.steps.tolist() == [0, 0]
-    with pytest.raises(ValueError, match=r"ugv action must have shape \(2, 2, 2\)"):
-        task.step({"ugv": np.zeros((2, 3, 2)), "uav": np.zeros((2, 4, 2))})
-
-
-# --------------------------------------------------------------------------- 9. MissionEnv
-@pytest.mark.parametrize("name", list(METHODS))
-def test_mission_env_specs(name):
-    env = MissionEnv(SMALL, name, num_envs=2, seed=0)
-    check_env_specs(env)
-    td = env.reset()
-    n_ugvs = 1 if name == "iadrl" else 2
-    assert td["info", "ugv_phase"].shape == (2, n_ugvs)
-    assert td["info", "ugv_zone"].shape == (2, n_ugvs)
-    assert td["info", "zones_total"].shape[0] == 2
-    assert td["ugv", "observation"].shape[:2] == (2, n_ugvs)
-    assert env.group_map["uav"] == [f"uav_{i}" for i in range(1 if name == "iadrl" else 4)]
-
-
-# ------------------------------------------------------------ 10. orchestrator invariants
-def _check_orchestrator(task):
-    s, o = task.state, task.orchestrator
-    for b in range(s.batch_size):
-        for i, t in enumerate(s.ugv_target[b]):
-            if t >= 0:
-                assert o.ground_zone[b, t] == o.ugv_zone[b, i], f"env {b}: UGV {i} holds target {t} of another zone"
-                assert not s.ground_reached[b, t]
-        for a, t in enumerate(s.uav_target[b]):
-            if t >= 0:
-                assert o.aerial_zone[b, t] == o.group_zone[b, o.uav_group[b, a]], f"env {b}: UAV {a} outside its zone"
-                assert s.uav_status[b, a] != LOST and not s.uav_returning[b, a]
-        held = o.group_zone[b][o.group_zone[b] != NO_ZONE]
-        assert len(set(held.tolist())) == len(held), f"env {b}: two groups hold one zone {o.group_zone[b]}"
-        assert (o.zone_status[b, held] == TAKEN).all()
-        taken = np.flatnonzero(o.zone_status[b] == TAKEN)
-        assert set(taken.tolist()) == set(held.tolist()), "a taken zone is held by some group"
-        for z in np.flatnonzero(o.zone_status[b, :o.zone_count[b]] == CLEAR):
-            assert not (s.ground_valid[b] & ~s.ground_reached[b] & (o.ground_zone[b] == z)).any()
-            assert not (s.aerial_valid[b] & ~s.aerial_reached[b] & (o.aerial_zone[b] == z)).any()
-
-
-INVARIANT_WORLD = MissionScenarioConfig(world_size=160.0, n_ugvs=3, n_uavs=5, n_targets=(3, 6), n_clusters=(1, 3),
-                                        cluster_radius=8.0, obstacles_per_cluster=(0, 1), terrain_per_cluster=(0, 1))
-
-
-@settings(max_examples=10, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), k=st.sampled_from([1, 2, None]), name=st.sampled_from(sorted(METHODS)))
-def test_orchestrator_invariants_under_scripted_control(seed, k, name):
-    task = MissionTask(MissionConfig(INVARIANT_WORLD, zone_radius=12.0, coalitions_per_zone=k, max_steps=200), name,
-                       num_envs=4, seed=seed)
-    controllers = make_controllers("scripted", task)
-    observation = task.observe()
-    _check_orchestrator(task)
-    clear_before = task.orchestrator.zones_clear.copy()
-    for _ in range(80):
-        step = task.step({g: controllers[g](observation[g]) for g in task.groups})
-        observation = step.observation
-        _check_orchestrator(task)
-        assert (task.orchestrator.zones_clear >= clear_before).all(), "a clear zone stays clear"
-        clear_before = task.orchestrator.zones_clear.copy()
-
-
-@settings(max_examples=6, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), k=st.sampled_from([1, None]))
-def test_orchestrator_invariants_hold_while_stalled_groups_hand_over_their_zones(seed, k):
-    # UGVs that never move stall every STALL_STEPS steps: zones keep changing hands.
-    method = resolve_method("meancrft_plus")
-    task = MissionTask(MissionConfig(INVARIANT_WORLD, zone_radius=12.0, coalitions_per_zone=k, max_steps=400), method,
-                       num_envs=4, seed=seed)
-    uav = make_controllers("scripted", task)["uav"]
-    observation, o = task.observe(), task.orchestrator
-    handed_or_put_back = 0
-    for _ in range(3 * STALL_STEPS + 10):
-        rank, held = o.zone_rank.copy(), o.group_zone.copy()
-        step = task.step({"ugv": np.zeros((4, task.state.n_ugvs, 2)), "uav": uav(observation["uav"])})
-        observation = step.observation
-        _check_orchestrator(task)
-        put_back = (o.zone_rank > rank).sum()
-        # A zone held before by one group and now by another was handed over.
-        same_zone = (o.group_zone[:, :, None] == held[:, None, :]) & (o.group_zone != NO_ZONE)[:, :, None]
-        handed = (same_zone & ~np.eye(o.n_groups, dtype=bool)).sum()
-        handed_or_put_back += int(put_back + handed)
-    assert handed_or_put_back > 0
-
-
 # ---------------------------------------------------------------- a bug the tests revealed
 def test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever():
     """Seed 10, env 7 of the several-zone world with K=1, rebuilt by hand: a UGV stands still
@@ -769,7 +501,7 @@ def test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever(
 def test_a_zone_whose_uavs_are_all_lost_is_abandoned_and_the_mission_goes_on():
     from meancrft_rl.mission.orchestrator import ABANDONED
 
-    task = _several_zone_task(None)
+    task = several_zone_task(None)
     o, s = task.orchestrator, task.state
     assert o.group_zone[0].tolist() == [0]
     s.ground_reached[0] |= s.ground_valid[0] & (o.ground_zone[0] == 0)  # only aerial targets of zone 0 left
@@ -781,104 +513,3 @@ def test_a_zone_whose_uavs_are_all_lost_is_abandoned_and_the_mission_goes_on():
     o.update()
     assert o.zone_status[0, 0] == ABANDONED and o.group_zone[0].tolist() == [1]
     assert not o.all_done[0] and task.info()["zones_clear"].tolist() == [0]
-
-
-def test_world_and_mission_orchestration_do_not_import_torch():
-    import subprocess
-    import sys
-
-    code = ("import sys, meancrft_rl.world, meancrft_rl.mission.scenario, meancrft_rl.mission; "
-            "assert 'torch' not in sys.modules, sorted(m for m in sys.modules if m.startswith('torch'))[:3]")
-    subprocess.run([sys.executable, "-c", code], check=True)
-
-
-def test_uav_observations_computed_on_the_active_envs_only_equal_the_full_computation():
-    from meancrft_rl.world.observation import vehicle_observation
-
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), BEFORE_TAKEOVER, num_envs=12, seed=2)
-    controllers = make_controllers("scripted", task)
-    observation = task.observe()
-    checked = 0
-    for _ in range(60):
-        observation = task.step({g: controllers[g](observation[g]) for g in task.groups}).observation
-        s, o = task.state, task.orchestrator
-        active = ((s.uav_status == FLYING) | (s.uav_target >= 0)).any(axis=1)
-        visible = task._zone_targets(o.aerial_zone, s.aerial_valid, task.orchestrator.uav_zone)
-        full = vehicle_observation(task.world, "uav", task.layouts["uav"], visible)
-        np.testing.assert_array_equal(observation["uav"][active], full[active])
-        assert (observation["uav"][~active] == 0).all()
-        checked += int(active.any() and not active.all())
-    assert checked > 0, "some steps had both active and inactive envs"
-
-
-@pytest.mark.parametrize("reach, expected", [(None, 19.5), (12.0, 12.0), (30.0, 19.5)])
-def test_launch_reach_of_a_method_is_capped_by_the_battery(reach, expected):
-    from dataclasses import replace
-
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), replace(resolve_method(BEFORE_TAKEOVER), launch_reach=reach),
-                       num_envs=1, seed=0)
-    s, p = task.state, task.physics
-    s.uav_target[0, 0] = 0
-    s.uav_status[0, 0] = CARRIED
-    touch = p.uav_radius + p.target_radius
-    for gap, ok in ((expected - 0.1, True), (expected + 0.1, False)):
-        s.uav_pos[0, 0] = s.aerial_pos[0, 0] - [gap + touch, 0.0]
-        assert task.world.targets_in_reach(task.method.launch_reach)[0][0, 0] == ok, (gap, ok)
-
-
-def test_a_ugv_heading_for_a_waypoint_sees_it_as_its_first_unreached_target():
-    """In training the assigned target is always among the unreached targets listed; a travelling
-    UGV's waypoint must look the same, or the learned policy stalls."""
-    from meancrft_rl.mission.orchestrator import GOAL_WAYPOINT
-    from meancrft_rl.world.observation import vehicle_observation
-
-    task = _several_zone_task(k=None)
-    s, o, p = task.state, task.orchestrator, task.physics
-    assert (o.ugv_goal_kind[0] == GOAL_WAYPOINT).all(), "every UGV travels to the first zone"
-    s.ugv_pos[0, 0] = o.ugv_waypoint[0, 0] - [10.0, 0.0]  # 10 m west of its waypoint
-    task.world.refresh()
-    layout = task.layouts["ugv"]
-    observation = task.observe()["ugv"]
-    goal = observation[0, 0, layout["assigned_target"].slice]
-    first = observation[0, 0, layout["targets"].slice][:5]
-    gap = (10.0 - p.ugv_radius - p.target_radius) / p.sensing_range
-    np.testing.assert_allclose(goal, [1.0, 0.0, gap, 1.0], atol=1e-6)
-    np.testing.assert_allclose(first, [1.0, 0.0, gap, 0.0, 1.0], atol=1e-6)  # (direction, gap, reached, present)
-    # The rest of the list: the zone's own targets as without the waypoint, shifted one slot.
-    visible = task._zone_targets(o.ground_zone, s.ground_valid, o.ugv_zone)
-    plain = vehicle_observation(task.world, "ugv", layout, visible)[0, 0, layout["targets"].slice]
-    np.testing.assert_array_equal(observation[0, 0, layout["targets"].slice][5:], plain[:-5])
-
-
-def test_a_ugv_heading_for_its_target_sees_the_targets_as_in_training():
-    from meancrft_rl.mission.orchestrator import GOAL_TARGET
-    from meancrft_rl.world.observation import vehicle_observation
-
-    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0), BEFORE_TAKEOVER, num_envs=8, seed=0)
-    controllers = make_controllers("scripted", task)
-    observation, checked = task.observe(), 0
-    for _ in range(300):
-        s, o = task.state, task.orchestrator
-        heading = o.ugv_goal_kind == GOAL_TARGET
-        visible = task._zone_targets(o.ground_zone, s.ground_valid, o.ugv_zone)
-        plain = vehicle_observation(task.world, "ugv", task.layouts["ugv"], visible)
-        np.testing.assert_allclose(observation["ugv"][heading], plain[heading], atol=1e-6)
-        checked += int(heading.sum())
-        observation = task.step({g: controllers[g](observation[g]) for g in task.groups}).observation
-    assert checked > 100, "UGVs headed for their targets on many steps"
-
-
-@pytest.mark.parametrize("k, gap_x, seen", [
-    (1, 100.0, False),  # another group's UGV in a far zone: not observed
-    (1, 12.0, True),    # ... within sensing range (20 m): observed
-    (None, 100.0, True),  # one group: its UGVs always observe each other, as in training
-])
-def test_a_vehicle_observes_its_own_group_and_anyone_within_sensing_range(k, gap_x, seen):
-    task = _several_zone_task(k)
-    s, p = task.state, task.physics
-    s.ugv_pos[0, 1] = s.ugv_pos[0, 0] + [gap_x, 0.0]
-    task.world.refresh()
-    others = task.observe()["ugv"][0, 0, task.layouts["ugv"]["others"].slice]
-    gap = min((gap_x - 2 * p.ugv_radius) / p.clearance_range, 1.0)
-    expected = [1.0, 0.0, gap, 1.0] if seen else [0.0, 0.0, 1.0, 0.0]  # (direction, gap, present)
-    np.testing.assert_allclose(others, expected, atol=1e-6)
