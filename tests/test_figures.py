@@ -201,6 +201,21 @@ def test_seeds_give_t_intervals_over_runs(tmp_path, saved):
     assert "Student-t interval over the runs" in texts(fig) and "3 runs per point" in fig.get_suptitle()
 
 
+def test_runs_that_agree_keep_the_interval_of_their_pooled_episodes():
+    from meancrft_rl.viz.plots import metric_interval
+
+    runs = [{"completion_rate": 0.0, "collisions_per_1k": 10.0, "accuracy": 0.5, "episodes": 100} for _ in range(3)]
+    # Three seeds at exactly 0: a t-interval of zero width; the 300 episodes pooled still bound the rate.
+    assert metric_interval("completion_rate", runs) == (0.0, 0.0, pytest.approx(intervals.wilson(0.0, 300)[1]), "t")
+    assert metric_interval("collisions_per_1k", runs)[1:3] == pytest.approx(intervals.poisson(3, 0.3))
+    spread = [{**runs[0], "completion_rate": rate} for rate in (0.1, 0.5, 0.9)]
+    mean, lo, hi, kind = metric_interval("completion_rate", spread)
+    t_lo, t_hi = intervals.t_interval([0.1, 0.5, 0.9])  # -0.49, 1.49: wider than the pooled one, clipped to [0, 1]
+    assert (mean, lo, hi, kind) == (pytest.approx(0.5), 0.0, 1.0, "t") and t_lo < 0 and t_hi > 1
+    steps = [{"steps_per_episode": s, "episodes": 100} for s in (300.0, 310.0, 320.0)]
+    assert metric_interval("steps_per_episode", steps)[1:3] == pytest.approx(intervals.t_interval([300.0, 310.0, 320.0]))
+
+
 def test_vehicle_mixes_are_hatched_bars_with_error_bars(tmp_path, saved):
     jobs = [({"coalition": {"n_ugvs": g, "n_uavs": a}}, {"meancrft/scripted": _metrics(), "iadrl/scripted": _metrics()})
             for g, a in ((2, 6), (2, 8))]

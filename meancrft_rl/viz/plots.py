@@ -112,7 +112,9 @@ EXPERIMENT_PANELS = (("steps_per_episode", "steps per episode"), ("collisions_pe
                      ("completion_rate", "task completion rate"), ("accuracy", "target reaching accuracy"))
 
 INTERVAL_NOTES = {
-    "t": "points with several runs (seeds): mean and Student-t interval over the runs",
+    "t": "points with several runs (seeds): mean and Student-t interval over the runs, for rates and collisions "
+         "widened where it is narrower to the interval of all their episodes pooled (runs that agree exactly, "
+         "e.g. all at 0, have a t-interval of zero width)",
     "wilson": "completion rate and accuracy of one run: Wilson interval over its episodes (for accuracy, a mean of "
               "per-episode shares, a conservative one)",
     "poisson": "collisions of one run: exact Poisson interval of its collision count",
@@ -177,15 +179,30 @@ def metric_interval(key: str, runs: Rows) -> tuple[float, float, float, Optional
     runs = [r for r in runs if r[key] is not None]  # steps per episode is None when no episode was completed
     if not runs:
         return math.nan, math.nan, math.nan, None
+    pooled = _pooled_interval(key, runs)
     if len(runs) > 1:
         values = [float(r[key]) for r in runs]
-        return (float(np.mean(values)), *intervals.t_interval(values), "t")
-    value, episodes = float(runs[0][key]), int(runs[0]["episodes"])
+        lo, hi = intervals.t_interval(values)
+        if pooled is not None:  # never narrower than the episodes say; a rate stays in [0, 1], a count >= 0
+            lo, hi = max(min(lo, pooled[0]), 0.0), max(hi, pooled[1])
+            hi = min(hi, 1.0) if key in ("completion_rate", "accuracy") else hi
+        return float(np.mean(values)), lo, hi, "t"
+    value = float(runs[0][key])
+    if pooled is None:
+        return value, math.nan, math.nan, "none"
+    return (value, *pooled, "wilson" if key in ("completion_rate", "accuracy") else "poisson")
+
+
+def _pooled_interval(key: str, runs: Rows) -> Optional[tuple[float, float]]:
+    """The interval of ``key`` over the episodes of every run together (Wilson for a rate, exact
+    Poisson for collisions), or None for a metric without one (steps per episode)."""
+    episodes = [int(r["episodes"]) for r in runs]
+    total = sum(episodes)
     if key in ("completion_rate", "accuracy"):
-        return (value, *intervals.wilson(value, episodes), "wilson")
+        return intervals.wilson(sum(float(r[key]) * n for r, n in zip(runs, episodes)) / total, total)
     if key == "collisions_per_1k":
-        return (value, *intervals.poisson(round(value * episodes / 1000), episodes / 1000), "poisson")
-    return value, math.nan, math.nan, "none"
+        return intervals.poisson(round(sum(float(r[key]) * n for r, n in zip(runs, episodes)) / 1000), total / 1000)
+    return None
 
 
 def _offsets(n_series: int, xs: Sequence[str]) -> np.ndarray:
