@@ -214,6 +214,9 @@ def test_runs_that_agree_keep_the_interval_of_their_pooled_episodes():
     assert (mean, lo, hi, kind) == (pytest.approx(0.5), 0.0, 1.0, "t") and t_lo < 0 and t_hi > 1
     steps = [{"steps_per_episode": s, "episodes": 100} for s in (300.0, 310.0, 320.0)]
     assert metric_interval("steps_per_episode", steps)[1:3] == pytest.approx(intervals.t_interval([300.0, 310.0, 320.0]))
+    lost = [{"uavs_lost": n, "episodes": 100} for n in (0.5, 6.0)]  # two seeds far apart: t's lower end < 0
+    assert intervals.t_interval([0.5, 6.0])[0] < 0
+    assert metric_interval("uavs_lost", lost)[1:3] == (0.0, pytest.approx(intervals.t_interval([0.5, 6.0])[1]))
 
 
 def test_vehicle_mixes_are_hatched_bars_with_error_bars(tmp_path, saved):

@@ -183,10 +183,10 @@ def metric_interval(key: str, runs: Rows) -> tuple[float, float, float, Optional
     if len(runs) > 1:
         values = [float(r[key]) for r in runs]
         lo, hi = intervals.t_interval(values)
-        if pooled is not None:  # never narrower than the episodes say; a rate stays in [0, 1], a count >= 0
-            lo, hi = max(min(lo, pooled[0]), 0.0), max(hi, pooled[1])
-            hi = min(hi, 1.0) if key in ("completion_rate", "accuracy") else hi
-        return float(np.mean(values)), lo, hi, "t"
+        if pooled is not None:  # never narrower than the episodes say
+            lo, hi = min(lo, pooled[0]), max(hi, pooled[1])
+        hi = min(hi, 1.0) if key in ("completion_rate", "accuracy") else hi  # a rate stays in [0, 1]
+        return float(np.mean(values)), max(lo, 0.0), hi, "t"  # every metric here is >= 0
     value = float(runs[0][key])
     if pooled is None:
         return value, math.nan, math.nan, "none"
