@@ -9,7 +9,7 @@ recovery controller, the training (the models of ``preset=learn`` runs instead o
 paper's uniform; that changes the task, not the method). Each step flies the models of every
 run (one per training seed) on the same paper-world episodes (``preset=paper``: 2000 m, 10
 targets, 2 UGVs + 8 UAVs, R = 25 m); ``--scripted`` adds the scripted navigation as a second
-series of the mission steps. ``--jobs`` evaluates the (step, run) pairs in that many processes;
+series of the mission steps. ``--jobs`` flies each step's episodes in that many processes;
 ``--combine`` joins the ``ablation.csv`` of several calls (e.g. one per seed) into one table.
 Writes ``ablation.csv`` (one row per step and run), ``ablation.md`` (mean and 95% interval per
 step: over the runs when there are several, over the episodes for one) and ``ablation.png``
@@ -93,9 +93,8 @@ def _models(run: Path):
 def run_ablation(paper_runs: Sequence[Path], learn_runs: Sequence[Path], episodes: int = 1000, seed: int = 50_000,
                  scripted: bool = False, out: Optional[Path] = None, jobs: int = 1) -> list[dict]:
     """One row per step, run and series (``series``: the runs' algorithm, or ``scripted``);
-    ``jobs`` processes evaluate the (step, run) pairs side by side, with the same rows as one."""
-    from joblib import Parallel, delayed
-
+    ``jobs`` processes fly shares of each (step, run) pair's episodes side by side
+    (:func:`~meancrft_rl.mission.evaluate.evaluate_methods`), with the same rows as one."""
     if not paper_runs and not learn_runs and not scripted:
         raise ValueError("nothing to evaluate: give --paper-runs, --learn-runs or --scripted")
     if not isinstance(jobs, int) or jobs < 1:
@@ -110,9 +109,8 @@ def run_ablation(paper_runs: Sequence[Path], learn_runs: Sequence[Path], episode
         if scripted and step.models == "paper" and not step.recovering:
             pairs.append((i, "scripted"))
     rows = []
-    for row in Parallel(n_jobs=jobs, return_as="generator")(
-            delayed(_evaluate)(worlds[STEPS[i].placement], i, run, episodes, seed, jobs > 1) for i, run in pairs):
-        rows.append(row)
+    for i, run in pairs:
+        rows.append(_evaluate(worlds[STEPS[i].placement], i, run, episodes, seed, jobs))
         if out is not None:  # after every row: an interrupted ablation keeps what it finished
             write(out, rows)
     return rows
@@ -123,19 +121,15 @@ def _check_run(run: Path) -> None:
         raise ValueError(f"{run} is not a train.py run (no config.yaml)")
 
 
-def _evaluate(world, index: int, run: str, episodes: int, seed: int, one_thread: bool) -> dict:
+def _evaluate(world, index: int, run: str, episodes: int, seed: int, jobs: int) -> dict:
     """The row of step ``index`` flown by the models of ``run`` (or ``"scripted"``)."""
-    import torch
-
     from .mission.evaluate import evaluate_methods
 
-    if one_thread:  # a worker process beside others: one core each
-        torch.set_num_threads(1)
     step, started = STEPS[index], time.perf_counter()
     controllers, layouts = ("scripted", None) if run == "scripted" else _models(Path(run))
     recover = ("ugv", "uav") if step.recovering and controllers != "scripted" else ()
     metrics = evaluate_methods(world, [step.method], controllers, episodes=episodes, seed=seed, layouts=layouts,
-                               recover=recover)[step.method]
+                               recover=recover, jobs=jobs)[step.method]
     series = "scripted" if controllers == "scripted" else type(controllers["ugv"]).__name__.lower()
     return {"step": index, "x": step.label, "method": series, "run": run, "episodes": metrics["episodes"],
             "seconds": round(time.perf_counter() - started, 1),
@@ -214,7 +208,7 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--scripted", action="store_true", help="also fly the mission steps with scripted navigation")
     parser.add_argument("--combine", nargs="*", type=Path, default=None,
                         help="instead: join the ablation.csv of these folders (e.g. one call per seed) into --out")
-    parser.add_argument("--jobs", type=int, default=1, help="processes evaluating (step, run) pairs side by side")
+    parser.add_argument("--jobs", type=int, default=1, help="processes flying shares of each step's episodes side by side")
     parser.add_argument("--out", type=Path, default=Path("runs/ablation"))
     args = parser.parse_args(argv)
     if args.combine is not None:

@@ -60,7 +60,7 @@ def test_one_call_writes_the_table_the_csv_and_the_figure(trained_run, tmp_path,
 
 
 def test_jobs_side_by_side_give_the_rows_of_one(trained_run, tmp_path, monkeypatch):
-    """The worlds are built in the caller and handed to the worker processes with the run paths."""
+    """Each pair's episodes are shared between the processes of evaluate_methods, the models loaded in the caller."""
     monkeypatch.setattr(ablation, "mission_world",
                         lambda placement: (MissionConfig(dataclasses.replace(TINY, target_placement=placement),
                                                          zone_radius=12.0, max_steps=60), None))
