@@ -107,6 +107,21 @@ def test_save_load_round_trip_and_resume(tmp_path):
     assert model.num_timesteps == loaded.num_timesteps == 512
 
 
+def test_learning_rate_anneals_linearly_over_lr_frames_and_resumes_on_schedule(tmp_path):
+    constant = MAPPO(tiny_env(), seed=3, verbose=0, **TINY).learn(256)
+    assert constant.learning_rate() == constant.optimizer.param_groups[0]["lr"] == 1e-3
+    model = MAPPO(tiny_env(), seed=3, verbose=0, lr=1e-3, lr_end=1e-4, lr_frames=256, **TINY).learn(128)
+    # the updates of the first batch run at 128 of 256 frames: halfway from 1e-3 to 1e-4
+    assert model.optimizer.param_groups[0]["lr"] == model.last_losses["learning_rate"] == pytest.approx(5.5e-4)
+    loaded = MAPPO.load(model.save(tmp_path / "mappo.pt"), env=tiny_env())
+    for m in (model, loaded):
+        torch.manual_seed(11)
+        m.env.set_seed(11)
+        m.learn(256)
+        assert m.optimizer.param_groups[0]["lr"] == pytest.approx(1e-4)  # 384 frames: past lr_frames
+    assert_same_state(parameters(model), parameters(loaded))
+
+
 def test_load_checks_the_environment_specs(tmp_path):
     path = MAPPO(tiny_env(), verbose=0, **TINY).save(tmp_path / "m.pt")
     with pytest.raises(ValueError, match="observation_dim"):
@@ -174,6 +189,8 @@ def test_deterministic_policy_ignores_the_exploration_mode():
     (dict(recurrent=True, share_params=False), "share_params=True"),
     (dict(recurrent=True, sequence_length=0), "sequence_length"),
     (dict(recurrent=True, sequence_length=128, minibatch_size=64, frames_per_batch=128), "at least one sequence"),
+    (dict(lr_end=2e-3), "lr_end"),
+    (dict(lr_end=1e-4, lr_frames=0), "lr_frames"),
     (dict(learning_rate=1e-3), "unknown hyperparameter"),
 ])
 def test_bad_hyperparameters(kwargs, field):

@@ -28,7 +28,7 @@ GAE runs over the unrolled critic, and minibatches are whole sequences of
 from __future__ import annotations
 
 import dataclasses
-from typing import Iterator, Tuple
+from typing import Iterator, Optional, Tuple
 
 import torch
 from tensordict import TensorDictBase
@@ -70,6 +70,11 @@ class MAPPOConfig:
     """
 
     lr: float = 0.001
+    lr_end: Optional[float] = None
+    """The learning rate after ``lr_frames`` collected frames, reached linearly from ``lr`` (CleanRL's
+    and rl-zoo's annealing); ``None``: ``lr`` throughout."""
+    lr_frames: int = 3_000_000
+    """Collected frames over which the learning rate goes from ``lr`` to ``lr_end``."""
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_epsilon: float = 0.2
@@ -144,9 +149,11 @@ class MAPPOConfig:
         for name in ("gamma", "gae_lambda"):
             check_number(field(name), getattr(self, name), positive=True, maximum=1)
         check_number(field("entropy_coeff"), self.entropy_coeff, minimum=0)
+        if self.lr_end is not None:
+            check_number(field("lr_end"), self.lr_end, minimum=0, maximum=self.lr)
         check_number(field("imitation_coef"), self.imitation_coef, minimum=0)
         check_number(field("imitation_coef_end"), self.imitation_coef_end, minimum=0, maximum=self.imitation_coef)
-        for name in ("imitation_frames", "epochs", "frames_per_batch", "minibatch_size", "sequence_length", "entity_width"):
+        for name in ("lr_frames", "imitation_frames", "epochs", "frames_per_batch", "minibatch_size", "sequence_length", "entity_width"):
             check_number(field(name), getattr(self, name), integer=True, positive=True)
         if self.minibatch_size > self.frames_per_batch:
             raise ValueError(f"MAPPO minibatch_size ({self.minibatch_size}) must not exceed frames_per_batch "
@@ -373,6 +380,8 @@ class MAPPO(MultiAgentAlgorithm):
         else:
             data = data.reshape(-1)
             size = cfg.minibatch_size
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate()
         n = data.shape[0]
         size = min(size, n)
         count = n // size  # full minibatches only: a tiny last one would make noisy advantage stats
@@ -395,7 +404,16 @@ class MAPPO(MultiAgentAlgorithm):
                 losses = {k: float(v.detach()) for k, v in out.items() if v.numel() == 1}
                 losses["loss"] = float(total.detach())
                 losses["grad_norm"] = float(grad_norm)
+                losses["learning_rate"] = self.optimizer.param_groups[0]["lr"]
                 yield losses
+
+    def learning_rate(self) -> float:
+        """The learning rate of the next update: linear from ``lr`` to ``lr_end`` over the first
+        ``lr_frames`` collected frames, then constant (``lr`` when ``lr_end`` is ``None``)."""
+        c = self.config
+        if c.lr_end is None:
+            return c.lr
+        return c.lr + (c.lr_end - c.lr) * min(self.num_timesteps / c.lr_frames, 1.0)
 
     @torch.no_grad()
     def _advantages(self, batch: TensorDictBase) -> TensorDictBase:
