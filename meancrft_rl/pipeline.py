@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import json
 import logging
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence
 
@@ -45,6 +46,9 @@ class StageResult:
     """The saved model: ``<group>_model.pt``, or ``<group>_interrupted.pt`` when stopped."""
     result: Optional[dict] = None
     """The final evaluation (``None`` when interrupted)."""
+    seconds: dict = field(default_factory=dict)
+    """Wall time of the stage: ``training`` (of it ``collection``, ``updates``, ``evaluation``: the
+    periodic ones), ``final_evaluation``."""
 
     @property
     def interrupted(self) -> bool:
@@ -118,23 +122,28 @@ def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_
     checkpoints = CheckpointCallback(max(settings.eval_freq, model.frames_per_batch), out / group, name_prefix="checkpoint")
     halt = LambdaCallback(on_batch=lambda m, batch: not stopped(), on_update=lambda m, losses: not stopped())
     callbacks, home = [metrics, evaluation, checkpoints, halt], model.env
+    started, before = time.perf_counter(), dict(model.seconds)
     if remaining and not stopped() and envs:
         learn_across(model, envs, remaining, settings.switch_every, callback=callbacks, progress_bar=settings.progress_bar)
         model.set_env(home)
     elif remaining and not stopped():
         model.learn(remaining, callback=callbacks, progress_bar=settings.progress_bar)
     interrupted = stopped()
+    seconds = {"training": time.perf_counter() - started,
+               **{k: model.seconds[k] - before[k] for k in before}, "evaluation": evaluation.seconds}
     path = model.save(out / f"{group}_{'interrupted' if interrupted else 'model'}.pt")
     training_curves(out / f"training_curve_{group}.png", {settings.label: metrics.rows},
                     {settings.label: evaluation.evaluations}, title=f"{settings.label.upper()} {group.upper()} training")
     if interrupted:
         if hasattr(model, "save_replay_buffer"):  # what an exact resume needs besides the model
             model.save_replay_buffer(replay_buffer_path(path))
-        return StageResult(model, path)
+        return StageResult(model, path, seconds=seconds)
     model.release_training_memory()  # the final model only predicts from here on
     # The saved final model is the one evaluated, reported, replayed for the UAV stage's demos
     # and flown in the mission; the periodic evaluations' best stays in <group>/best_model.pt.
+    evaluating = time.perf_counter()
     result = final_evaluation(model, final_eval_env, settings.eval_episodes)
+    seconds["final_evaluation"] = time.perf_counter() - evaluating
     log_scalars(loggers, result, model.num_timesteps, f"{group}/final/")
     log.info("%s %s: %s", settings.label, group, json.dumps(result))
-    return StageResult(model, path, result)
+    return StageResult(model, path, result, seconds)

@@ -52,6 +52,16 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert "| meancrft/mappo |" in report and "training_curve_uav.png" in report and "mission.gif" in report
     assert json.loads((tmp_path / "results.json").read_text()) == results
+    # Where the wall time went: each part within its whole, every stage within the run.
+    seconds = json.loads((tmp_path / "timings.json").read_text())
+    assert set(seconds) == {"ugv", "uav_demos", "uav", "mission", "total"}
+    for group in ("ugv", "uav"):
+        part = seconds[group]
+        assert set(part) == {"training", "collection", "updates", "evaluation", "final_evaluation"}
+        assert min(part.values()) >= 0 and part["collection"] > 0 and part["updates"] > 0
+        assert part["collection"] + part["updates"] + part["evaluation"] <= part["training"] + 0.3  # rounded to 0.1 s
+    stages = sum(seconds[g]["training"] + seconds[g]["final_evaluation"] for g in ("ugv", "uav"))
+    assert stages + seconds["uav_demos"] + seconds["mission"] <= seconds["total"] + 0.5
     assert np.load(tmp_path / "ugv_demos.npz")["ugv_positions"].shape == (16, 31, 2, 2)
     # The preset's per-group change: a per-agent critic for the UAV stage only.
     ugv, uav = MAPPO.load(tmp_path / "ugv_model.pt"), MAPPO.load(tmp_path / "uav_model.pt")
@@ -264,7 +274,7 @@ def test_resume_restores_the_replay_buffer_saved_beside_the_checkpoint(tmp_path)
 def test_a_finished_stage_releases_its_replay_buffer(tmp_path):
     cfg = _cfg("group=ugv", "algo=maddpg", "algo.hyperparameters.frames_per_batch=512",
                "algo.hyperparameters.warmup_frames=0", "algo.hyperparameters.batch_size=128", base=SMALL_RUN)
-    model, _, _ = train.Stage(cfg, tmp_path, "ugv", []).run()
+    model = train.Stage(cfg, tmp_path, "ugv", []).run().model
     assert model.num_timesteps == 1024 and len(model.replay_buffer) == 0
 
 
@@ -321,7 +331,7 @@ def test_periodic_evaluations_reach_train_log_and_print_above_the_progress_bar(t
 
 def test_the_learner_device_is_a_config_key(tmp_path):
     cfg = _cfg("group=ugv", "device=cpu")
-    model, _, _ = train.Stage(cfg, tmp_path, "ugv", []).run()
+    model = train.Stage(cfg, tmp_path, "ugv", []).run().model
     assert model.device == torch.device("cpu") and next(model.actor.parameters()).device.type == "cpu"
     for device, message in (("quantum", "device='quantum' is not a torch device"), ("cuda:3", "asks for CUDA")):
         if device.startswith("cuda") and torch.cuda.is_available():
@@ -332,7 +342,8 @@ def test_the_learner_device_is_a_config_key(tmp_path):
 
 def test_collector_workers_is_a_config_key(tmp_path):
     cfg = _cfg("group=ugv", "collector.workers=2", "env.ugv.num_envs=16")
-    model, result, _ = train.Stage(cfg, tmp_path, "ugv", []).run()
+    stage = train.Stage(cfg, tmp_path, "ugv", []).run()
+    model, result = stage.model, stage.result
     assert model.collector_workers == 2 and model.num_timesteps == 1024
     assert result["episodes"] == 16
     with pytest.raises(ValueError, match="collector_workers must be an integer >= 1"):

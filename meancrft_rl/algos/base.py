@@ -144,6 +144,7 @@ class MultiAgentAlgorithm:
             self.env.set_seed(seed)
         self.num_timesteps = 0
         self.num_updates = 0
+        self.seconds = {"collection": 0.0, "updates": 0.0}  # wall time of this process's learn() calls
         self._build()
         # This model's own torch random stream (exploration, sampling, minibatches): results do
         # not depend on what else drew from torch's global generator, and a checkpoint resumes it.
@@ -320,7 +321,9 @@ class MultiAgentAlgorithm:
 
     def _iterate(self, collector: Collector, callback: BaseCallback, start: float) -> None:
         first = self.num_timesteps  # fps: the frames of this learn() call (a resumed model counts earlier ones)
+        waited = time.perf_counter()
         for batch in collector:
+            self.seconds["collection"] += time.perf_counter() - waited
             batch = with_group_signals(batch, self.group)
             frames = batch.numel()
             self.num_timesteps += frames
@@ -330,18 +333,20 @@ class MultiAgentAlgorithm:
                 self.num_timesteps -= frames
                 break
             self._after_batch(batch)
-            stop = False
+            stop, updating = False, time.perf_counter()
             for losses in self._train(batch):
                 self.num_updates += 1
                 self.last_losses = losses
                 if callback.on_update(losses) is False:
                     stop = True
                     break
+            self.seconds["updates"] += time.perf_counter() - updating
             if self.collector_workers > 1:
                 collector.update_policy_weights_()  # the workers act with the weights just trained
             self.fps = (self.num_timesteps - first) / max(time.perf_counter() - start, 1e-9)
             if stop or callback.on_iteration_end() is False:
                 break
+            waited = time.perf_counter()
 
     @property
     def frames_per_batch(self) -> int:

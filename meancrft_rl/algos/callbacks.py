@@ -22,6 +22,7 @@ import io
 import logging
 import math
 import numbers
+import time
 from contextlib import ExitStack
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Sequence, Union
@@ -198,6 +199,7 @@ class EvalCallback(BaseCallback):
         self.last_result: dict[str, Any] = {}
         self.evaluations: list[tuple[int, dict[str, Any]]] = []
         self._next_eval, self._scheduled_for = eval_freq, None
+        self.seconds = 0.0  # wall time of the evaluations (and best-model saves)
 
     def _init_callback(self) -> None:
         if self.callback_after_eval is not None:
@@ -221,6 +223,7 @@ class EvalCallback(BaseCallback):
             self._evaluate()
 
     def _evaluate(self) -> None:
+        started = time.perf_counter()
         result = evaluate_policy(self.model, self.eval_env, self.n_eval_episodes, self.deterministic)
         self.last_result = result
         self.evaluations.append((self.num_timesteps, result))
@@ -230,6 +233,7 @@ class EvalCallback(BaseCallback):
             self.best_success_rate, self.best_mean_reward = success, reward
             if self.best_model_save_path is not None:
                 self.model.save(self.best_model_save_path / "best_model.pt")
+        self.seconds += time.perf_counter() - started
         log_scalars(self.loggers, result, self.num_timesteps, f"{self.prefix}eval/")
         if self.verbose:
             say(f"eval at {self.num_timesteps} frames ({self.model.group}): success {result['success_rate']:.3f}, "

@@ -13,6 +13,7 @@ import logging
 import signal
 import sys
 import threading
+import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Optional, Sequence
@@ -120,7 +121,7 @@ class Stage:
         if stage.interrupted:
             log.warning("interrupted: saved %s; continue with resume=%s", stage.path, stage.path)
             raise KeyboardInterrupt
-        return stage.model, stage.result, stage.path
+        return stage
 
 
 def run_folder(checkpoint: Optional[str], default: str) -> str:
@@ -167,10 +168,13 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     atomic_write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
     loggers = RunLoggers(cfg, out)
     results: dict[str, Any] = {}
+    seconds: dict[str, Any] = {}  # wall time of each stage and of its parts: timings.json
     ugv_checkpoint: Optional[str] = cfg.ugv_model
+    started = time.perf_counter()
     try:
         models = {}
         for group in stages:
+            stage_started = time.perf_counter()
             if group == "mission":
                 sinks = [loggers.sink(loggers.stage(group))]
                 results["mission"] = evaluate_mission(cfg, out, models, cfg.env, cfg.algo.name, sinks)
@@ -185,10 +189,17 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
                     extra = {"ugv_demos": _record_demos(cfg, out, ugv_checkpoint)}
                     variant_extras = [{"ugv_demos": _record_demos(cfg, out, ugv_checkpoint, dict(variant), i)}
                                       for i, variant in enumerate(cfg.env.variants.uav)]
-                models[group], results[group], _ = stage.run(resume, variant_extras, **extra)
+                    seconds["uav_demos"] = round(time.perf_counter() - stage_started, 1)
+                trained = stage.run(resume, variant_extras, **extra)
+                models[group], results[group] = trained.model, trained.result
+                seconds[group] = {k: round(v, 1) for k, v in trained.seconds.items()}
+            if group == "mission":
+                seconds["mission"] = round(time.perf_counter() - stage_started, 1)
             if group == "ugv":
                 ugv_checkpoint = str(out / "ugv_model.pt")
             atomic_write_text(out / "results.json", json.dumps(results, indent=2))
+            atomic_write_text(out / "timings.json",
+                              json.dumps({**seconds, "total": round(time.perf_counter() - started, 1)}, indent=2))
     finally:
         loggers.close()
     return results
