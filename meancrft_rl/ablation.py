@@ -209,8 +209,16 @@ def main(argv: Optional[list[str]] = None) -> None:
     parser.add_argument("--combine", nargs="*", type=Path, default=None,
                         help="instead: join the ablation.csv of these folders (e.g. one call per seed) into --out")
     parser.add_argument("--jobs", type=int, default=1, help="processes flying shares of each step's episodes side by side")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads of this process (as train.py's threads=1: calls side by side do not "
+                             "oversubscribe the cores)")
     parser.add_argument("--out", type=Path, default=Path("runs/ablation"))
     args = parser.parse_args(argv)
+    if args.threads < 1:
+        parser.error(f"--threads must be a positive integer, got {args.threads}")
+    import torch
+
+    torch.set_num_threads(args.threads)
     if args.combine is not None:
         rows = combine(args.combine, args.out)
     else:

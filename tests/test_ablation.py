@@ -69,7 +69,7 @@ def test_jobs_side_by_side_give_the_rows_of_one(trained_run, tmp_path, monkeypat
     assert drop(two) == drop(one) and len(one) == len(ablation.STEPS) + len(SWITCHES) + 1
 
 
-def test_bad_inputs_are_named(tmp_path):
+def test_bad_inputs_are_named(tmp_path, capsys):
     with pytest.raises(ValueError, match="nothing to evaluate"):
         ablation.run_ablation([], [], episodes=2)
     with pytest.raises(ValueError, match="is not a train.py run"):
@@ -78,3 +78,6 @@ def test_bad_inputs_are_named(tmp_path):
         ablation.run_ablation([], [], episodes=2, scripted=True, jobs=0)
     with pytest.raises(ValueError, match="holds no ablation.csv"):
         ablation.combine([tmp_path], tmp_path / "out")
+    with pytest.raises(SystemExit):
+        ablation.main(["--scripted", "--threads", "0"])
+    assert "--threads must be a positive integer, got 0" in capsys.readouterr().err
