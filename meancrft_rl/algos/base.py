@@ -22,7 +22,6 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torchrl.collectors import Collector
-from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ..io import PathType, atomic_path
@@ -33,6 +32,7 @@ from .collection import make_collector
 from .episode_stats import EpisodeStats
 from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
 from .imitation import ImitationLoss
+from .schedules import linear
 from .set_networks import SetEncoder
 
 
@@ -357,8 +357,7 @@ class MultiAgentAlgorithm:
         """The weight of the imitation loss now: linear from ``imitation_coef`` to
         ``imitation_coef_end`` over the first ``imitation_frames`` collected frames, then constant."""
         c = self.config
-        fraction = min(self.num_timesteps / c.imitation_frames, 1.0)
-        return c.imitation_coef + (c.imitation_coef_end - c.imitation_coef) * fraction
+        return linear(c.imitation_coef, c.imitation_coef_end, self.num_timesteps, c.imitation_frames)
 
     # ------------------------------------------------------------------------ predict
     @torch.no_grad()

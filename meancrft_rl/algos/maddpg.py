@@ -78,6 +78,7 @@ from .checkpoint import read_torch_file
 from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic, PerAgentCritic
 from .set_networks import SetPolicy, SetQCritic
 from .replay import CompactReplayBuffer
+from .schedules import linear
 
 __all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic", "PerAgentCritic"]
 
@@ -355,8 +356,7 @@ class MADDPG(MultiAgentAlgorithm):
 
     def _set_noise_scale(self) -> None:
         c = self.config
-        fraction = min(self.noise_frames / c.annealing_frames, 1.0)
-        value = max(c.sigma_end, c.sigma_init - (c.sigma_init - c.sigma_end) * fraction)
+        value = max(c.sigma_end, linear(c.sigma_init, c.sigma_end, self.noise_frames, c.annealing_frames))
         (self.noise.sigma if c.noise == "gaussian" else self.noise.eps).data.fill_(value)
 
     def _after_batch(self, batch: TensorDictBase) -> None:

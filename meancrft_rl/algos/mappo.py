@@ -40,9 +40,10 @@ from torchrl.modules.distributions import NormalParamExtractor
 from torchrl.objectives import ValueEstimators
 from torchrl.objectives.multiagent import MAPPOLoss
 
-from ..validation import check_bool, check_choice, check_layers, check_number
+from ..validation import check_bool, check_choice, check_layers, check_number, check_optional
 from .base import MultiAgentAlgorithm
 from .recurrent import recurrent_actor, recurrent_critic, recurrent_env_transform
+from .schedules import linear
 from .set_networks import SetCritic, SetPolicy
 
 __all__ = ["MAPPO", "MAPPOConfig"]
@@ -149,8 +150,7 @@ class MAPPOConfig:
         for name in ("gamma", "gae_lambda"):
             check_number(field(name), getattr(self, name), positive=True, maximum=1)
         check_number(field("entropy_coeff"), self.entropy_coeff, minimum=0)
-        if self.lr_end is not None:
-            check_number(field("lr_end"), self.lr_end, minimum=0, maximum=self.lr)
+        check_optional(field("lr_end"), self.lr_end, minimum=0, maximum=self.lr)
         check_number(field("imitation_coef"), self.imitation_coef, minimum=0)
         check_number(field("imitation_coef_end"), self.imitation_coef_end, minimum=0, maximum=self.imitation_coef)
         for name in ("lr_frames", "imitation_frames", "epochs", "frames_per_batch", "minibatch_size", "sequence_length", "entity_width"):
@@ -368,6 +368,10 @@ class MAPPO(MultiAgentAlgorithm):
         return self._deterministic
 
     # ----------------------------------------------------------------------- training
+    def _after_batch(self, batch: TensorDictBase) -> None:
+        for group in self.optimizer.param_groups:  # the schedule's rate for this batch's updates
+            group["lr"] = self.learning_rate()
+
     def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
         cfg, loss = self.config, self.loss
         keep = (*loss.in_keys, self.key("advantage"), self.key("value_target"), self.key("state_value"))
@@ -380,8 +384,6 @@ class MAPPO(MultiAgentAlgorithm):
         else:
             data = data.reshape(-1)
             size = cfg.minibatch_size
-        for group in self.optimizer.param_groups:
-            group["lr"] = self.learning_rate()
         n = data.shape[0]
         size = min(size, n)
         count = n // size  # full minibatches only: a tiny last one would make noisy advantage stats
@@ -411,9 +413,7 @@ class MAPPO(MultiAgentAlgorithm):
         """The learning rate of the next update: linear from ``lr`` to ``lr_end`` over the first
         ``lr_frames`` collected frames, then constant (``lr`` when ``lr_end`` is ``None``)."""
         c = self.config
-        if c.lr_end is None:
-            return c.lr
-        return c.lr + (c.lr_end - c.lr) * min(self.num_timesteps / c.lr_frames, 1.0)
+        return c.lr if c.lr_end is None else linear(c.lr, c.lr_end, self.num_timesteps, c.lr_frames)
 
     @torch.no_grad()
     def _advantages(self, batch: TensorDictBase) -> TensorDictBase:

@@ -178,6 +178,7 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
             if group == "mission":
                 sinks = [loggers.sink(loggers.stage(group))]
                 results["mission"] = evaluate_mission(cfg, out, models, cfg.env, cfg.algo.name, sinks)
+                seconds["mission"] = round(time.perf_counter() - stage_started, 1)
             elif group in finished:
                 models[group], results[group] = finished[group]
                 log.info("%s stage finished before the resume: keeping %s", group, out / f"{group}_model.pt")
@@ -193,8 +194,6 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
                 trained = stage.run(resume, variant_extras, **extra)
                 models[group], results[group] = trained.model, trained.result
                 seconds[group] = {k: round(v, 1) for k, v in trained.seconds.items()}
-            if group == "mission":
-                seconds["mission"] = round(time.perf_counter() - stage_started, 1)
             if group == "ugv":
                 ugv_checkpoint = str(out / "ugv_model.pt")
             atomic_write_text(out / "results.json", json.dumps(results, indent=2))
