@@ -178,7 +178,7 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
             if group == "mission":
                 sinks = [loggers.sink(loggers.stage(group))]
                 results["mission"] = evaluate_mission(cfg, out, models, cfg.env, cfg.algo.name, sinks)
-                seconds["mission"] = round(time.perf_counter() - stage_started, 1)
+                seconds["mission"] = round(time.perf_counter() - stage_started, 3)
             elif group in finished:
                 models[group], results[group] = finished[group]
                 log.info("%s stage finished before the resume: keeping %s", group, out / f"{group}_model.pt")
@@ -190,15 +190,15 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
                     extra = {"ugv_demos": _record_demos(cfg, out, ugv_checkpoint)}
                     variant_extras = [{"ugv_demos": _record_demos(cfg, out, ugv_checkpoint, dict(variant), i)}
                                       for i, variant in enumerate(cfg.env.variants.uav)]
-                    seconds["uav_demos"] = round(time.perf_counter() - stage_started, 1)
+                    seconds["uav_demos"] = round(time.perf_counter() - stage_started, 3)
                 trained = stage.run(resume, variant_extras, **extra)
                 models[group], results[group] = trained.model, trained.result
-                seconds[group] = {k: round(v, 1) for k, v in trained.seconds.items()}
+                seconds[group] = {k: round(v, 3) for k, v in trained.seconds.items()}
             if group == "ugv":
                 ugv_checkpoint = str(out / "ugv_model.pt")
             atomic_write_text(out / "results.json", json.dumps(results, indent=2))
             atomic_write_text(out / "timings.json",
-                              json.dumps({**seconds, "total": round(time.perf_counter() - started, 1)}, indent=2))
+                              json.dumps({**seconds, "total": round(time.perf_counter() - started, 3)}, indent=2))
     finally:
         loggers.close()
     return results
