@@ -38,8 +38,8 @@ def _rollout_counts(records, num_envs):
 # 40 seeds x 16 envs (K=1 and K=None); the several-zone world completed every episode on 40
 # seeds x 16 envs with K=None and 638 of 640 with K=1 (seed 6: a UGV wedged between a parked
 # UGV and an obstacle by the potential field; seed 10: the target swap documented in
-# test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever). The seeds used
-# here complete every episode, so the tests ask for 1.0.
+# test_mission_losses.py, test_a_landing_uav_does_not_make_an_airborne_one_give_up_its_target_forever).
+# The seeds used here complete every episode, so the tests ask for 1.0.
 
 def test_one_zone_scripted_mission_completes():
     config = MissionConfig(ONE_ZONE, zone_radius=25.0, max_steps=400)
