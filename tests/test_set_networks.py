@@ -76,6 +76,30 @@ def test_absent_slots_change_nothing():
     torch.testing.assert_close(policy(padded), expected, atol=1e-6, rtol=0)
 
 
+def test_pooling_is_the_mean_and_max_over_each_rows_present_entities():
+    """The packed pooling against a row-by-row reference, with its gradient; a row without
+    present entities pools to zeros."""
+    layout = [{"name": "self_position", "slots": 1, "fields": ["x", "y"]},
+              {"name": "targets", "slots": 4, "fields": ["dx", "dy", "present"]}]
+    encoder = SetEncoder(layout, (8,), torch.nn.Tanh, 6)
+    rows = torch.randn(5, 2 + 4 * 3, dtype=torch.float64)
+    entities = rows[:, 2:].unflatten(-1, (4, 3))
+    entities[..., 2] = torch.tensor([[1, 0, 1, 1], [0, 0, 0, 0], [0, 1, 0, 0], [1, 1, 1, 1], [0, 0, 1, 0]])
+    encoder.double()
+    mean, top = encoder._pool("targets", entities, present=2)
+    mlp = encoder.entity["targets"]
+    for r in range(5):
+        h = mlp(entities[r][entities[r, :, 2] > 0.5])
+        torch.testing.assert_close(mean[r], h.mean(0) if len(h) else torch.zeros(6, dtype=torch.float64))
+        torch.testing.assert_close(top[r], h.amax(0) if len(h) else torch.zeros(6, dtype=torch.float64))
+    weight = mlp[0].weight
+    grad = torch.autograd.grad((mean.sum() + top.sum()), weight)[0]
+    expected = torch.autograd.grad(sum(mlp(entities[r][entities[r, :, 2] > 0.5]).mean(0).sum()
+                                       + mlp(entities[r][entities[r, :, 2] > 0.5]).amax(0).sum()
+                                       for r in (0, 2, 3, 4)), weight)[0]
+    torch.testing.assert_close(grad, expected)
+
+
 @pytest.mark.parametrize("n_ugvs", [1, 2, 4])
 @pytest.mark.parametrize("entities", [(1, 1, 0), (6, 6, 2)])
 def test_one_model_acts_in_every_count(model, tmp_path, n_ugvs, entities):

@@ -320,10 +320,11 @@ class MAPPO(MultiAgentAlgorithm):
             normalize_advantage=cfg.normalize_advantage, normalize_advantage_exclude_dims=(-2,),
             clip_value=cfg.clip_value)
         self.loss.set_keys(**self._loss_keys())
-        # GAE values the root and "next" steps in one torch.vmap call by default, which
-        # GRUModule's data-dependent split at episode starts does not support.
+        # GAE values the root and "next" steps in one torch.vmap call by default, which the
+        # data-dependent shapes of GRUModule's split at episode starts and of the set network's
+        # packed entities do not support.
         self.loss.make_value_estimator(ValueEstimators.MAGAE, gamma=cfg.gamma, lmbda=cfg.gae_lambda,
-                                       deactivate_vmap=cfg.recurrent)
+                                       deactivate_vmap=cfg.recurrent or cfg.network == "set")
         self._params = list(self.loss.parameters())
         self.optimizer = torch.optim.Adam(self._params, lr=cfg.lr)
 

@@ -4,9 +4,9 @@ An observation is read through its layout (``[{"name", "slots", "fields"}, ...]`
 :func:`~meancrft_rl.algos.checkpoint.layout_blocks` records): a block whose fields include
 ``present`` is a *set* of entities (targets, obstacles, terrain, other vehicles), every other
 block is a fixed feature (own position, velocity, assigned target, status). Each set block's
-slots go through one small MLP shared by its entities; the present ones are pooled (mean and
-max), so permuting the slots changes nothing and a block may have any number of slots. The
-pooled sets and the fixed features then go through an MLP.
+present entities go through one small MLP shared by them and are pooled (mean and max), so
+permuting the slots changes nothing and a block may have any number of slots. The pooled sets
+and the fixed features then go through an MLP.
 
 The policy applies this encoder to each agent separately (shared parameters), so it acts for
 any number of agents. The critic pools the agents' encodings too (mean), so the centralised
@@ -82,20 +82,28 @@ class SetEncoder(nn.Module):
                              f"{observation.shape[-1]}: point it at the env's layout with use_layout")
         if self._fixed.device != observation.device:
             self._fixed = self._fixed.to(observation.device)
-        parts = [observation.index_select(-1, self._fixed)]
+        rows = observation.reshape(-1, self.observation_dim)
+        parts = [rows.index_select(-1, self._fixed)]
         for name, start, slots, n_fields, present in self._sets:
-            width = self.entity[name][-2].out_features
-            if slots == 0:
-                parts.append(observation.new_zeros(*observation.shape[:-1], 2 * width))
-                continue
-            entities = observation[..., start:start + slots * n_fields].unflatten(-1, (slots, n_fields))
-            mask = entities[..., present:present + 1] > 0.5
-            h = self.entity[name](entities)
-            count = mask.sum(-2).clamp(min=1)
-            mean = torch.where(mask, h, 0.0).sum(-2) / count
-            top = torch.where(mask, h, torch.finfo(h.dtype).min).amax(-2)
-            parts += [mean, torch.where(mask.any(-2), top, 0.0)]
-        return self.trunk(torch.cat(parts, -1))
+            parts += self._pool(name, rows[:, start:start + slots * n_fields].unflatten(-1, (slots, n_fields)), present)
+        return self.trunk(torch.cat(parts, -1)).reshape(*observation.shape[:-1], -1)
+
+    def _pool(self, name: str, entities: torch.Tensor, present: int) -> list[torch.Tensor]:
+        """Mean and max of the encodings of the present entities of each row (zeros for none):
+        ``[rows, slots, fields] -> 2 x [rows, width]``. Only the present entities go through the
+        entity MLP (packed), a half or less of the slots at the paper's maxima; pooling them by
+        row index gives the values of the dense masked pooling."""
+        width = self.entity[name][-2].out_features
+        if entities.shape[1] == 0:  # a block with no slots: its MLP takes no part (no gradient, no optimiser step)
+            return [entities.new_zeros(entities.shape[0], width)] * 2
+        is_present = entities[..., present] > 0.5
+        row = is_present.nonzero()[:, 0]  # the row of each present entity, in the order of entities[is_present]
+        h = self.entity[name](entities[is_present])
+        count = is_present.sum(-1, keepdim=True).clamp(min=1).to(h.dtype)
+        mean = h.new_zeros(entities.shape[0], width).index_add(0, row, h) / count
+        top = h.new_full((entities.shape[0], width), -torch.inf).scatter_reduce(
+            0, row[:, None].expand(-1, width), h, "amax", include_self=True)
+        return [mean, torch.where(is_present.any(-1, keepdim=True), top, 0.0)]
 
 
 class SetPolicy(nn.Module):
