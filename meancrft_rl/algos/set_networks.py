@@ -99,11 +99,11 @@ class SetEncoder(nn.Module):
         is_present = entities[..., present] > 0.5
         row = is_present.nonzero()[:, 0]  # the row of each present entity, in the order of entities[is_present]
         h = self.entity[name](entities[is_present])
-        count = is_present.sum(-1, keepdim=True).clamp(min=1).to(h.dtype)
-        mean = h.new_zeros(entities.shape[0], width).index_add(0, row, h) / count
+        count = is_present.sum(-1, keepdim=True)
+        mean = h.new_zeros(entities.shape[0], width).index_add(0, row, h) / count.clamp(min=1)
         top = h.new_full((entities.shape[0], width), -torch.inf).scatter_reduce(
             0, row[:, None].expand(-1, width), h, "amax", include_self=True)
-        return [mean, torch.where(is_present.any(-1, keepdim=True), top, 0.0)]
+        return [mean, torch.where(count > 0, top, 0.0)]
 
 
 class SetPolicy(nn.Module):
