@@ -67,10 +67,11 @@ def replay_buffer_path(checkpoint) -> Path:
     return checkpoint.with_name(f"{checkpoint.stem}_replay_buffer.pt")
 
 
-def resume_model(algorithm: type, checkpoint, env, teacher=None, device="cpu", collector_workers: int = 1):
+def resume_model(algorithm: type, checkpoint, env, teacher=None, device="cpu", **collection):
     """Load ``checkpoint`` into ``env`` with the replay buffer saved beside it, if any (then the
-    run continues exactly, ``docs/algorithms.md``); the learner on ``device``."""
-    model = algorithm.load(checkpoint, env=env, teacher=teacher, device=device, collector_workers=collector_workers)
+    run continues exactly, ``docs/algorithms.md``); the learner on ``device``, collecting as
+    ``collection`` says (``collector_workers``, ``async_collection``)."""
+    model = algorithm.load(checkpoint, env=env, teacher=teacher, device=device, **collection)
     buffer = replay_buffer_path(checkpoint)
     if hasattr(model, "load_replay_buffer"):
         if buffer.is_file():

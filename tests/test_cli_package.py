@@ -65,7 +65,7 @@ def test_a_two_job_sweep_runs_through_submitits_local_launcher(tmp_path):
     """The launcher a Slurm sweep uses (hydra/launcher=slurm is submitit_slurm), run locally."""
     tiny = ["total_timesteps=512", "env.ugv.num_envs=32", "env.eval_num_envs=16", "eval_episodes=16", "eval_freq=512",
             "progress_bar=false", "env.ugv.max_steps=30", "algo.hyperparameters.frames_per_batch=512",
-            "algo.hyperparameters.minibatch_size=256", "algo.hyperparameters.epochs=1"]
+            "algo.hyperparameters.minibatch_size=256", "algo.hyperparameters.epochs=1", "collector.asynchronous=false"]
     proc = run([sys.executable, "train.py", "-m", "group=ugv", "seed=0,1", "hydra/launcher=submitit_local",
                 "hydra.launcher.timeout_min=10", *tiny, f"hydra.sweep.dir={tmp_path}"], ROOT, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]

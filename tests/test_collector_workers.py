@@ -1,6 +1,7 @@
 """Multi-process collection (``collector_workers``): the workers step copies of the env with
 seeds of their own and act with the weights (and warm-up state) the learner has now."""
 
+import copy
 import pickle
 
 import pytest
@@ -26,6 +27,11 @@ class Batches(BaseCallback):
 def _deterministic_actions(model, batch):
     obs = batch.get(("ugv", "observation"))
     return torch.as_tensor(model.predict(obs.flatten(0, 1).numpy())).reshape(batch.get(("ugv", "action")).shape)
+
+
+class Holder:
+    def __init__(self, actor):
+        self.actor = actor
 
 
 def _actor_loc(model, batch):
@@ -72,10 +78,60 @@ def test_mappo_workers_collect_with_the_current_policy_from_seeds_of_their_own(r
     assert model.num_timesteps == 512 and model.num_updates > 0
 
 
+class Snapshots(BaseCallback):
+    """Keeps each batch and the actor's weights before training (``weights[0]``) and after each batch's updates."""
+
+    def _on_training_start(self, total_timesteps):
+        self.batches, self.weights = [], [copy.deepcopy(self.model.actor.state_dict())]
+
+    def _on_batch(self, batch):
+        self.batches.append(batch)
+
+    def _on_iteration_end(self):
+        self.weights.append(copy.deepcopy(self.model.actor.state_dict()))
+
+
+def _async_run(seed=0):
+    env = UGVEnv(num_envs=8, seed=seed)
+    model = MAPPO(env, "ugv", async_collection=True, frames_per_batch=128, minibatch_size=64, lr=0.01, seed=seed,
+                  verbose=0)
+    seen = Snapshots()
+    model.learn(128 * 4, callback=seen)
+    return model, seen
+
+
+def test_an_async_worker_acts_with_the_weights_trained_before_the_batch_in_between():
+    model, seen = _async_run()
+    assert [b.shape for b in seen.batches] == [torch.Size([8, 16])] * 4  # one worker's [num_envs, T]
+    actor = copy.deepcopy(model.actor)
+    for j, batch in enumerate(seen.batches):
+        # weights[i]: after the updates on batches < i. Batch j was collected while the learner
+        # trained on batch j - 1, with the weights from before.
+        actor.load_state_dict(seen.weights[max(j - 1, 0)])
+        assert torch.allclose(batch.get(("ugv", "loc")), _actor_loc(Holder(actor), batch), atol=1e-6), j
+    trained = [not torch.equal(w, w0) for w, w0 in zip(seen.weights[2].values(), seen.weights[0].values())]
+    assert any(trained)  # the last batches acted with trained weights, not the initial ones
+    assert model.num_timesteps == 512 and model.num_updates > 0
+
+
+def test_an_async_run_is_the_same_for_the_same_seed():
+    (first, seen), (again, seen_again) = _async_run(), _async_run()
+    for a, b in zip(seen.batches, seen_again.batches):
+        assert torch.equal(a.get(("ugv", "action")), b.get(("ugv", "action")))
+    for a, b in zip(first.actor.state_dict().values(), again.actor.state_dict().values()):
+        assert torch.equal(a, b)
+
+
 @pytest.mark.parametrize("value", [0, -1, True, 1.5, "2"])
 def test_collector_workers_must_be_a_positive_integer(value):
     with pytest.raises(ValueError, match="collector_workers must be an integer >= 1"):
         MAPPO(UGVEnv(num_envs=4), "ugv", collector_workers=value)
+
+
+@pytest.mark.parametrize("value", [1, "yes", None])
+def test_async_collection_must_be_a_bool(value):
+    with pytest.raises(ValueError, match="async_collection must be True or False"):
+        MAPPO(UGVEnv(num_envs=4), "ugv", async_collection=value)
 
 
 def test_frames_per_batch_must_hold_whole_steps_of_every_worker():

@@ -48,14 +48,37 @@ def test_preset_paper_gives_every_stage_the_papers_hyperparameters(algo, storage
         assert _stage_config(cfg, group) == {**paper, **storage}, group
 
 
-@pytest.mark.parametrize("algo, on_purpose", [("maddpg", {"uav": {"batch_size": 512}}),
-                                              ("mappo", {"uav": {"critic": "per_agent"}})])
+FAST_MAPPO = {"frames_per_batch": 16384}  # 1,024 envs x 16 steps
+LONG_CHANGES = {"maddpg": {"uav": {"batch_size": 512}}, "mappo": {"uav": {"critic": "per_agent"}}}
+
+
+@pytest.mark.parametrize("algo, on_purpose", [
+    ("maddpg", LONG_CHANGES["maddpg"]),
+    ("mappo", {"ugv": FAST_MAPPO, "uav": {**FAST_MAPPO, "critic": "per_agent", "lr_end": 0.0002, "lr_frames": 4500000}})])
 def test_the_learn_settings_are_the_defaults_but_for_their_stage_changes(algo, on_purpose):
     for overrides in ([], ["preset=learn"]):
         cfg = _compose(f"algo={algo}", *overrides).algo
         defaults = dataclasses.asdict(algorithm_class(algo).Config())
         for group in ("ugv", "uav"):
             assert _stage_config(cfg, group) == {**defaults, **on_purpose.get(group, {})}, group
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "mappo"])
+def test_preset_long_gives_the_settings_before_the_fast_default_run(algo):
+    cfg = _compose(f"algo={algo}", "preset=long")
+    defaults = dataclasses.asdict(algorithm_class(algo).Config())
+    for group in ("ugv", "uav"):
+        assert _stage_config(cfg.algo, group) == {**defaults, **LONG_CHANGES[algo].get(group, {})}, group
+    assert (cfg.env.ugv.num_envs, cfg.env.uav.num_envs, cfg.collector.asynchronous) == (256, 256, False)
+    budgets = {"maddpg": (3_000_000, {}), "mappo": (3_000_000, {"uav": 6_000_000})}[algo]
+    assert (cfg.algo.total_timesteps, dict(cfg.algo.group_total_timesteps)) == budgets
+    assert list(cfg.mission.controllers) == ["learned", "recovering", "scripted"]
+
+
+def test_only_the_projects_settings_collect_asynchronously():
+    assert [_compose(*preset).collector.asynchronous for preset in ([], ["preset=paper"], ["preset=long"])] == \
+        [True, False, False]  # the paper's MAPPO is on-policy
+    assert _compose("preset=paper", "collector.asynchronous=true").collector.asynchronous is True
 
 
 def test_the_papers_values_are_not_the_defaults():
@@ -133,7 +156,7 @@ def test_reward_coefficients_are_config_values_per_group():
 
 def test_stage_budgets_per_group_and_the_top_level_override():
     cfg = _compose("algo=mappo")
-    assert (schema.stage_timesteps(cfg, "ugv"), schema.stage_timesteps(cfg, "uav")) == (3_000_000, 6_000_000)
+    assert (schema.stage_timesteps(cfg, "ugv"), schema.stage_timesteps(cfg, "uav")) == (1_500_000, 4_500_000)
     cfg = _compose("algo=maddpg")
     assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 3_000_000
     cfg = _compose("algo=mappo", "total_timesteps=2048")

@@ -32,7 +32,7 @@ def trained_run(tmp_path_factory):
     cfg = _cfg("config", "group=uav", "total_timesteps=512", "env.ugv.num_envs=16", "env.uav.num_envs=16",
                "env.eval_num_envs=8", "eval_episodes=8", "demo_episodes=8", "progress_bar=false",
                "env.ugv.max_steps=20", "env.uav.max_steps=20", "algo.hyperparameters.frames_per_batch=256",
-               "algo.hyperparameters.minibatch_size=128", "algo.hyperparameters.epochs=1")
+               "algo.hyperparameters.minibatch_size=128", "algo.hyperparameters.epochs=1", "collector.asynchronous=false")
     train.run(cfg, out)
     return out
 

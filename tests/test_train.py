@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 schema.register()
 SMALL_RUN = ["total_timesteps=1024", "env.ugv.num_envs=32", "env.uav.num_envs=32", "env.eval_num_envs=16",
              "eval_episodes=16", "demo_episodes=16", "eval_freq=512", "progress_bar=false", "env.ugv.max_steps=30",
-             "env.uav.max_steps=30", "mission.episodes=6", "env.mission.max_steps=90"]
+             "env.uav.max_steps=30", "mission.episodes=6", "env.mission.max_steps=90", "collector.asynchronous=false"]
 SMALL_MAPPO = ["algo=mappo", "algo.hyperparameters.frames_per_batch=512", "algo.hyperparameters.minibatch_size=256",
                "algo.hyperparameters.epochs=1"]
 TINY = SMALL_RUN + SMALL_MAPPO
@@ -43,10 +43,9 @@ def test_group_all_writes_every_file_of_a_run(tmp_path):
                  "report.md", "zones.png", "mission.gif"):
         assert (tmp_path / name).exists(), name
     assert set(results) == {"ugv", "uav", "mission"} and 0.0 <= results["uav"]["success_rate"] <= 1.0
-    # The mission stage: every method with the trained models, with them and the stall recovery,
-    # and with the scripted controller.
+    # The mission stage: every method with the trained models and with the scripted controller.
     assert set(results["mission"]) == {f"{m}/{c}" for m in ("meancrft", "meancrft_plus", "iadrl", "no_zones")
-                                       for c in ("mappo", "mappo+recovery", "scripted")}
+                                       for c in ("mappo", "scripted")}
     assert all(set(m) == set(METRIC_KEYS) and m["episodes"] == 6 for m in results["mission"].values())
     assert json.loads((tmp_path / "metrics.json").read_text()) == results["mission"]
     report = (tmp_path / "report.md").read_text()
@@ -340,12 +339,13 @@ def test_the_learner_device_is_a_config_key(tmp_path):
             train.Stage(_cfg("group=ugv", f"device={device}"), tmp_path / device, "ugv", []).run()
 
 
-def test_collector_workers_is_a_config_key(tmp_path):
-    cfg = _cfg("group=ugv", "collector.workers=2", "env.ugv.num_envs=16")
+@pytest.mark.parametrize("collector", [["collector.workers=2"], ["collector.asynchronous=true"]])
+def test_the_collector_is_a_config_group(collector, tmp_path):
+    cfg = _cfg("group=ugv", *collector, "env.ugv.num_envs=16")
     stage = train.Stage(cfg, tmp_path, "ugv", []).run()
     model, result = stage.model, stage.result
-    assert model.collector_workers == 2 and model.num_timesteps == 1024
-    assert result["episodes"] == 16
+    assert (model.collector_workers, model.async_collection) == (cfg.collector.workers, cfg.collector.asynchronous)
+    assert model.num_timesteps == 1024 and result["episodes"] == 16
     with pytest.raises(ValueError, match="collector_workers must be an integer >= 1"):
         train.Stage(_cfg("group=ugv", "collector.workers=0"), tmp_path / "zero", "ugv", []).run()
 
@@ -371,14 +371,16 @@ def test_env_variants_train_one_set_model_across_vehicle_counts_in_both_stages(t
     the UAV stage on demos recorded for each variant's UGVs, and evaluates in env.<group>."""
     switches = []
     learn = MAPPO.learn
-    monkeypatch.setattr(MAPPO, "learn", lambda self, *a, **k: switches.append((self.group, self.spec.n_agents))
+    monkeypatch.setattr(MAPPO, "learn", lambda self, *a, **k: switches.append((self.group, self.spec.n_agents,
+                                                                               self.async_collection))
                         or learn(self, *a, **k))
-    cfg = _cfg("group=uav", "algo.hyperparameters.network=set",
+    cfg = _cfg("group=uav", "algo.hyperparameters.network=set", "collector.asynchronous=true",
                "env.variant_batches=1", "total_timesteps=2048",
                "env.variants.ugv=[{n_ugvs:1},{n_ugvs:3}]",
                "env.variants.uav=[{n_ugvs:1,n_uavs:2},{n_ugvs:3,n_uavs:6,zone_radius:30.0}]")
     results = train.run(cfg, tmp_path)
-    assert switches == [("ugv", 1), ("ugv", 3)] * 2 + [("uav", 2), ("uav", 6)] * 2  # 512-frame batches
+    # 512-frame batches, collected in this process: a worker would start anew at each switch
+    assert switches == [("ugv", 1, False), ("ugv", 3, False)] * 2 + [("uav", 2, False), ("uav", 6, False)] * 2
     assert np.load(tmp_path / "ugv_demos_variant0.npz")["ugv_positions"].shape[2] == 1
     assert np.load(tmp_path / "ugv_demos_variant1.npz")["ugv_positions"].shape[2] == 3
     for group, agents in (("ugv", 2), ("uav", 4)):  # saved with, and evaluated in, env.<group>'s counts

@@ -5,7 +5,8 @@ one group of any TorchRL multi-agent environment (or PettingZoo ``ParallelEnv``)
 """
 
 from .across import learn_across
-from .base import FrozenPolicy, MultiAgentAlgorithm, algorithm_class, load_model
+from .base import MultiAgentAlgorithm, algorithm_class, load_model
+from .frozen import FrozenPolicy
 from .groups import GroupSpec, as_torchrl_env, group_names
 from .callbacks import (BaseCallback, CallbackList, CheckpointCallback, EvalCallback, LambdaCallback, MetricsLogger,
                         ProgressBarCallback, StopTrainingOnSuccessRate)

@@ -28,8 +28,9 @@ from ..io import PathType, atomic_path
 from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callback
 from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, layout_blocks, layout_signature,
                          read_checkpoint, set_env_random_state)
-from .collection import make_collector
+from .collection import check_collection, make_collector
 from .episode_stats import EpisodeStats
+from .frozen import frozen
 from .groups import GroupSpec, as_torchrl_env, group_names, with_group_signals
 from .imitation import ImitationLoss
 from .schedules import linear
@@ -47,30 +48,6 @@ def learner_device(device) -> torch.device:
     if device.type == "mps" and not torch.backends.mps.is_available():
         raise ValueError(f"device={device} asks for Apple's MPS, which this machine does not have")
     return device
-
-
-class FrozenPolicy(TensorDictModuleBase):
-    """A fixed policy for another group: deterministic, no gradients, whatever exploration mode
-    the collector sets."""
-
-    def __init__(self, policy: TensorDictModuleBase):
-        super().__init__()
-        self.policy = policy
-        self.in_keys = list(policy.in_keys)
-        self.out_keys = list(policy.out_keys)
-
-    @torch.no_grad()
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
-            return self.policy(tensordict)
-
-
-def _frozen(policy) -> TensorDictModuleBase:
-    if isinstance(policy, MultiAgentAlgorithm):
-        return FrozenPolicy(policy.deterministic_policy())
-    if isinstance(policy, TensorDictModuleBase):
-        return FrozenPolicy(policy)
-    raise TypeError(f"other_policies values must be trained models or TensorDict modules, got {type(policy).__name__}")
 
 
 class MultiAgentAlgorithm:
@@ -101,6 +78,14 @@ class MultiAgentAlgorithm:
         Worker ``i`` draws its episodes from a seed of its own (``seed``, ``i`` and the frames
         collected before the ``learn`` call), so a resumed run collects new episodes rather than
         the exact ones of an uninterrupted run, as it does with one worker.
+    async_collection:
+        Collect in the background (TorchRL's :class:`~torchrl.collectors.MultiAsyncCollector` over
+        ``collector_workers`` processes, one is enough): a worker collects its next batch while the
+        learner trains on the last one, so collection and updates overlap on two cores. Each batch
+        is one worker's (``frames_per_batch`` a multiple of ``num_envs``) and acts with the weights
+        trained before the batch in between: off-policy by one batch, which MAPPO's clipped ratios
+        (against the recorded log-probabilities) and MADDPG's replay take as they are. With one
+        worker a run is the same for the same seed.
     **hyperparameters:
         Fields of the algorithm's ``Config`` dataclass.
     """
@@ -114,7 +99,7 @@ class MultiAgentAlgorithm:
 
     def __init__(self, env, group: Optional[str] = None, *, other_policies: Optional[Mapping[str, Any]] = None,
                  teacher: Optional[Any] = None, seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
-                 collector_workers: int = 1, _spec: Optional[GroupSpec] = None, _layout=None, **hyperparameters):
+                 collector_workers: int = 1, async_collection: bool = False, _spec: Optional[GroupSpec] = None, _layout=None, **hyperparameters):
         unknown = set(hyperparameters) - {f.name for f in dataclasses.fields(self.Config)}
         if unknown:
             raise ValueError(f"unknown hyperparameter(s) {sorted(unknown)} for {type(self).__name__}; "
@@ -122,9 +107,7 @@ class MultiAgentAlgorithm:
         self.config = self.Config(**hyperparameters).validate()
         if not isinstance(seed, int):
             raise ValueError(f"seed must be an integer, got {seed!r}")
-        if not isinstance(collector_workers, int) or isinstance(collector_workers, bool) or collector_workers < 1:
-            raise ValueError(f"collector_workers must be an integer >= 1, got {collector_workers!r}")
-        self.collector_workers = collector_workers
+        self.collector_workers, self.async_collection = check_collection(collector_workers, async_collection)
         self.env = None if env is None else as_torchrl_env(env)
         group = _spec.group if _spec is not None else self._default_group(group)
         self.seed, self.device, self.verbose, self.group = seed, learner_device(device), verbose, group
@@ -132,8 +115,8 @@ class MultiAgentAlgorithm:
             raise ValueError("an environment is needed to build a new model")
         self.spec = GroupSpec.of(self.env, group) if self.env is not None else _spec
         self.observation_layout = layout_signature(self.env, group) if self.env is not None else _layout
-        self.other_policies = {g: _frozen(p) for g, p in (other_policies or {}).items()}
-        self.teacher = None if teacher is None else _frozen(teacher)
+        self.other_policies = {g: frozen(p) for g, p in (other_policies or {}).items()}
+        self.teacher = None if teacher is None else frozen(teacher)
         self.imitation = None if self.teacher is None else ImitationLoss(self.teacher, group)
         if self.teacher is not None and self.key("action") not in self.teacher.out_keys:
             raise ValueError(f"the teacher must write {self.key('action')}, it writes {self.teacher.out_keys}")
@@ -269,11 +252,11 @@ class MultiAgentAlgorithm:
             raise ValueError(f"imitation_coef={self.config.imitation_coef} needs a teacher: pass teacher= "
                              f"(e.g. ScriptedPolicy(env, {self.group!r})) or set imitation_coef=0")
         frames_per_batch = self.frames_per_batch
-        num_envs = self.env.batch_size.numel()
-        if frames_per_batch % (num_envs * self.collector_workers):
-            workers = f" x collector_workers={self.collector_workers}" if self.collector_workers > 1 else ""
+        if frames_per_batch % self._batch_envs():
+            joined = self._batch_envs() // self.env.batch_size.numel()
+            workers = f" x collector_workers={joined}" if joined > 1 else ""
             raise ValueError(f"frames_per_batch={frames_per_batch} must be a multiple of the environment's "
-                             f"num_envs={num_envs}{workers} (every batch holds whole steps of all envs)")
+                             f"num_envs={self.env.batch_size.numel()}{workers} (every batch holds whole steps of all envs)")
         with torch.random.fork_rng(devices=[]):
             torch.set_rng_state(self._rng_state)
             try:
@@ -313,7 +296,12 @@ class MultiAgentAlgorithm:
 
     def _collector(self, frames_per_batch: int, total: int):
         return make_collector(self.env, self._collection_transform(), self._collection_policy(), frames_per_batch,
-                              total, self.device, self.collector_workers, [self.seed, self.num_timesteps])
+                              total, self.device, self.collector_workers, [self.seed, self.num_timesteps],
+                              asynchronous=self.async_collection)
+
+    def _batch_envs(self) -> int:
+        """The envs whose steps make up one batch: each worker's, or all of them joined (synchronous)."""
+        return self.env.batch_size.numel() * (1 if self.async_collection else self.collector_workers)
 
     def _collection_transform(self):
         """The transform the collection env adds to ``self.env`` (recurrent policies), or ``None``."""
@@ -341,7 +329,7 @@ class MultiAgentAlgorithm:
                     stop = True
                     break
             self.seconds["updates"] += time.perf_counter() - updating
-            if self.collector_workers > 1:
+            if self.collector_workers > 1 and not self.async_collection:  # (async: between its batches)
                 collector.update_policy_weights_()  # the workers act with the weights just trained
             self.fps = (self.num_timesteps - first) / max(time.perf_counter() - start, 1e-9)
             if stop or callback.on_iteration_end() is False:
@@ -452,7 +440,7 @@ class MultiAgentAlgorithm:
     @classmethod
     def load(cls, path: PathType, env=None, *, other_policies: Optional[Mapping[str, Any]] = None,
              teacher: Optional[Any] = None, device: Union[str, torch.device] = "cpu", verbose: int = 1,
-             collector_workers: int = 1) -> "MultiAgentAlgorithm":
+             collector_workers: int = 1, async_collection: bool = False) -> "MultiAgentAlgorithm":
         """Restore a model saved with :meth:`save`. With ``env``, check that its specs and
         observation layout match, and restore the environment's random state, so that training
         continues exactly as a further :meth:`learn` call of the saved model would have."""
@@ -466,7 +454,7 @@ class MultiAgentAlgorithm:
             env = as_torchrl_env(env)
             check_compatible(f"the checkpoint {path}", spec, payload["observation_layout"], env, any_count=any_count)
         model = cls(env, spec.group, other_policies=other_policies, teacher=teacher, seed=payload["seed"], device=device,
-                    verbose=verbose, collector_workers=collector_workers, _spec=None if any_count else spec,
+                    verbose=verbose, collector_workers=collector_workers, async_collection=async_collection, _spec=None if any_count else spec,
                     _layout=payload["observation_layout"], **payload["config"])
         if not any_count:
             model.observation_layout = payload["observation_layout"]

@@ -326,7 +326,7 @@ class MADDPG(MultiAgentAlgorithm):
                                    device=self.device, spare_cells=self._spare_cells(c.buffer_size), storage=storage)
 
     def _num_envs(self) -> int:
-        return self.env.batch_size.numel() * self.collector_workers if self.env is not None else 1
+        return self._batch_envs() if self.env is not None else 1
 
     def _spare_cells(self, capacity: int) -> int:
         # Room for one terminal observation per 8 transitions (episodes of 8+ steps on average) and

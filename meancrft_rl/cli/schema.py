@@ -146,6 +146,7 @@ class MissionEvalSchema:
 @dataclass
 class CollectorSchema:
     workers: int = 1  # processes collecting batches, each with its own copy of env.<group> (num_envs envs)
+    asynchronous: bool = False  # workers collect the next batch while the learner trains (MultiAsyncCollector)
 
 
 @dataclass
@@ -167,7 +168,7 @@ class TrainSchema:
     eval_episodes: int = 500
     eval_freq: int = 250_000
     progress_bar: bool = True
-    preset: str = "learn"  # set by the preset group (conf/preset/): learn | paper
+    preset: str = "learn"  # set by the preset group (conf/preset/): learn | long | paper
 
 
 @dataclass
@@ -184,7 +185,7 @@ class EvaluateSchema:
     seed: int = 0
     threads: int = 1
     progress_bar: bool = True
-    preset: str = "learn"  # set by the preset group (conf/preset/): learn | paper
+    preset: str = "learn"  # set by the preset group (conf/preset/): learn | long | paper
 
 
 @dataclass
@@ -259,6 +260,7 @@ def register() -> None:
 
     OmegaConf.register_new_resolver("run_folder", run_folder, replace=True)  # conf/config.yaml's hydra.run.dir
     OmegaConf.register_new_resolver("config_groups", config_groups, replace=True)  # the --help texts
+    OmegaConf.register_new_resolver("equal", lambda a, b: a == b, replace=True)  # conf/config.yaml's collector
     cs = ConfigStore.instance()
     cs.store(name="train_schema", node=TrainSchema)
     cs.store(name="evaluate_schema", node=EvaluateSchema)

@@ -108,11 +108,17 @@ class Stage:
         variant_envs = self.variant_envs(variant_extras)
         hyper = group_hyperparameters(cfg.algo, self.group)
         teacher = imitation_teacher(env, self.group, hyper)
+        # A stage that switches envs (env.variants) builds a collector per switch: an asynchronous
+        # one would start its worker processes anew each time.
+        asynchronous = bool(cfg.collector.asynchronous) and not variant_envs
+        if cfg.collector.asynchronous and variant_envs:
+            log.info("%s stage: collecting synchronously, as it switches envs every %d batches (env.variants)",
+                     self.group, cfg.env.variant_batches)
+        collection = dict(collector_workers=cfg.collector.workers, async_collection=asynchronous)
         if resume:
-            model = resume_model(self.algo, resume, env, teacher, device=cfg.device, collector_workers=cfg.collector.workers)
+            model = resume_model(self.algo, resume, env, teacher, device=cfg.device, **collection)
         else:
-            model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, device=cfg.device,
-                              collector_workers=cfg.collector.workers, **hyper)
+            model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, device=cfg.device, **collection, **hyper)
         settings = StageSettings(stage_timesteps(cfg, self.group), cfg.eval_freq, cfg.eval_episodes, cfg.algo.name,
                                  cfg.progress_bar, switch_every=cfg.env.variant_batches * model.frames_per_batch)
         stage = train_group(model, self.out, settings, self.evaluation_env(10_000, **env_extra),

@@ -1,4 +1,4 @@
-# python train.py [preset=learn|paper] [algo=mappo|maddpg|mappo_imitation|maddpg_imitation] [group=ugv|uav|all] [env=fast|paper] [coalition.n_uavs=8] [logger=csv|wandb|tensorboard] [seed=0] ...
+# python train.py [preset=learn|long|paper] [algo=mappo|maddpg|mappo_imitation|maddpg_imitation] [group=ugv|uav|all] [env=fast|paper] [coalition.n_uavs=8] [logger=csv|wandb|tensorboard] [seed=0] ...
 defaults:
   - train_schema
   - algo: mappo
@@ -7,7 +7,7 @@ defaults:
   - coalition: default
   - logger: csv
   - _self_               # before the preset, so that preset=paper can change the keys below
-  - preset: learn        # learn | paper: the paper's whole system (docs/paper.md)
+  - preset: learn        # learn | long (before the 10-minute default) | paper: the paper's whole system (docs/paper.md)
   - optional algo_preset@algo: ${algo}_${preset}   # preset=paper: conf/algo_preset/<algo>_paper.yaml
 
 seed: 0
@@ -20,10 +20,15 @@ demo_episodes: 512      # UGV demo episodes recorded for the UAV stage
 eval_episodes: 500      # fresh episodes of the final evaluation of each stage
 eval_freq: 250000        # frames between evaluations during training (best model kept)
 progress_bar: true
+collector:
+  workers: 1
+  # The worker collects the next batch while the learner trains (one batch off-policy, reproducible);
+  # preset=paper (the paper's on-policy MAPPO) and preset=long collect synchronously.
+  asynchronous: ${equal:${preset},learn}
 mission:                # stage "mission" of group=all (see evaluate.yaml)
   episodes: 200
   methods: [meancrft, meancrft_plus, iadrl, no_zones]   # the paper's MEANCRFT, the improved one, the baselines
-  controllers: [learned, recovering, scripted]
+  controllers: [learned, scripted]   # evaluate.py adds `recovering` (the scripted controller takes over stalls)
   recovered_groups: [ugv, uav]   # the groups `recovering` hands to the scripted controller when they stall
   launch_reach: null    # metres; null: meancrft_plus takes off 12 m from its targets (MEANCRFT_LAUNCH_REACH)
   media: true

@@ -8,9 +8,13 @@ defaults:
   - mappo_schema
   - _self_
 
-total_timesteps: 3000000   # env frames per stage (a top-level total_timesteps= overrides it)
+total_timesteps: 1500000   # env frames per stage (a top-level total_timesteps= overrides it)
 group_total_timesteps:     # per-stage budgets, on top of total_timesteps
-  uav: 6000000             # with 3M, some seeds' UAVs hover at the landing (benchmarks/mission_learned.py)
+  uav: 4500000             # the default run in 10 minutes on 2 cores (docs/benchmarks.md, "The default run")
+hyperparameters:
+  frames_per_batch: 16384  # 1,024 envs x 16 steps (env=fast): collection at 1,024 envs is 1.8x cheaper per frame
 group_hyperparameters:     # changes for one stage, on top of `hyperparameters`
   uav:
     critic: per_agent      # a value per UAV: its own collisions and landing (docs/benchmarks.md)
+    lr_end: 0.0002         # the learning rate falls linearly to it over the stage's frames
+    lr_frames: 4500000

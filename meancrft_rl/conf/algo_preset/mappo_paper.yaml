@@ -20,3 +20,5 @@ hyperparameters:
 group_hyperparameters:     # the learn settings' per-stage changes, undone: the paper uses the same values for both
   uav:
     critic: shared
+    lr_end: null           # a constant learning rate
+    lr_frames: 3000000

@@ -4,7 +4,7 @@ defaults:
 
 # A small preset that trains in minutes on 2 cores (the benchmark configurations of docs/benchmarks.md).
 ugv:
-  num_envs: 256
+  num_envs: 1024           # collection costs 1.8x less per frame than at 256 envs (docs/benchmarks.md)
   n_ugvs: 2
   n_targets: 2
   n_obstacles: 3
@@ -14,7 +14,7 @@ ugv:
   reward:
     collision_penalty: 20.0  # learned UGVs avoid collisions better with it (docs/benchmarks.md)
 uav:
-  num_envs: 256
+  num_envs: 1024
   n_ugvs: 2
   n_uavs: 4
   n_targets: 4
