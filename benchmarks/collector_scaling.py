@@ -1,6 +1,8 @@
 """Multi-process collection (``collector_workers``, TorchRL's ``MultiSyncCollector``): MAPPO's
 frames per second on the fast preset's UGV env with 1, 2, 4 and 8 collector processes, the
-256 envs split evenly between them, so every row trains on batches of the same shape.
+256 envs split evenly between them, so every row trains on batches of the same shape; then
+asynchronous collection (``async_collection``: one worker collects while the learner trains)
+against collection in the learner's process, at 256 and 1,024 envs.
 
 Usage: ``python benchmarks/collector_scaling.py [--workers 1,2,4,8] [--frames 196608] [--docs]``
 (``--docs`` writes its section of docs/benchmarks.md). The first batch of each row (the workers
@@ -51,10 +53,10 @@ class Timer(BaseCallback):
         self._mark = now
 
 
-def measure(workers: int, frames: int) -> dict:
+def measure(workers: int, frames: int, asynchronous: bool = False, envs: int = TOTAL_ENVS) -> dict:
     hyper = presets("mappo", "ugv")[0]
-    env = UGVEnv(num_envs=TOTAL_ENVS // workers, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=0)
-    model = MAPPO(env, "ugv", collector_workers=workers, verbose=0, **hyper)
+    env = UGVEnv(num_envs=envs // workers, n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1, seed=0)
+    model = MAPPO(env, "ugv", collector_workers=workers, async_collection=asynchronous, verbose=0, **hyper)
     timer = Timer()
     model.learn(frames, callback=timer)
     return {"workers": workers, "collect_fps": timer.frames / timer.collect,
@@ -87,6 +89,15 @@ def main() -> None:
         lines.append(f"| {r['workers']} | {TOTAL_ENVS // r['workers']} | {r['collect_fps']:,.0f} | "
                      f"{r['collect_fps'] / base['collect_fps']:.2f} | {r['train_fps']:,.0f} | "
                      f"{r['train_fps'] / base['train_fps']:.2f} |")
+    lines += ["", f"Asynchronous collection (`collector.asynchronous`, one worker) against collection in the learner's "
+              f"process, MAPPO's {presets('mappo', 'ugv')[0]['frames_per_batch']:,} frames per batch (training frames/s: "
+              "collection, or waiting for it, and updates):", "",
+              "| envs | synchronous | asynchronous | x synchronous |", "|---:|---:|---:|---:|"]
+    for envs in (TOTAL_ENVS, 1024):
+        sync, overlapped = measure(1, args.frames, envs=envs), measure(1, args.frames, asynchronous=True, envs=envs)
+        print(envs, sync, overlapped, flush=True)
+        lines.append(f"| {envs} | {sync['train_fps']:,.0f} | {overlapped['train_fps']:,.0f} | "
+                     f"{overlapped['train_fps'] / sync['train_fps']:.2f} |")
     table = "\n".join(lines)
     print(table)
     if args.docs:
