@@ -102,3 +102,18 @@ def test_a_stopped_maddpg_batch_neither_fills_the_buffer_nor_anneals_the_noise()
     assert model.num_timesteps == model.noise_frames == len(model.replay_buffer) == 128
     expected = MADDPG(ugv_env(), "ugv", verbose=0, **MADDPG_TINY).learn(128)
     assert model.sigma == expected.sigma
+
+
+@pytest.mark.parametrize("cls, hyper", [(MAPPO, MAPPO_TINY), (MADDPG, MADDPG_TINY)], ids=["mappo", "maddpg"])
+def test_an_asynchronous_run_resumes_exactly_too(tmp_path, cls, hyper):
+    # The second learn call's worker copies the (restored) env and seeds it from the frames counted.
+    straight = cls(ugv_env(), "ugv", seed=4, verbose=0, async_collection=True, **hyper).learn(256)
+    straight.save(tmp_path / "model.pt")
+    if cls is MADDPG:
+        straight.save_replay_buffer(tmp_path / "buffer.pt")
+    resumed = cls.load(tmp_path / "model.pt", env=ugv_env(), verbose=0, async_collection=True)
+    if cls is MADDPG:
+        resumed.load_replay_buffer(tmp_path / "buffer.pt")
+    straight.learn(128)
+    resumed.learn(128)
+    assert_same(state_of(straight), state_of(resumed))
