@@ -99,7 +99,8 @@ class MultiAgentAlgorithm:
 
     def __init__(self, env, group: Optional[str] = None, *, other_policies: Optional[Mapping[str, Any]] = None,
                  teacher: Optional[Any] = None, seed: int = 0, device: Union[str, torch.device] = "cpu", verbose: int = 1,
-                 collector_workers: int = 1, async_collection: bool = False, _spec: Optional[GroupSpec] = None, _layout=None, **hyperparameters):
+                 collector_workers: int = 1, async_collection: bool = False, _spec: Optional[GroupSpec] = None,
+                 _layout=None, **hyperparameters):
         unknown = set(hyperparameters) - {f.name for f in dataclasses.fields(self.Config)}
         if unknown:
             raise ValueError(f"unknown hyperparameter(s) {sorted(unknown)} for {type(self).__name__}; "
@@ -454,7 +455,8 @@ class MultiAgentAlgorithm:
             env = as_torchrl_env(env)
             check_compatible(f"the checkpoint {path}", spec, payload["observation_layout"], env, any_count=any_count)
         model = cls(env, spec.group, other_policies=other_policies, teacher=teacher, seed=payload["seed"], device=device,
-                    verbose=verbose, collector_workers=collector_workers, async_collection=async_collection, _spec=None if any_count else spec,
+                    verbose=verbose, collector_workers=collector_workers, async_collection=async_collection,
+                    _spec=None if any_count else spec,
                     _layout=payload["observation_layout"], **payload["config"])
         if not any_count:
             model.observation_layout = payload["observation_layout"]
