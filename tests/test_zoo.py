@@ -6,12 +6,12 @@ import shlex
 from pathlib import Path
 
 import pytest
-import yaml
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from meancrft_rl import zoo
 from meancrft_rl.cli import evaluate, schema
+from meancrft_rl.cli.wandb_run import flat_config
 
 from test_evaluate_cli import QUICK, _cfg, trained_run  # noqa: F401 (a fixture)
 
@@ -27,21 +27,14 @@ def test_every_shipped_model_reproduces_its_recorded_evaluation(name):
     assert zoo.meta(name)["command"].startswith("python train.py")
 
 
-def _flat(tree, prefix=""):
-    flat = {}
-    for key, value in tree.items():
-        flat.update(_flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
-    return flat
-
-
 @pytest.mark.parametrize("name", zoo.names())
 def test_every_shipped_command_still_composes_the_training_config_of_its_models(name):
     # The mission stage, the console, resume= and the preset's name do not change the models;
     # keys added to the configs since the entry was made have no recorded value to compare.
-    stored = _flat(yaml.safe_load((zoo.path(name) / "config.yaml").read_text()))
+    stored = flat_config(OmegaConf.load(zoo.path(name) / "config.yaml"))
     overrides = shlex.split(zoo.meta(name)["command"])[2:]
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        composed = _flat(OmegaConf.to_container(compose(config_name="config", overrides=overrides), resolve=True))
+        composed = flat_config(compose(config_name="config", overrides=overrides))
     ignored = ("hydra.", "mission.", "progress_bar", "resume", "preset", "algo.preset")
     differences = {key: (composed[key], value) for key, value in stored.items()
                    if not key.startswith(ignored) and key in composed and composed[key] != value}

@@ -79,8 +79,7 @@ class SnapshotAsyncCollector(MultiAsyncCollector):
         super().__init__(envs, copy.deepcopy(policy), update_at_each_batch=True, **kwargs)
 
     def update_policy_weights_(self, *args, **kwargs) -> None:
-        # Called by the iterator between receiving a worker's batch and telling it to go on.
-        with torch.no_grad():
-            for acting, learned in zip(self.policy.state_dict().values(), self.learner_policy.state_dict().values()):
-                acting.copy_(learned)
+        # Called by the iterator between receiving a worker's batch and telling it to go on;
+        # load_state_dict copies in place, into the shared tensors the workers read.
+        self.policy.load_state_dict(self.learner_policy.state_dict())
         super().update_policy_weights_(*args, **kwargs)

@@ -12,7 +12,7 @@ total_timesteps: 1500000   # env frames per stage (a top-level total_timesteps= 
 group_total_timesteps:     # per-stage budgets, on top of total_timesteps
   uav: 4500000             # the default run in 10 minutes on 2 cores (docs/benchmarks.md, "The default run")
 hyperparameters:
-  frames_per_batch: 16384  # 1,024 envs x 16 steps (env=fast): collection at 1,024 envs is 1.8x cheaper per frame
+  frames_per_batch: 16384  # 1,024 envs x 16 steps (env=fast)
 group_hyperparameters:     # changes for one stage, on top of `hyperparameters`
   uav:
     critic: per_agent      # a value per UAV: its own collisions and landing (docs/benchmarks.md)

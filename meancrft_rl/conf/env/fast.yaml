@@ -4,7 +4,7 @@ defaults:
 
 # A small preset that trains in minutes on 2 cores (the benchmark configurations of docs/benchmarks.md).
 ugv:
-  num_envs: 1024           # collection costs 1.8x less per frame than at 256 envs (docs/benchmarks.md)
+  num_envs: 1024           # 1.55x the training frames/s of 256 envs (benchmarks/collector_scaling.py)
   n_ugvs: 2
   n_targets: 2
   n_obstacles: 3
