@@ -16,6 +16,8 @@ of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8), (4, 16), R = 25 m with 1-6 obst
 R = 10 m with 1-3 (4 aerial targets). The UGVs drive the scripted straight-line routes of
 ``UAVEnv`` without demos, the same in training and evaluation.
 
+A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
+
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
 actor (``share_actor_params=True, actor_agent_id=False``); its replay buffer holds one agent
 count, so the variants trained across counts are MAPPO's only.
@@ -104,6 +106,8 @@ def train(algo: str, group: str, network: str, trained_on: list[dict], frames: i
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
     options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {})}
+    if "lr_frames" in options:  # the preset anneals over its stage's frames: here, over the run's
+        options["lr_frames"] = frames
     model = ALGOS[algo](envs[0], group, seed=seed, network=network, verbose=0, **options)
     learn_across(model, envs, frames, switch_every=CHUNK_BATCHES * model.config.frames_per_batch)
     model.save(path)

@@ -1,10 +1,12 @@
 """Can the UAV task be solved? The learning benchmark's UAV task with each UAV's first target
-within the battery's round trip (the default) and anywhere in the zone (``target_reach=inf``).
+within the battery's round trip (the default) and anywhere in the zone (``target_reach=inf``),
+then the cells of the paper-scale UAV table (``benchmarks/count_invariance.py --group uav``).
 
     python experiments/uav_task.py [--episodes 500]
 
 Prints, per setting, the share of episodes whose first targets all lie within
-``World.launch_reach`` of their UAV at take-off, and the scripted controller's success rate.
+``World.launch_reach`` of their UAV at take-off, and the scripted controller's success rate;
+per cell, the scripted controller's success rate (150-step limit, as the benchmark's).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.count_invariance import GROUPS  # noqa: E402
 from benchmarks.learning import make_env  # noqa: E402
 from meancrft_rl.evaluation import collect_episodes  # noqa: E402
 from meancrft_rl.metrics import task_metrics  # noqa: E402
@@ -35,6 +38,11 @@ def main() -> None:
         feasible = float(in_reach.all(axis=1).mean())
         success = task_metrics(collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes))["success_rate"]
         print(f"{label}: episodes with every first target in reach {feasible:.3f}, scripted success {success:.3f}")
+    env_class, cells, _ = GROUPS["uav"]
+    for ((n_ugvs, n_uavs), radius), kwargs in cells.items():
+        env = env_class(num_envs=args.episodes, seed=10_000, max_steps=150, **kwargs)
+        success = task_metrics(collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes))["success_rate"]
+        print(f"{n_ugvs} UGVs, {n_uavs} UAVs, R = {radius:g} m: scripted success {success:.3f}")
 
 
 if __name__ == "__main__":

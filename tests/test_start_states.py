@@ -174,7 +174,7 @@ def test_redraws_leave_the_first_draw_and_the_random_stream_alone():
     scenario = ScenarioConfig(n_ugvs=4, n_uavs=8, n_ground_targets=0, n_aerial_targets=(2, 8), n_obstacles=(1, 6),
                               n_terrain=0)
     first_rng, rng = np.random.default_rng(7), np.random.default_rng(7)
-    first, failed = _draw_arena(scenario, first_rng, 64, False, 7.5, None, 19.5)
+    first, failed = _draw_arena(scenario, first_rng, 64, False, 7.5, None, 19.5, None)
     state = generate(scenario, rng, 64, start_radius=7.5, aerial_reach=19.5)
     placed = ~np.any(list(failed.values()), axis=0)
     assert placed.any() and not placed.all(), "some episodes need a redraw"
@@ -318,3 +318,37 @@ def test_a_20_m_arena_places_about_every_obstacle_a_12_m_one_fewer_than_half():
                      arena_radius=arena, seed=0)
         placed[arena] = env.task.state.obstacle_valid.sum(axis=1).mean()
     assert placed[12.0] == pytest.approx(0.41) and placed[20.0] == pytest.approx(1.965)
+
+
+def _target_gaps(task, points: np.ndarray) -> np.ndarray:
+    """``[B, T]`` edge-to-edge gap from each aerial target to its UAV's UGV's point (UAV j rides
+    UGV j mod n_ugvs, target j is UAV j mod n_uavs's), masked-out targets 0."""
+    s, p = task.state, task.physics
+    carrier = np.arange(s.aerial_pos.shape[1]) % s.n_uavs % s.n_ugvs
+    gap = np.linalg.norm(s.aerial_pos - points[:, carrier], axis=-1) - (p.uav_radius + p.target_radius)
+    return np.where(s.aerial_valid, gap, 0.0)
+
+
+def _straight_demos(episodes: int, steps: int, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """``[episodes, steps, 1, 2]`` UGV demos driving from ``start`` to ``end``."""
+    t = np.linspace(0.0, 1.0, steps)[None, :, None, None]
+    return start[:, None, None] * (1 - t) + end[:, None, None] * t
+
+
+@pytest.mark.parametrize("demos", [False, True], ids=["scripted-route", "demo-route"])
+def test_with_more_targets_than_uavs_every_target_is_in_reach_of_where_the_ugv_waits(demos):
+    """The world assigns targets in its own order, so one UAV flying twice may get any target once
+    its UGV has moved on: each lies within a round trip of the end of the UGV's route."""
+    rng = np.random.default_rng(0)
+    kwargs = dict(num_envs=300, n_ugvs=1, n_uavs=2, n_targets=4, n_obstacles=(1, 6), zone_radius=25.0, seed=5)
+    if demos:
+        start, end = rng.uniform(-15, 15, (50, 2)), rng.uniform(-15, 15, (50, 2))
+        kwargs["ugv_demos"] = _straight_demos(50, 40, start, end)
+    env = UAVEnv(**kwargs)
+    for _ in range(2):  # fresh episodes and episodes drawn again at a reset
+        task = env.task
+        reach = task.world.launch_reach
+        assert _target_gaps(task, task.routes[:, -1]).max() <= reach + 1e-9
+        # The route goes somewhere: some targets are beyond a round trip from the start.
+        assert (_target_gaps(task, task.routes[:, 0]) > reach).any()
+        env.reset()

@@ -247,12 +247,14 @@ def test_uav_targets_start_within_the_battery_round_trip(seed, n_ugvs, uavs_per_
     task = UAVTask(scenario, RewardConfig(), num_envs=16, seed=seed, ugv_demos=demos)
     s, p = task.state, task.physics
     assert task.target_reach == task.world.launch_reach == 0.5 * (50 - 5 - 2) - 2
-    launch = s.uav_pos[:, np.arange(n_targets) % n_uavs]  # target j belongs to UAV j mod n_uavs
+    # Target j belongs to UAV j mod n_uavs: within reach of its take-off point, or, when some
+    # UAV flies again (more targets than UAVs), of the end of its UGV's route.
+    carrier = np.arange(n_targets) % n_uavs % n_ugvs
+    launch = (task.routes[:, -1] if n_targets > n_uavs else s.ugv_pos)[:, carrier]
     gap = np.linalg.norm(s.aerial_pos - launch, axis=-1) - p.uav_radius - p.target_radius
     inside = np.linalg.norm(s.aerial_pos, axis=-1) <= scenario.zone_radius - p.target_radius + 1e-9
     assert inside.all()
-    # Rejection sampling keeps a failed slot's last try (clipped into the zone): allow a rare miss.
-    assert (gap[s.aerial_valid] <= task.target_reach + 1e-9).mean() >= 0.98
+    assert (gap[s.aerial_valid] <= task.target_reach + 1e-9).all()
 
 
 def test_infinite_target_reach_draws_targets_anywhere_in_the_zone():

@@ -217,7 +217,8 @@ def draw_placed(draw, rng: np.random.Generator, batch: int, advice: dict[str, st
 
 
 def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start_radius: float | None = None,
-             ugv_start: np.ndarray | None = None, aerial_reach: float | None = None) -> WorldState:
+             ugv_start: np.ndarray | None = None, aerial_reach: float | None = None,
+             ugv_end: np.ndarray | None = None) -> WorldState:
     """Draw ``batch`` fresh training-arena episodes.
 
     The arena is a disc of ``config.arena`` around the origin (the zone's ``zone_radius`` unless
@@ -226,7 +227,12 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     (``[batch, n_ugvs, 2]``, e.g. the first positions of recorded demos), with their UAVs
     carried, shared out round-robin within capacity. With ``aerial_reach``, aerial target ``j``
     lies within that gap (edge to edge) of the start of UAV ``j mod n_uavs``: every UAV starts
-    with a target the mission would launch it to (see ``World.launch_reach``).
+    with a target the mission would launch it to (see ``World.launch_reach``). Given also
+    ``ugv_end`` (``[batch, n_ugvs, 2]``, where each UGV's route ends and it waits) and more
+    aerial targets than UAVs (some UAVs fly again), target ``j`` lies within that gap of the end
+    of that UGV's route instead: the world assigns targets in its own order, and a target in
+    reach of the start alone may be out of reach once the UGV has moved on, so that no policy
+    completes the episode; from the end every target is in reach.
 
     Episodes where a UGV start or a target found no place are drawn again (:func:`draw_placed`);
     UGVs or targets too many for the start disc or the zone are refused with a ``ValueError``.
@@ -242,6 +248,10 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
         ugv_start = np.array(ugv_start, dtype=np.float64)
         if ugv_start.shape != (batch, G, 2):
             raise ValueError(f"ugv_start must have shape {(batch, G, 2)}, got {ugv_start.shape}")
+    if ugv_end is not None:
+        ugv_end = np.array(ugv_end, dtype=np.float64)
+        if ugv_end.shape != (batch, G, 2):
+            raise ValueError(f"ugv_end must have shape {(batch, G, 2)}, got {ugv_end.shape}")
     check_fill(config, start_disk)
     # An aerial target keeps START_GAP off the footprint of the UGV its UAV rides, whatever the reach.
     shortest = ugv_footprint(phys, config.n_uavs) + START_GAP - phys.uav_radius
@@ -258,13 +268,15 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
 
     def draw(gen, rows, retry):
         start = None if ugv_start is None else ugv_start[rows]
-        return _draw_arena(config, gen, len(rows), retry, start_disk, start, aerial_reach)
+        end = None if ugv_end is None else ugv_end[rows]
+        return _draw_arena(config, gen, len(rows), retry, start_disk, start, aerial_reach, end)
 
     return draw_placed(draw, rng, batch, advice)
 
 
 def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, retry: bool, start_disk: float,
-                ugv_start: np.ndarray | None, aerial_reach: float | None) -> tuple[WorldState, dict[str, np.ndarray]]:
+                ugv_start: np.ndarray | None, aerial_reach: float | None,
+                ugv_end: np.ndarray | None) -> tuple[WorldState, dict[str, np.ndarray]]:
     """One round of :func:`generate`: the episodes and, per required kind, where a placement failed."""
     phys = config.physics
     B, G, A = batch, config.n_ugvs, config.n_uavs
@@ -290,7 +302,10 @@ def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, re
         counts = sample_counts(rng, B, spec, f"n_{kind}_targets", 0, max_count)
         inside = R - phys.target_radius
         if kind == "aerial" and aerial_reach is not None and A and max_count:
-            launch_points = ugv_pos[:, np.arange(max_count) % A % G]  # UAV j rides UGV j mod G
+            carrier = np.arange(max_count) % A % G  # UAV j rides UGV j mod G
+            # With more targets than UAVs the world's assignment decides which sortie serves
+            # which target: each must lie in reach of where its UGV waits at the end.
+            launch_points = (ugv_end if ugv_end is not None and max_count > A else ugv_pos)[:, carrier]
             reach = min(aerial_reach + phys.uav_radius + phys.target_radius, 2 * R)
             pos, ok = placer.place(max_count, phys.target_radius, reach, kind, gap_target, centre=launch_points,
                                    within=inside, tries=tries)

@@ -35,7 +35,10 @@ class UAVTask(Task):
     Each UAV starts with a target within ``target_reach`` (a gap in metres; default
     ``World.launch_reach``, the round trip the battery allows) of its take-off point: the
     mission launches a UAV only to such a target, so this is the flight the policy will fly
-    there. ``target_reach=math.inf`` puts targets anywhere in the zone, where some round trips
+    there. With more targets than UAVs (some fly again, to targets the world assigns in its own
+    order), every target lies within ``target_reach`` of the end of its UGV's route instead,
+    where the UGV waits: a target in reach of the start alone can be out of reach once the UGV
+    has moved on, and no policy could complete that episode. ``target_reach=math.inf`` puts targets anywhere in the zone, where some round trips
     exceed the battery and no policy can succeed.
     """
 
@@ -79,10 +82,11 @@ class UAVTask(Task):
             rng = self.world.rng
             if self.demos is not None:
                 routes = self._demo_routes(n)
-                fresh = generate(self.scenario, rng, n, ugv_start=routes[:, 0], aerial_reach=reach)
+                fresh = generate(self.scenario, rng, n, ugv_start=routes[:, 0], aerial_reach=reach, ugv_end=routes[:, -1])
             else:
-                fresh = generate(self.scenario, rng, n, start_radius=self.start_radius, aerial_reach=reach)
-                routes = self._scripted_routes(fresh.ugv_pos)
+                goal = uniform_in_disk(rng, (n, self.scenario.n_ugvs), 0.5 * self.scenario.zone_radius)
+                fresh = generate(self.scenario, rng, n, start_radius=self.start_radius, aerial_reach=reach, ugv_end=goal)
+                routes = self._scripted_routes(fresh.ugv_pos, goal)
             self.world.reset(rows, fresh)
             self.routes[rows] = routes
             self.cursor[rows] = 0
@@ -97,10 +101,10 @@ class UAVTask(Task):
         pad = np.repeat(episodes[:, -1:], T - episodes.shape[1], axis=1)
         return np.concatenate([episodes, pad], axis=1)
 
-    def _scripted_routes(self, start: np.ndarray) -> np.ndarray:
-        """Straight at full speed toward a random waypoint in the inner half of the zone, then wait."""
+    def _scripted_routes(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Straight at full speed from ``start`` toward ``goal`` (a random waypoint in the inner
+        half of the zone), then wait."""
         T = self.max_steps + 1
-        goal = uniform_in_disk(self.world.rng, start.shape[:2], 0.5 * self.scenario.zone_radius)
         offset = goal - start
         length = norm(offset)
         travelled = np.minimum(np.arange(T)[None, :, None] * self.physics.ugv_max_speed * self.physics.dt, length[:, None, :])
