@@ -1,26 +1,28 @@
 """Success at the paper's vehicle and entity counts: the fixed-slot MLP against the deep-set
 network (``network="set"``), for the UGVs or the UAVs.
 
-    python benchmarks/count_invariance.py [--group ugv|uav] [--algo mappo|maddpg] [--frames 1000000] [--seeds 0,1,2] [--docs]
+    python benchmarks/count_invariance.py [--group ugv|uav] [--algo mappo|maddpg] [--frames 1000000] [--seeds 0,1,2]
+                                          [--variants mlp-one,set-counts] [--docs]
 
 ``--group ugv``: each variant trains MAPPO (the ``algo=mappo`` preset's UGV stage) with 2 UGVs
-at R = 25 m, on the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch) or on the
-paper's entity ranges (targets 1-6, obstacles 1-6, terrain 0-2 drawn per episode), the set
-network also across 1, 2 and 4 UGVs (``set_env`` to the next env every 8 batches), then flies 500
+at R = 25 m, on the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch; ids
+``mlp-one``, ``set-one``) or on the paper's entity ranges (targets 1-6, obstacles 1-6, terrain
+0-2 drawn per episode; ``mlp-ranges``, ``set-ranges``), the set network also across 1, 2 and 4
+UGVs (``set-counts``: ``set_env`` to the next env every 8 batches), then flies 500
 fresh episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with
 1-6 obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2).
 
 ``--group uav``: MAPPO's UAV stage on the fast preset's count (2 UGVs, 4 UAVs, 4 aerial targets,
-2 obstacles, R = 25 m), the set network also across every cell, then 500 episodes in each cell
-of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8), (4, 16), R = 25 m with 1-6 obstacles and
+2 obstacles, R = 25 m; ``mlp-one``, ``set-one``), the set network also across every cell
+(``set-cells``), then 500 episodes in each cell of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8), (4, 16), R = 25 m with 1-6 obstacles and
 R = 10 m with 1-3 (4 aerial targets). The UGVs drive the scripted straight-line routes of
 ``UAVEnv`` without demos, the same in training and evaluation.
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
-actor (``share_actor_params=True, actor_agent_id=False``); its replay buffer holds one agent
-count, so the variants trained across counts are MAPPO's only.
+actor (``share_actor_params=True, actor_agent_id=False``; a replay buffer per agent count).
+``--variants`` trains some of the variants only (their ids above; default all).
 
 A 10 m zone holds the targets; the vehicles start and the obstacles lie in a 20 m arena around it
 (``arena_radius``, ``docs/environments.md``). A model is loaded into each cell's env as it is: the
@@ -71,16 +73,20 @@ UAV_ONE_COUNT = dict(n_ugvs=2, n_uavs=4, n_targets=4, n_obstacles=2, n_terrain=0
 UAV_POINTS = ((1, 2), (2, 8), (4, 16))
 
 GROUPS = {
-    # group: (env class, cells {(counts, radius): env kwargs}, variants {name: (network, [training env kwargs])})
+    # group: (env class, cells {(counts, radius): env kwargs},
+    #         variants {id: (column name, network, [training env kwargs])})
     "ugv": (UGVEnv,
             {(n, r): ugv_cell(n, r) for r in RADII for n in (1, 2, 4)},
-            {"MLP, one count": ("mlp", [UGV_ONE_COUNT]), "MLP, paper ranges": ("mlp", [UGV_RANGES]),
-             "deep sets, one count": ("set", [UGV_ONE_COUNT]), "deep sets, paper ranges": ("set", [UGV_RANGES]),
-             "deep sets, paper ranges, 1/2/4 UGVs": ("set", [dict(UGV_RANGES, n_ugvs=n) for n in (1, 2, 4)])}),
+            {"mlp-one": ("MLP, one count", "mlp", [UGV_ONE_COUNT]),
+             "mlp-ranges": ("MLP, paper ranges", "mlp", [UGV_RANGES]),
+             "set-one": ("deep sets, one count", "set", [UGV_ONE_COUNT]),
+             "set-ranges": ("deep sets, paper ranges", "set", [UGV_RANGES]),
+             "set-counts": ("deep sets, paper ranges, 1/2/4 UGVs", "set", [dict(UGV_RANGES, n_ugvs=n) for n in (1, 2, 4)])}),
     "uav": (UAVEnv,
             {(p, r): uav_cell(p, r) for r in RADII for p in UAV_POINTS},
-            {"MLP, one count": ("mlp", [UAV_ONE_COUNT]), "deep sets, one count": ("set", [UAV_ONE_COUNT]),
-             "deep sets, every cell": ("set", [uav_cell(p, r) for r in RADII for p in UAV_POINTS])}),
+            {"mlp-one": ("MLP, one count", "mlp", [UAV_ONE_COUNT]),
+             "set-one": ("deep sets, one count", "set", [UAV_ONE_COUNT]),
+             "set-cells": ("deep sets, every cell", "set", [uav_cell(p, r) for r in RADII for p in UAV_POINTS])}),
 }
 
 
@@ -93,9 +99,15 @@ ALGOS = {"mappo": MAPPO, "maddpg": MADDPG}
 SET_OPTIONS = {"mappo": {}, "maddpg": dict(share_actor_params=True, actor_agent_id=False)}
 
 
-def variants_of(group: str, algo: str) -> dict:
-    """The variants an algorithm can train: MADDPG's replay buffer keeps one count."""
-    return {name: v for name, v in GROUPS[group][2].items() if algo == "mappo" or len(v[1]) == 1}
+def variants_of(group: str, ids: str | None) -> dict:
+    """``{column name: (network, training env kwargs)}`` of the variants ``ids`` names (comma
+    separated; ``None``: all), or a ``SystemExit`` naming the unknown ones."""
+    known = GROUPS[group][2]
+    chosen = list(known) if ids is None else ids.split(",")
+    unknown = [i for i in chosen if i not in known]
+    if unknown:
+        raise SystemExit(f"--variants: unknown {unknown} for --group {group}; its variants are {list(known)}")
+    return {known[i][0]: known[i][1:] for i in chosen}
 
 
 def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path) -> float:
@@ -141,11 +153,12 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=1_000_000)
     parser.add_argument("--seeds", default="0")
     parser.add_argument("--episodes", type=int, default=EPISODES, help="fresh episodes per cell")
+    parser.add_argument("--variants", help="comma-separated variant ids (default: all; see the docstring)")
     parser.add_argument("--docs", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
     group, seeds = args.group, [int(s) for s in args.seeds.split(",")]
-    cells, variants, algo = GROUPS[group][1], variants_of(group, args.algo), args.algo
+    cells, variants, algo = GROUPS[group][1], variants_of(group, args.variants), args.algo
     rates: dict = {}  # (variant, cell) -> [success per seed, or why the cell has none]
     minutes: dict = {}
     with tempfile.TemporaryDirectory() as scratch:
@@ -170,7 +183,8 @@ def main() -> None:
     lines = [
         f"## One network for every count ({group.upper()}s, {algo.upper()}, deep sets against the fixed-slot MLP)", "",
         f"`python benchmarks/count_invariance.py --group {group} --algo {algo} --frames {args.frames} --seeds {args.seeds}"
-        f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'} --docs` "
+        f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'}"
+        f"{'' if args.variants is None else f' --variants {args.variants}'} --docs` "
         f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
         "episodes per cell, 150-step limit; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the "

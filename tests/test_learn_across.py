@@ -4,8 +4,10 @@ set by the frame count, the callbacks' schedules running on across the envs."""
 import pytest
 import torch
 
-from meancrft_rl.algos import EvalCallback, LambdaCallback, MAPPO, evaluate_policy, learn_across
+from meancrft_rl.algos import MADDPG, EvalCallback, LambdaCallback, MAPPO, evaluate_policy, learn_across
 from meancrft_rl.envs import UGVEnv
+
+from conftest import assert_same
 
 COUNTS = (1, 2, 4)
 
@@ -38,6 +40,25 @@ def test_a_resumed_model_goes_on_in_the_env_of_its_frame_count():
     seen, callback = _agents_per_batch()
     learn_across(model, envs, 192, switch_every=128, callback=callback)
     assert seen == [2, 4, 4]
+
+
+def test_a_maddpg_model_resumed_at_a_stretch_boundary_goes_on_exactly(tmp_path):
+    """MADDPG across counts: a replay buffer per count, all saved and restored with the model."""
+    def model(env):
+        return MADDPG(env, "ugv", network="set", share_actor_params=True, actor_agent_id=False, seed=3,
+                      frames_per_batch=64, batch_size=32, warmup_frames=0, buffer_size=1000, verbose=0)
+
+    straight = model(_envs()[0])
+    learn_across(straight, _envs(), 256, switch_every=64)  # 1, 2, 4, then 1 UGV again
+    straight.save(tmp_path / "m.pt")
+    straight.save_replay_buffer(tmp_path / "rb.pt")
+    envs = _envs()
+    resumed = MADDPG.load(tmp_path / "m.pt", env=envs[0], verbose=0)
+    resumed.load_replay_buffer(tmp_path / "rb.pt")
+    learn_across(straight, _envs(), 192, switch_every=64)
+    learn_across(resumed, envs, 192, switch_every=64)
+    assert_same(straight.get_parameters(), resumed.get_parameters())
+    assert_same(straight.replay_buffer.state_dict(), resumed.replay_buffer.state_dict())
 
 
 def test_the_evaluation_schedule_runs_on_across_the_envs():

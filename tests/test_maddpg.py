@@ -124,6 +124,18 @@ def test_replay_buffer_wraps_and_round_trips(tmp_path):
     assert_same(fresh.replay_buffer.transitions().to_dict(), m.replay_buffer.transitions().to_dict())
 
 
+def test_a_replay_buffer_file_of_format_2_still_loads(tmp_path):
+    """Format 2 held one buffer (spec and state at the top); format 3 a list, one per layout."""
+    m = model(frames_per_batch=48, warmup_frames=10**6)
+    m.learn(96)
+    torch.save({"format_version": 2, "group": m.group, "spec": dataclasses.asdict(m.spec), "num_timesteps": 96,
+                "state": m.replay_buffer.state_dict()}, tmp_path / "v2.pt")
+    fresh = model(frames_per_batch=48)
+    fresh.load_replay_buffer(tmp_path / "v2.pt")
+    assert len(fresh.replay_buffer) == 96
+    assert_same(fresh.replay_buffer.transitions().to_dict(), m.replay_buffer.transitions().to_dict())
+
+
 def test_memmap_storage_and_transition_size(tmp_path):
     m = model(storage="memmap", memmap_dir=str(tmp_path / "rb"))
     predicted = m.replay_buffer_nbytes()

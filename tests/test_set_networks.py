@@ -12,6 +12,8 @@ from meancrft_rl.algos.set_networks import SetCritic, SetEncoder, SetPolicy, Set
 from meancrft_rl.envs import UAVEnv, UGVEnv
 from meancrft_rl.mission.controllers import ModelController
 
+from conftest import assert_same
+
 ENV = dict(n_ugvs=2, n_targets=2, n_obstacles=3, n_terrain=1)
 MADDPG_SET = dict(network="set", share_actor_params=True, actor_agent_id=False)
 
@@ -205,11 +207,38 @@ def test_set_env_trains_one_mappo_model_across_agent_and_entity_counts():
     assert model.num_timesteps == 768 and model.num_updates > 0
 
 
+def _maddpg_across(seed=0):
+    """A MADDPG set model and envs of 1 and 4 UGVs (paper entity ranges)."""
+    envs = {n: UGVEnv(num_envs=8, n_ugvs=n, n_targets=(1, 6), n_obstacles=(1, 6), seed=n) for n in (1, 4)}
+    model = MADDPG(envs[1], "ugv", seed=seed, verbose=0, frames_per_batch=64, batch_size=32, warmup_frames=0,
+                   buffer_size=1000, **MADDPG_SET)
+    return model, envs
+
+
+def test_set_env_trains_one_maddpg_model_across_agent_counts_with_a_replay_buffer_per_count(tmp_path):
+    model, envs = _maddpg_across()
+    for n in (1, 4, 1):
+        model.set_env(envs[n])
+        model.learn(64)
+        assert model.spec.n_agents == n
+    assert len(model.replay_buffer) == 128, "the 1-UGV buffer holds both of its stretches"
+    assert model.replay_buffer.sample()["ugv", "observation"].shape[1] == 1
+    model.set_env(envs[4])
+    assert len(model.replay_buffer) == 64 and model.replay_buffer.sample()["ugv", "observation"].shape[1] == 4
+    assert model.num_updates == 3 * model.config.gradient_steps
+    # Every layout's buffer goes to the file and comes back, whichever count the loader starts in.
+    path = model.save_replay_buffer(tmp_path / "rb.pt")
+    fresh = _maddpg_across(seed=1)[0]
+    fresh.load_replay_buffer(path)
+    for n in (1, 4):
+        fresh.set_env(envs[n])
+        model.set_env(envs[n])
+        assert_same(fresh.replay_buffer.state_dict(), model.replay_buffer.state_dict())
+
+
 def test_set_env_keeps_the_counts_where_the_model_needs_them():
     with pytest.raises(ValueError, match=r"n_agents: model has 2, environment has 3.*fixed-slot networks"):
         MAPPO(UGVEnv(num_envs=4), "ugv", verbose=0).set_env(UGVEnv(num_envs=4, n_ugvs=3))
-    with pytest.raises(ValueError, match="the replay buffer"):
-        MADDPG(UGVEnv(num_envs=4), "ugv", verbose=0, **MADDPG_SET).set_env(UGVEnv(num_envs=4, n_ugvs=3))
     with pytest.raises(ValueError, match="unknown group 'ugv'"):
         MAPPO(UGVEnv(num_envs=4), "ugv", network="set", verbose=0).set_env(UAVEnv(num_envs=4))
     same = MADDPG(UGVEnv(num_envs=4), "ugv", verbose=0, noise="ou")

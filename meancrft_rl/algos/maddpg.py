@@ -45,6 +45,9 @@ Wiring (TorchRL 0.14)
   same transitions as a plain ``TensorDictReplayBuffer``, in about half the memory.
   ``replay_observation_dtype="float16"`` halves the observations again (error <= 5e-4 on the
   unit-scaled observations). :meth:`MADDPG.transition_nbytes` gives the bytes per transition.
+  With the set networks (``network="set"``) a model trained across agent counts (``set_env``,
+  ``learn_across``) keeps one such buffer per layout it collected in (the group's specs and the
+  envs per batch), each of up to ``buffer_size`` transitions, and trains on the current one's.
 
 Checkpoints (:meth:`save`) hold the actor, critic, both target networks, both optimizers and
 the noise annealing state. The replay buffer is not in them: save it with
@@ -85,7 +88,8 @@ __all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic", 
 _ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 _OU_IS_INIT = "is_init"
 _OBSERVATION_DTYPES = {"float32": torch.float32, "float16": torch.float16}
-BUFFER_FORMAT_VERSION = 2
+BUFFER_FORMAT_VERSION = 3
+"""3: a list of buffers, one per layout; 2, one buffer, still read."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -286,13 +290,20 @@ class MADDPG(MultiAgentAlgorithm):
         self.target_updater = SoftUpdate(self.loss, tau=c.tau)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=c.actor_lr)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=c.critic_lr)
-        self.replay_buffer = self._make_replay_buffer()
+        self._replay_buffers: dict[tuple, CompactReplayBuffer] = {}
 
-    def _counts_fixed_by(self) -> Optional[str]:
-        if self.count_invariant:
-            return "the replay buffer, which holds transitions of one agent count and observation size " \
-                   "(MADDPG.load(path, env) starts a model with a fresh one in any count)"
-        return super()._counts_fixed_by()
+    @property
+    def replay_buffer(self) -> CompactReplayBuffer:
+        """The replay buffer of the current env's layout (made at first use): the transitions the
+        updates sample. Set networks trained across counts keep one per layout."""
+        key = self._layout_key(dataclasses.asdict(self.spec), self._num_envs())
+        if key not in self._replay_buffers:
+            self._replay_buffers[key] = self._make_replay_buffer(key[1], len(self._replay_buffers))
+        return self._replay_buffers[key]
+
+    @staticmethod
+    def _layout_key(spec: dict, num_envs: int) -> tuple:
+        return tuple(sorted(spec.items())), num_envs
 
     def _env_changed(self) -> None:
         if self.config.noise == "ou" and not _declares_ou_state(self.env):  # e.g. set_env(model.env)
@@ -309,29 +320,33 @@ class MADDPG(MultiAgentAlgorithm):
             expand_specs=True, reset_key="_reset")
         return TransformedEnv(env, Compose(InitTracker(init_key=_OU_IS_INIT), primer))
 
-    def _make_replay_buffer(self) -> CompactReplayBuffer:
+    def _make_replay_buffer(self, num_envs: int, index: int) -> CompactReplayBuffer:
+        """A fresh buffer for batches of ``num_envs`` envs, the model's ``index``-th layout."""
         c = self.config
         storage = None
         if c.storage == "memmap":
-            if c.memmap_dir is None:
+            if c.memmap_dir is None and getattr(self, "_memmap_tmp", None) is None:
                 self._memmap_tmp = tempfile.TemporaryDirectory(prefix="maddpg_replay_")
             scratch = Path(c.memmap_dir if c.memmap_dir is not None else self._memmap_tmp.name)
+            if index:  # the first layout's files where they always were, the others' beside them
+                scratch = scratch / f"layout_{index}"
             folders = itertools.cycle(("transitions", "observations"))  # its two storages, in the order it makes them
 
             def storage(size):
                 return LazyMemmapStorage(size, scratch_dir=scratch / next(folders), device=self.device)
 
-        return CompactReplayBuffer(c.buffer_size, c.batch_size, self.group, num_envs=self._num_envs(),
+        return CompactReplayBuffer(c.buffer_size, c.batch_size, self.group, num_envs=num_envs,
                                    observation_dtype=_OBSERVATION_DTYPES[c.replay_observation_dtype],
-                                   device=self.device, spare_cells=self._spare_cells(c.buffer_size), storage=storage)
+                                   device=self.device, spare_cells=self._spare_cells(c.buffer_size, num_envs),
+                                   storage=storage)
 
     def _num_envs(self) -> int:
         return self._batch_envs() if self.env is not None else 1
 
-    def _spare_cells(self, capacity: int) -> int:
+    def _spare_cells(self, capacity: int, num_envs: int) -> int:
         # Room for one terminal observation per 8 transitions (episodes of 8+ steps on average) and
         # for the cells a batch shares with the one before: then no transition loses its cells.
-        return capacity // 8 + self.config.frames_per_batch + self._num_envs()
+        return capacity // 8 + self.config.frames_per_batch + num_envs
 
     # ------------------------------------------------------------------- policies
     def deterministic_policy(self) -> TensorDictModuleBase:
@@ -435,34 +450,44 @@ class MADDPG(MultiAgentAlgorithm):
         s, rb = self.spec, self.replay_buffer
         capacity = self.config.buffer_size if transitions is None else transitions
         return rb.bytes_for(capacity, s.n_agents, s.observation_dim, s.action_dim, num_envs=rb.num_envs,
-                            observation_dtype=rb.observation_dtype, spare_cells=self._spare_cells(capacity))
+                            observation_dtype=rb.observation_dtype, spare_cells=self._spare_cells(capacity, rb.num_envs))
 
     def release_training_memory(self) -> None:
-        self.replay_buffer.empty()
+        for buffer in self._replay_buffers.values():
+            buffer.empty()
 
     def save_replay_buffer(self, path: PathType) -> Path:
-        """Write the replay buffer's content to one file (atomically; ``torch.load(weights_only=True)``
-        reads it)."""
-        payload = {"format_version": BUFFER_FORMAT_VERSION, "group": self.group, "spec": dataclasses.asdict(self.spec),
-                   "num_timesteps": self.num_timesteps, "state": self.replay_buffer.state_dict()}
+        """Write the content of the replay buffers (one per layout trained in) to one file
+        (atomically; ``torch.load(weights_only=True)`` reads it)."""
+        buffers = [{"spec": dict(spec), "state": buffer.state_dict()} for (spec, _), buffer in self._replay_buffers.items()]
+        payload = {"format_version": BUFFER_FORMAT_VERSION, "group": self.group, "num_timesteps": self.num_timesteps,
+                   "buffers": buffers}
         path = Path(path)
         with atomic_path(path, suffix=path.suffix) as tmp:
             torch.save(payload, tmp)
         return path
 
     def load_replay_buffer(self, path: PathType) -> None:
-        """Replace the replay buffer's content with one written by :meth:`save_replay_buffer`."""
+        """Replace the replay buffers with those written by :meth:`save_replay_buffer`."""
         payload = read_torch_file(path, "replay buffer", self.device)
-        if not isinstance(payload, dict) or payload.get("format_version") != BUFFER_FORMAT_VERSION:
+        version = payload.get("format_version") if isinstance(payload, dict) else None
+        if version not in (2, BUFFER_FORMAT_VERSION):
             raise ValueError(f"{path} is not a MADDPG replay buffer file of format_version {BUFFER_FORMAT_VERSION}")
-        if payload["spec"] != dataclasses.asdict(self.spec):
-            raise ValueError(f"the replay buffer {path} was recorded with other specs ({payload['spec']}) "
-                             f"than this model's ({dataclasses.asdict(self.spec)})")
-        capacity = payload["state"].get("capacity")
-        if capacity != self.config.buffer_size:
-            raise ValueError(f"the replay buffer {path} was recorded with buffer_size={capacity}, this model has "
-                             f"buffer_size={self.config.buffer_size}")
-        self.replay_buffer.load_state_dict(payload["state"])
+        buffers = payload["buffers"] if version == BUFFER_FORMAT_VERSION else [payload]
+        mine = dataclasses.asdict(self.spec)
+        loaded = {}
+        for entry in buffers:
+            if entry["spec"] != mine and not (self.count_invariant and entry["spec"]["group"] == mine["group"]):
+                raise ValueError(f"the replay buffer {path} was recorded with other specs ({entry['spec']}) "
+                                 f"than this model's ({mine})")
+            capacity = entry["state"].get("capacity")
+            if capacity != self.config.buffer_size:
+                raise ValueError(f"the replay buffer {path} was recorded with buffer_size={capacity}, this model has "
+                                 f"buffer_size={self.config.buffer_size}")
+            key = self._layout_key(entry["spec"], entry["state"]["num_envs"])
+            loaded[key] = self._make_replay_buffer(key[1], len(loaded))
+            loaded[key].load_state_dict(entry["state"])
+        self._replay_buffers = loaded
 
 
 def _declares_ou_state(env) -> bool:
