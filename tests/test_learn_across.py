@@ -48,8 +48,8 @@ def test_a_maddpg_model_resumed_at_a_stretch_boundary_goes_on_exactly(tmp_path):
         return MADDPG(env, "ugv", network="set", share_actor_params=True, actor_agent_id=False, seed=3,
                       frames_per_batch=64, batch_size=32, warmup_frames=0, buffer_size=1000, verbose=0)
 
-    straight = model(_envs()[0])
-    learn_across(straight, _envs(), 256, switch_every=64)  # 1, 2, 4, then 1 UGV again
+    straight = model(_envs()[2])  # built for 4 UGVs, trained in 1, 2, 4, then 1 again
+    learn_across(straight, _envs(), 256, switch_every=64)
     straight.save(tmp_path / "m.pt")
     straight.save_replay_buffer(tmp_path / "rb.pt")
     envs = _envs()

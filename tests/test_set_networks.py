@@ -208,9 +208,9 @@ def test_set_env_trains_one_mappo_model_across_agent_and_entity_counts():
 
 
 def _maddpg_across(seed=0):
-    """A MADDPG set model and envs of 1 and 4 UGVs (paper entity ranges)."""
+    """A MADDPG set model built for 4 UGVs, and envs of 1 and 4 UGVs (paper entity ranges)."""
     envs = {n: UGVEnv(num_envs=8, n_ugvs=n, n_targets=(1, 6), n_obstacles=(1, 6), seed=n) for n in (1, 4)}
-    model = MADDPG(envs[1], "ugv", seed=seed, verbose=0, frames_per_batch=64, batch_size=32, warmup_frames=0,
+    model = MADDPG(envs[4], "ugv", seed=seed, verbose=0, frames_per_batch=64, batch_size=32, warmup_frames=0,
                    buffer_size=1000, **MADDPG_SET)
     return model, envs
 

@@ -74,13 +74,12 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule, TanhModule
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
-from ..io import PathType, atomic_path
+from ..io import PathType
 from ..validation import check_bool, check_choice, check_layers, check_number, check_optional
 from .base import MultiAgentAlgorithm
-from .checkpoint import read_torch_file
 from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic, PerAgentCritic
 from .set_networks import SetPolicy, SetQCritic
-from .replay import CompactReplayBuffer
+from .replay import CompactReplayBuffer, read_buffer_file, write_buffer_file
 from .schedules import linear
 
 __all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic", "PerAgentCritic"]
@@ -88,8 +87,6 @@ __all__ = ["MADDPG", "MADDPGConfig", "CentralisedCritic", "AgentCentricCritic", 
 _ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
 _OU_IS_INIT = "is_init"
 _OBSERVATION_DTYPES = {"float32": torch.float32, "float16": torch.float16}
-BUFFER_FORMAT_VERSION = 3
-"""3: a list of buffers, one per layout; 2, one buffer, still read."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -247,7 +244,7 @@ class MADDPG(MultiAgentAlgorithm):
 
     # ------------------------------------------------------------------------- build
     def _build(self) -> None:
-        c, s, g = self.config, self.spec, self.group
+        c, s = self.config, self.spec
         n, obs_dim, act_dim = s.n_agents, s.observation_dim, s.action_dim
         activation = _ACTIVATIONS[c.activation]
         obs_key, act_key = self.key("observation"), self.key("action")
@@ -265,20 +262,9 @@ class MADDPG(MultiAgentAlgorithm):
         self.critic = TensorDictModule(critic, in_keys=[obs_key, act_key],
                                        out_keys=[self.key("state_action_value")]).to(self.device)
 
-        action_spec = Composite(
-            {g: Composite(action=Bounded(s.action_low, s.action_high, shape=(n, act_dim), device=self.device), shape=(n,))})
-        if c.noise == "gaussian":
-            self.noise = AdditiveGaussianModule(spec=action_spec, sigma_init=float(c.sigma_init), sigma_end=float(c.sigma_end),
-                                                annealing_num_steps=c.annealing_frames, action_key=act_key, device=self.device)
-        else:
-            theta = c.ou_theta  # dt = 1; sigma_ou normalises the stationary std to 1, eps scales it
-            self.noise = OrnsteinUhlenbeckProcessModule(
-                spec=action_spec, eps_init=float(c.sigma_init), eps_end=float(c.sigma_end),
-                annealing_num_steps=c.annealing_frames, theta=theta, mu=0.0,
-                sigma=math.sqrt(1 - (1 - theta) ** 2), dt=1.0, action_key=act_key, is_init_key=_OU_IS_INIT,
-                device=self.device)
-            if self.env is not None:
-                self.env = self._ou_env(self.env)
+        self.noise = self._make_noise()
+        if c.noise == "ou" and self.env is not None:
+            self.env = self._ou_env(self.env)
         self._warmup = _WarmupActions(act_key, obs_key, self.spec.action_low, self.spec.action_high).to(self.device)
         self.noise_frames = 0
         self._set_noise_scale()
@@ -305,7 +291,26 @@ class MADDPG(MultiAgentAlgorithm):
     def _layout_key(spec: dict, num_envs: int) -> tuple:
         return tuple(sorted(spec.items())), num_envs
 
+    def _make_noise(self) -> TensorDictModuleBase:
+        """TorchRL's exploration noise for the spec's agent count (its action spec has their shape)."""
+        c, s = self.config, self.spec
+        action_spec = Composite({self.group: Composite(
+            action=Bounded(s.action_low, s.action_high, shape=(s.n_agents, s.action_dim), device=self.device),
+            shape=(s.n_agents,))})
+        if c.noise == "gaussian":
+            return AdditiveGaussianModule(spec=action_spec, sigma_init=float(c.sigma_init), sigma_end=float(c.sigma_end),
+                                          annealing_num_steps=c.annealing_frames, action_key=self.key("action"),
+                                          device=self.device)
+        theta = c.ou_theta  # dt = 1; sigma_ou normalises the stationary std to 1, eps scales it
+        return OrnsteinUhlenbeckProcessModule(
+            spec=action_spec, eps_init=float(c.sigma_init), eps_end=float(c.sigma_end),
+            annealing_num_steps=c.annealing_frames, theta=theta, mu=0.0, sigma=math.sqrt(1 - (1 - theta) ** 2), dt=1.0,
+            action_key=self.key("action"), is_init_key=_OU_IS_INIT, device=self.device)
+
     def _env_changed(self) -> None:
+        if self.count_invariant:  # the noise for the new agent count, at the annealed scale
+            self.noise = self._make_noise()
+            self._set_noise_scale()
         if self.config.noise == "ou" and not _declares_ou_state(self.env):  # e.g. set_env(model.env)
             self.env = self._ou_env(self.env)
 
@@ -460,23 +465,13 @@ class MADDPG(MultiAgentAlgorithm):
         """Write the content of the replay buffers (one per layout trained in) to one file
         (atomically; ``torch.load(weights_only=True)`` reads it)."""
         buffers = [{"spec": dict(spec), "state": buffer.state_dict()} for (spec, _), buffer in self._replay_buffers.items()]
-        payload = {"format_version": BUFFER_FORMAT_VERSION, "group": self.group, "num_timesteps": self.num_timesteps,
-                   "buffers": buffers}
-        path = Path(path)
-        with atomic_path(path, suffix=path.suffix) as tmp:
-            torch.save(payload, tmp)
-        return path
+        return write_buffer_file(path, self.group, self.num_timesteps, buffers)
 
     def load_replay_buffer(self, path: PathType) -> None:
         """Replace the replay buffers with those written by :meth:`save_replay_buffer`."""
-        payload = read_torch_file(path, "replay buffer", self.device)
-        version = payload.get("format_version") if isinstance(payload, dict) else None
-        if version not in (2, BUFFER_FORMAT_VERSION):
-            raise ValueError(f"{path} is not a MADDPG replay buffer file of format_version {BUFFER_FORMAT_VERSION}")
-        buffers = payload["buffers"] if version == BUFFER_FORMAT_VERSION else [payload]
         mine = dataclasses.asdict(self.spec)
         loaded = {}
-        for entry in buffers:
+        for entry in read_buffer_file(path, self.device):
             if entry["spec"] != mine and not (self.count_invariant and entry["spec"]["group"] == mine["group"]):
                 raise ValueError(f"the replay buffer {path} was recorded with other specs ({entry['spec']}) "
                                  f"than this model's ({mine})")

@@ -29,6 +29,7 @@ num_envs``.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Callable, Optional
 
 import torch
@@ -36,7 +37,13 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage
 from torchrl.data.replay_buffers.storages import TensorStorage
 
-__all__ = ["CompactReplayBuffer"]
+from ..io import PathType, atomic_path
+from .checkpoint import read_torch_file
+
+__all__ = ["CompactReplayBuffer", "read_buffer_file", "write_buffer_file"]
+
+BUFFER_FORMAT_VERSION = 3
+"""3: a list of buffers, one per agent layout; 2, one buffer (still read)."""
 
 _INT_OF_SIZE = {1: torch.uint8, 2: torch.int16, 4: torch.int32, 8: torch.int64}
 
@@ -215,3 +222,23 @@ class CompactReplayBuffer:
         self._carry_obs = None if carry is None else carry.to(self.device)
         self._carry_serial = state["carry_serial"].to(self.device)
         self._update_valid()
+
+
+def write_buffer_file(path: PathType, group: str, num_timesteps: int, buffers: list[dict]) -> Path:
+    """Write ``buffers`` (``{"spec": GroupSpec fields, "state": CompactReplayBuffer.state_dict()}``
+    each) to one file, atomically; ``torch.load(weights_only=True)`` reads it."""
+    payload = {"format_version": BUFFER_FORMAT_VERSION, "group": group, "num_timesteps": num_timesteps,
+               "buffers": buffers}
+    path = Path(path)
+    with atomic_path(path, suffix=path.suffix) as tmp:
+        torch.save(payload, tmp)
+    return path
+
+
+def read_buffer_file(path: PathType, device="cpu") -> list[dict]:
+    """The buffers of a file written by :func:`write_buffer_file` (or of format 2, one buffer)."""
+    payload = read_torch_file(path, "replay buffer", device)
+    version = payload.get("format_version") if isinstance(payload, dict) else None
+    if version not in (2, BUFFER_FORMAT_VERSION):
+        raise ValueError(f"{path} is not a MADDPG replay buffer file of format_version {BUFFER_FORMAT_VERSION}")
+    return payload["buffers"] if version == BUFFER_FORMAT_VERSION else [payload]
