@@ -22,7 +22,9 @@ A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
 actor (``share_actor_params=True, actor_agent_id=False``; a replay buffer per agent count).
-``--variants`` trains some of the variants only (their ids above; default all).
+``--variants`` trains some of the variants only (their ids above; default all). ``--zoo
+mappo_paper_scale`` also flies a shipped model (``meancrft_rl.zoo``, trained by ``train.py``)
+in every cell, untrained here, beside the variants.
 
 A 10 m zone holds the targets; the vehicles start and the obstacles lie in a 20 m arena around it
 (``arena_radius``, ``docs/environments.md``). A model is loaded into each cell's env as it is: the
@@ -44,7 +46,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.learning import presets, reward_changes  # noqa: E402
 from benchmarks.report import machine, mean_with_ci, rate_with_ci, update_section  # noqa: E402
-from meancrft_rl.algos import MADDPG, MAPPO, evaluate_policy, learn_across  # noqa: E402
+from meancrft_rl import zoo  # noqa: E402
+from meancrft_rl.algos import MADDPG, MAPPO, evaluate_policy, learn_across, load_model  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 from meancrft_rl.world import RewardConfig  # noqa: E402
 
@@ -126,16 +129,18 @@ def train(algo: str, group: str, network: str, trained_on: list[dict], frames: i
     return time.perf_counter() - started
 
 
-def success(algo: str, group: str, path: Path, env_kwargs: dict, seed: int, episodes: int):
-    """The success rate on the cell's episodes; a string when the env or the model refuses the cell."""
+def success(group: str, path: Path, env_kwargs: dict, seed: int, episodes: int):
+    """The success rate on the cell's episodes (seeded ``10_000 + seed``, the same for every
+    model); a string when the env or the model refuses the cell."""
     try:
         env = GROUPS[group][0](num_envs=episodes, seed=10_000 + seed, max_steps=150, **env_kwargs)
     except ValueError as error:  # a start state the arena cannot hold
         return f"env refuses: {error}"
     try:
-        model = ALGOS[algo].load(path, env=env, verbose=0)
+        model = load_model(path, env=env, verbose=0)
     except ValueError:  # a fixed-slot model in another layout
         return "cannot act (another layout)"
+    env.set_seed(10_000 + seed)  # loading restored the training env's random state into it
     return evaluate_policy(model, env, n_eval_episodes=episodes)["success_rate"]
 
 
@@ -154,6 +159,7 @@ def main() -> None:
     parser.add_argument("--seeds", default="0")
     parser.add_argument("--episodes", type=int, default=EPISODES, help="fresh episodes per cell")
     parser.add_argument("--variants", help="comma-separated variant ids (default: all; see the docstring)")
+    parser.add_argument("--zoo", help="comma-separated shipped models (meancrft_rl.zoo) to fly in every cell too")
     parser.add_argument("--docs", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -166,10 +172,16 @@ def main() -> None:
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
                 minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path) / 60)
-                rates.setdefault((variant, "home"), []).append(success(algo, group, path, home(trained_on), seed, args.episodes))
+                rates.setdefault((variant, "home"), []).append(success(group, path, home(trained_on), seed, args.episodes))
                 for key, kwargs in cells.items():
-                    rates.setdefault((variant, key), []).append(success(algo, group, path, kwargs, seed, args.episodes))
+                    rates.setdefault((variant, key), []).append(success(group, path, kwargs, seed, args.episodes))
                 print({k: v for k, v in rates.items() if k[0] == variant}, flush=True)
+    for name in [] if args.zoo is None else args.zoo.split(","):
+        column, path = f"shipped `{name}`", zoo.path(name) / f"{group}_model.pt"
+        variants[column] = None
+        rates[column, "home"] = ["not trained here"]
+        for key, kwargs in cells.items():
+            rates[column, key] = [success(group, path, kwargs, seed, args.episodes) for seed in seeds]
     refusals = sorted({v[len("env refuses: "):] for values in rates.values() for v in values
                        if isinstance(v, str) and v.startswith("env refuses")})
 
@@ -184,7 +196,8 @@ def main() -> None:
         f"## One network for every count ({group.upper()}s, {algo.upper()}, deep sets against the fixed-slot MLP)", "",
         f"`python benchmarks/count_invariance.py --group {group} --algo {algo} --frames {args.frames} --seeds {args.seeds}"
         f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'}"
-        f"{'' if args.variants is None else f' --variants {args.variants}'} --docs` "
+        f"{'' if args.variants is None else f' --variants {args.variants}'}"
+        f"{'' if args.zoo is None else f' --zoo {args.zoo}'} --docs` "
         f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
         "episodes per cell, 150-step limit; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the "
