@@ -6,6 +6,8 @@ defaults:
 # every variant below (env.variants, learn_across, 8 batches each) and evaluates in env=paper's
 # own counts. Other counts need the count-invariant networks:
 #   python train.py env=paper_counts algo.hyperparameters.network=set
+#   python train.py env=paper_counts algo=maddpg algo.hyperparameters.network=set \
+#     algo.hyperparameters.share_actor_params=true algo.hyperparameters.actor_agent_id=false
 # A 10 m zone lies in a 20 m arena (arena_radius) and holds 1-3 obstacles (docs/environments.md);
 # its UAV variants draw 2-6 aerial targets, the most the zone holds beside the UGVs' take-off pads.
 variants:
