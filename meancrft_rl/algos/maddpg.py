@@ -77,6 +77,7 @@ from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 from ..io import PathType
 from ..validation import check_bool, check_choice, check_layers, check_number, check_optional
 from .base import MultiAgentAlgorithm
+from .groups import GroupSpec
 from .maddpg_networks import CRITICS, Actor, AgentCentricCritic, CentralisedCritic, PerAgentCritic
 from .set_networks import SetPolicy, SetQCritic
 from .replay import CompactReplayBuffer, read_buffer_file, write_buffer_file
@@ -276,20 +277,16 @@ class MADDPG(MultiAgentAlgorithm):
         self.target_updater = SoftUpdate(self.loss, tau=c.tau)
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=c.actor_lr)
         self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=c.critic_lr)
-        self._replay_buffers: dict[tuple, CompactReplayBuffer] = {}
+        self._replay_buffers: dict[tuple[GroupSpec, int], CompactReplayBuffer] = {}  # (spec, num_envs) -> buffer
 
     @property
     def replay_buffer(self) -> CompactReplayBuffer:
         """The replay buffer of the current env's layout (made at first use): the transitions the
         updates sample. Set networks trained across counts keep one per layout."""
-        key = self._layout_key(dataclasses.asdict(self.spec), self._num_envs())
+        key = (self.spec, self._num_envs())
         if key not in self._replay_buffers:
             self._replay_buffers[key] = self._make_replay_buffer(key[1], len(self._replay_buffers))
         return self._replay_buffers[key]
-
-    @staticmethod
-    def _layout_key(spec: dict, num_envs: int) -> tuple:
-        return tuple(sorted(spec.items())), num_envs
 
     def _make_noise(self) -> TensorDictModuleBase:
         """TorchRL's exploration noise for the spec's agent count (its action spec has their shape)."""
@@ -393,11 +390,12 @@ class MADDPG(MultiAgentAlgorithm):
 
     def _train(self, batch: TensorDictBase) -> Iterator[dict[str, float]]:
         c = self.config
-        self.replay_buffer.extend(self._transitions(batch))
-        if self.num_timesteps < c.warmup_frames or len(self.replay_buffer) < c.batch_size:
+        buffer = self.replay_buffer  # the current layout's
+        buffer.extend(self._transitions(batch))
+        if self.num_timesteps < c.warmup_frames or len(buffer) < c.batch_size:
             return
         for _ in range(c.gradient_steps):
-            yield self._update(self.replay_buffer.sample())
+            yield self._update(buffer.sample())
 
     def _losses(self, sample: TensorDictBase) -> dict[str, torch.Tensor]:
         """``DDPGLoss``'s actor and value losses (and the pre-tanh penalty) on one sample."""
@@ -464,7 +462,8 @@ class MADDPG(MultiAgentAlgorithm):
     def save_replay_buffer(self, path: PathType) -> Path:
         """Write the content of the replay buffers (one per layout trained in) to one file
         (atomically; ``torch.load(weights_only=True)`` reads it)."""
-        buffers = [{"spec": dict(spec), "state": buffer.state_dict()} for (spec, _), buffer in self._replay_buffers.items()]
+        buffers = [{"spec": dataclasses.asdict(spec), "state": buffer.state_dict()}
+                   for (spec, _), buffer in self._replay_buffers.items()]
         return write_buffer_file(path, self.group, self.num_timesteps, buffers)
 
     def load_replay_buffer(self, path: PathType) -> None:
@@ -479,7 +478,7 @@ class MADDPG(MultiAgentAlgorithm):
             if capacity != self.config.buffer_size:
                 raise ValueError(f"the replay buffer {path} was recorded with buffer_size={capacity}, this model has "
                                  f"buffer_size={self.config.buffer_size}")
-            key = self._layout_key(entry["spec"], entry["state"]["num_envs"])
+            key = (GroupSpec(**entry["spec"]), entry["state"]["num_envs"])
             loaded[key] = self._make_replay_buffer(key[1], len(loaded))
             loaded[key].load_state_dict(entry["state"])
         self._replay_buffers = loaded
