@@ -14,9 +14,9 @@ fresh episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGV
 
 ``--group uav``: MAPPO's UAV stage on the fast preset's count (2 UGVs, 4 UAVs, 4 aerial targets,
 2 obstacles, R = 25 m; ``mlp-one``, ``set-one``), the set network also across every cell
-(``set-cells``), then 500 episodes in each cell of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8), (4, 16), R = 25 m with 1-6 obstacles and
-R = 10 m with 1-3 (4 aerial targets). The UGVs drive the scripted straight-line routes of
-``UAVEnv`` without demos, the same in training and evaluation.
+(``set-cells``), then 500 episodes in each cell of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8),
+(4, 16), R = 25 m with 1-6 obstacles and R = 10 m with 1-3 (4 aerial targets). The UGVs drive
+the scripted straight-line routes of ``UAVEnv`` without demos, the same in training and evaluation.
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
 
@@ -84,7 +84,8 @@ GROUPS = {
              "mlp-ranges": ("MLP, paper ranges", "mlp", [UGV_RANGES]),
              "set-one": ("deep sets, one count", "set", [UGV_ONE_COUNT]),
              "set-ranges": ("deep sets, paper ranges", "set", [UGV_RANGES]),
-             "set-counts": ("deep sets, paper ranges, 1/2/4 UGVs", "set", [dict(UGV_RANGES, n_ugvs=n) for n in (1, 2, 4)])}),
+             "set-counts": ("deep sets, paper ranges, 1/2/4 UGVs", "set",
+                            [dict(UGV_RANGES, n_ugvs=n) for n in (1, 2, 4)])}),
     "uav": (UAVEnv,
             {(p, r): uav_cell(p, r) for r in RADII for p in UAV_POINTS},
             {"mlp-one": ("MLP, one count", "mlp", [UAV_ONE_COUNT]),
@@ -172,7 +173,8 @@ def main() -> None:
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
                 minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path) / 60)
-                rates.setdefault((variant, "home"), []).append(success(group, path, home(trained_on), seed, args.episodes))
+                home_rate = success(group, path, home(trained_on), seed, args.episodes)
+                rates.setdefault((variant, "home"), []).append(home_rate)
                 for key, kwargs in cells.items():
                     rates.setdefault((variant, key), []).append(success(group, path, kwargs, seed, args.episodes))
                 print({k: v for k, v in rates.items() if k[0] == variant}, flush=True)

@@ -295,8 +295,8 @@ class MADDPG(MultiAgentAlgorithm):
             action=Bounded(s.action_low, s.action_high, shape=(s.n_agents, s.action_dim), device=self.device),
             shape=(s.n_agents,))})
         if c.noise == "gaussian":
-            return AdditiveGaussianModule(spec=action_spec, sigma_init=float(c.sigma_init), sigma_end=float(c.sigma_end),
-                                          annealing_num_steps=c.annealing_frames, action_key=self.key("action"),
+            return AdditiveGaussianModule(spec=action_spec, sigma_init=float(c.sigma_init),
+                                          sigma_end=float(c.sigma_end), annealing_num_steps=c.annealing_frames, action_key=self.key("action"),
                                           device=self.device)
         theta = c.ou_theta  # dt = 1; sigma_ou normalises the stationary std to 1, eps scales it
         return OrnsteinUhlenbeckProcessModule(
@@ -453,7 +453,8 @@ class MADDPG(MultiAgentAlgorithm):
         s, rb = self.spec, self.replay_buffer
         capacity = self.config.buffer_size if transitions is None else transitions
         return rb.bytes_for(capacity, s.n_agents, s.observation_dim, s.action_dim, num_envs=rb.num_envs,
-                            observation_dtype=rb.observation_dtype, spare_cells=self._spare_cells(capacity, rb.num_envs))
+                            observation_dtype=rb.observation_dtype,
+                            spare_cells=self._spare_cells(capacity, rb.num_envs))
 
     def release_training_memory(self) -> None:
         for buffer in self._replay_buffers.values():

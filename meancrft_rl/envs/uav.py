@@ -25,7 +25,8 @@ class UAVEnv(MultiGroupEnv):
 
     ``target_reach`` (metres, edge to edge; default the battery's round trip,
     ``World.launch_reach``) bounds how far from its take-off point each UAV's first target
-    lies (with more targets than UAVs: every target, from the end of its UGV's route); ``math.inf`` draws targets anywhere in the zone, some beyond the battery's reach.
+    lies (with more targets than UAVs: every target, from the end of its UGV's route);
+    ``math.inf`` draws targets anywhere in the zone, some beyond the battery's reach.
     ``arena_radius``: room beyond the zone for the vehicles and obstacles, as in ``UGVEnv``.
     """
 

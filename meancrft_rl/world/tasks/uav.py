@@ -38,8 +38,9 @@ class UAVTask(Task):
     there. With more targets than UAVs (some fly again, to targets the world assigns in its own
     order), every target lies within ``target_reach`` of the end of its UGV's route instead,
     where the UGV waits: a target in reach of the start alone can be out of reach once the UGV
-    has moved on, and no policy could complete that episode. ``target_reach=math.inf`` puts targets anywhere in the zone, where some round trips
-    exceed the battery and no policy can succeed.
+    has moved on, and no policy could complete that episode. ``target_reach=math.inf`` puts
+    targets anywhere in the zone, where some round trips exceed the battery and no policy can
+    succeed.
     """
 
     groups = ("uav",)
@@ -82,10 +83,12 @@ class UAVTask(Task):
             rng = self.world.rng
             if self.demos is not None:
                 routes = self._demo_routes(n)
-                fresh = generate(self.scenario, rng, n, ugv_start=routes[:, 0], aerial_reach=reach, ugv_end=routes[:, -1])
+                fresh = generate(self.scenario, rng, n, ugv_start=routes[:, 0], aerial_reach=reach,
+                                 ugv_end=routes[:, -1])
             else:
                 goal = uniform_in_disk(rng, (n, self.scenario.n_ugvs), 0.5 * self.scenario.zone_radius)
-                fresh = generate(self.scenario, rng, n, start_radius=self.start_radius, aerial_reach=reach, ugv_end=goal)
+                fresh = generate(self.scenario, rng, n, start_radius=self.start_radius, aerial_reach=reach,
+                                 ugv_end=goal)
                 routes = self._scripted_routes(fresh.ugv_pos, goal)
             self.world.reset(rows, fresh)
             self.routes[rows] = routes
