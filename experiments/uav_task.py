@@ -5,8 +5,11 @@ then the cells of the paper-scale UAV table (``benchmarks/count_invariance.py --
     python experiments/uav_task.py [--episodes 500]
 
 Prints, per setting, the share of episodes whose first targets all lie within
-``World.launch_reach`` of their UAV at take-off, and the scripted controller's success rate;
-per cell, the scripted controller's success rate (150-step limit, as the benchmark's).
+``World.launch_reach`` of their UAV at take-off, the scripted controller's success rate and, in
+the default setting, that of the shipped fast-preset UAV models (``meancrft_rl.zoo``: ``mappo``,
+``maddpg``); per cell, the success rate of the scripted controller and of the shipped
+``mappo_paper_scale`` UAV model (150-step limit, as the benchmark's), and the share of episodes
+where a UGV touched an obstacle.
 """
 
 from __future__ import annotations
@@ -22,9 +25,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.count_invariance import GROUPS  # noqa: E402
 from benchmarks.learning import make_env  # noqa: E402
+from meancrft_rl import zoo  # noqa: E402
+from meancrft_rl.algos import evaluate_policy, load_model  # noqa: E402
 from meancrft_rl.evaluation import collect_episodes  # noqa: E402
 from meancrft_rl.metrics import task_metrics  # noqa: E402
 from meancrft_rl.policies import ScriptedPolicy  # noqa: E402
+
+
+def shipped_success(name: str, make, seed: int, episodes: int) -> float:
+    """The success rate of the shipped model ``name``'s UAV network on ``episodes`` episodes of
+    ``make()`` (seeded ``seed`` after loading, which restores the training env's random state)."""
+    env = make()
+    model = load_model(zoo.path(name) / "uav_model.pt", env=env, verbose=0)
+    env.set_seed(seed)
+    return evaluate_policy(model, env, n_eval_episodes=episodes)["success_rate"]
 
 
 def main() -> None:
@@ -38,11 +52,21 @@ def main() -> None:
         feasible = float(in_reach.all(axis=1).mean())
         success = task_metrics(collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes))["success_rate"]
         print(f"{label}: episodes with every first target in reach {feasible:.3f}, scripted success {success:.3f}")
+        if reach is None:
+            shipped = {name: shipped_success(name, lambda: make_env("uav", args.episodes, 2000), 2000, args.episodes)
+                       for name in ("mappo", "maddpg")}
+            print("  shipped models: " + ", ".join(f"{name} {rate:.3f}" for name, rate in shipped.items()))
     env_class, cells, _ = GROUPS["uav"]
     for ((n_ugvs, n_uavs), radius), kwargs in cells.items():
-        env = env_class(num_envs=args.episodes, seed=10_000, max_steps=150, **kwargs)
-        success = task_metrics(collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes))["success_rate"]
-        print(f"{n_ugvs} UGVs, {n_uavs} UAVs, R = {radius:g} m: scripted success {success:.3f}")
+        def make():
+            return env_class(num_envs=args.episodes, seed=10_000, max_steps=150, **kwargs)
+        env = make()
+        episodes = collect_episodes(env, ScriptedPolicy(env, "uav"), args.episodes)
+        success = task_metrics(episodes)["success_rate"]
+        pinned = float((episodes["collisions_ugv_obstacle"] > 0).mean())
+        learned = shipped_success("mappo_paper_scale", make, 10_000, args.episodes)
+        print(f"{n_ugvs} UGVs, {n_uavs} UAVs, R = {radius:g} m: scripted success {success:.3f}, shipped "
+              f"mappo_paper_scale {learned:.3f}; episodes where a UGV touched an obstacle {pinned:.3f}")
 
 
 if __name__ == "__main__":

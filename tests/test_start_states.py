@@ -352,3 +352,37 @@ def test_with_more_targets_than_uavs_every_target_is_in_reach_of_where_the_ugv_w
         # The route goes somewhere: some targets are beyond a round trip from the start.
         assert (_target_gaps(task, task.routes[:, 0]) > reach).any()
         env.reset()
+
+
+def _route_clearance(task) -> np.ndarray:
+    """``[B]`` smallest gap, edge to edge, between a UGV on any point of its route and a valid
+    obstacle (``inf`` without one)."""
+    s, p = task.state, task.physics
+    points = task.routes.reshape(task.num_envs, -1, 2)
+    dist = np.linalg.norm(points[:, :, None] - s.obstacle_pos[:, None], axis=-1) - (p.ugv_radius + p.obstacle_radius)
+    return np.where(s.obstacle_valid[:, None], dist, np.inf).min(axis=(1, 2))
+
+
+@pytest.mark.parametrize("demos", [False, True], ids=["scripted-route", "demo-route"])
+def test_obstacles_keep_clear_of_the_ugvs_routes(demos):
+    """A UGV driven along its route into an obstacle would be pinned against it (its UAVs then
+    land beside the obstacle or not at all): obstacles keep ROUTE_GAP off every route, straight
+    (scripted) or recorded, and the UGVs drive their routes without touching one."""
+    from meancrft_rl.world.scenario import ROUTE_GAP
+
+    rng = np.random.default_rng(1)
+    kwargs = dict(num_envs=200, n_ugvs=2, n_uavs=4, n_targets=4, n_obstacles=(1, 6), zone_radius=25.0, seed=3,
+                  max_steps=60)
+    if demos:
+        start, end = rng.uniform(-12, 12, (40, 2, 2)), rng.uniform(-12, 12, (40, 2, 2))
+        t = np.linspace(0.0, 1.0, 40)[None, :, None, None]
+        kwargs["ugv_demos"] = start[:, None] * (1 - t) + end[:, None] * t
+    env = UAVEnv(**kwargs)
+    task = env.task
+    # Straight routes are checked between their points too: 0.5 m apart, a chord of a 4.5 m disc
+    # passes at most 0.007 m nearer than its ends.
+    assert _route_clearance(task).min() >= ROUTE_GAP - 0.01
+    assert task.state.obstacle_valid.sum(axis=1).mean() > 2.5  # most of the 1-6 asked for (3.5 on average) still fit
+    for _ in range(kwargs["max_steps"]):
+        task.step({"uav": np.zeros((task.num_envs, 4, 2))})
+    assert task.state.collisions[:, COLLISION_KINDS.index("ugv_obstacle")].sum() == 0

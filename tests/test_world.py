@@ -267,12 +267,14 @@ def test_infinite_target_reach_draws_targets_anywhere_in_the_zone():
         UAVTask(scenario, RewardConfig(), target_reach=-1.0)
 
 
-def test_fixed_ugv_starts_are_checked():
+def test_given_ugv_routes_are_checked():
     from meancrft_rl.world.scenario import generate
 
     scenario = ScenarioConfig(n_ugvs=2, n_uavs=2, n_ground_targets=0, n_aerial_targets=2)
-    with pytest.raises(ValueError, match=r"ugv_start must have shape \(4, 2, 2\)"):
-        generate(scenario, np.random.default_rng(0), 4, ugv_start=np.zeros((4, 3, 2)))
+    with pytest.raises(ValueError, match=r"ugv_route must have shape \(4, steps, 2, 2\), got \(4, 5, 3, 2\)"):
+        generate(scenario, np.random.default_rng(0), 4, ugv_route=np.zeros((4, 5, 3, 2)))
+    with pytest.raises(ValueError, match="not both"):
+        generate(scenario, np.random.default_rng(0), 4, ugv_route=np.zeros((4, 5, 2, 2)), ugv_end=np.zeros((4, 2, 2)))
 
 
 def test_count_per_ugv_counts_the_selected_uavs_of_each_ugv():

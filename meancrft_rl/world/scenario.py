@@ -21,6 +21,10 @@ RETRY_TRIES = 400
 """Tries per target when redrawing episodes that failed: they are crowded, and few."""
 START_GAP = 1.0
 """Extra clearance (metres) between entities at the start of an episode."""
+ROUTE_GAP = 0.5
+"""Clearance (metres) between a UGV driving its route and an obstacle or terrain patch beside it."""
+ROUTE_SPACING = 0.5
+"""Largest gap (metres) between the points of a straight UGV route that obstacles keep clear of."""
 MAX_REDRAWS = 30
 """Rounds of redrawing the episodes where a UGV start or a target found no place; a configuration
 with failures left after them is too crowded to draw reliably and is refused."""
@@ -84,10 +88,12 @@ class Placer:
             self._append(pos[:, slot], np.ones(self.batch, dtype=bool), radius, kind)
 
     def place(self, count: int, radius: float, disk: float, kind: str, gap_to, centre=None,
-              within: float | None = None, tries: int = PLACEMENT_TRIES) -> tuple[np.ndarray, np.ndarray]:
+              within: float | None = None, keep_off: tuple[np.ndarray, float] | None = None,
+              tries: int = PLACEMENT_TRIES) -> tuple[np.ndarray, np.ndarray]:
         """Place ``count`` slots of discs of ``radius`` uniformly in a disc of radius ``disk``
-        around ``centre`` (``[B, count, 2]``; default the origin), and within ``within`` of the
-        origin when given, in at most ``tries`` tries per slot.
+        around ``centre`` (``[B, count, 2]``; default the origin), within ``within`` of the
+        origin when given, and with their centres at least ``distance`` from every point of
+        ``keep_off = (points [B, P, 2], distance)`` when given, in at most ``tries`` tries per slot.
 
         ``gap_to(kind)`` is the clearance required between this disc's edge and an already
         placed disc of ``kind`` (``None``: no constraint). Returns positions ``[B, count, 2]``
@@ -108,6 +114,8 @@ class Placer:
                 if centre is not None:
                     candidate = candidate + centre[todo, slot]
                 fits = np.ones(todo.size, dtype=bool) if within is None else norm(candidate) <= within
+                if keep_off is not None:
+                    fits &= norm(offsets(candidate[:, None], keep_off[0][todo])[:, 0]).min(axis=1) >= keep_off[1]
                 if need.size:
                     clear = norm(offsets(candidate[:, None], others[todo])[:, 0]) >= need
                     fits &= (clear | ~others_valid[todo]).all(axis=1)
@@ -217,22 +225,26 @@ def draw_placed(draw, rng: np.random.Generator, batch: int, advice: dict[str, st
 
 
 def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start_radius: float | None = None,
-             ugv_start: np.ndarray | None = None, aerial_reach: float | None = None,
+             ugv_route: np.ndarray | None = None, aerial_reach: float | None = None,
              ugv_end: np.ndarray | None = None) -> WorldState:
     """Draw ``batch`` fresh training-arena episodes.
 
     The arena is a disc of ``config.arena`` around the origin (the zone's ``zone_radius`` unless
     ``arena_radius`` gives it more room): targets lie in the zone, obstacles and terrain in the
-    arena. UGVs start within ``start_radius`` of the centre (default: anywhere in the arena), or at ``ugv_start``
-    (``[batch, n_ugvs, 2]``, e.g. the first positions of recorded demos), with their UAVs
-    carried, shared out round-robin within capacity. With ``aerial_reach``, aerial target ``j``
-    lies within that gap (edge to edge) of the start of UAV ``j mod n_uavs``: every UAV starts
-    with a target the mission would launch it to (see ``World.launch_reach``). Given also
-    ``ugv_end`` (``[batch, n_ugvs, 2]``, where each UGV's route ends and it waits) and more
-    aerial targets than UAVs (some UAVs fly again), target ``j`` lies within that gap of the end
-    of that UGV's route instead: the world assigns targets in its own order, and a target in
-    reach of the start alone may be out of reach once the UGV has moved on, so that no policy
-    completes the episode; from the end every target is in reach.
+    arena. UGVs start within ``start_radius`` of the centre (default: anywhere in the arena), with
+    their UAVs carried, shared out round-robin within capacity. The UGVs' routes, where the UAV
+    task drives them: ``ugv_route`` (``[batch, T, n_ugvs, 2]``, e.g. recorded demos; the UGVs
+    start at its first points) or ``ugv_end`` (``[batch, n_ugvs, 2]``: straight from the start to
+    it). Obstacles and terrain keep clear of a route (:data:`ROUTE_GAP`): a UGV driven along it
+    into an obstacle would be pinned there, and its UAVs made to land beside the obstacle.
+
+    With ``aerial_reach``, aerial target ``j`` lies within that gap (edge to edge) of the start
+    of UAV ``j mod n_uavs``: every UAV starts with a target the mission would launch it to (see
+    ``World.launch_reach``). Given also a route and more aerial targets than UAVs (some UAVs fly
+    again), target ``j`` lies within that gap of the end of that UGV's route instead: the world
+    assigns targets in its own order, and a target in reach of the start alone may be out of
+    reach once the UGV has moved on, so that no policy completes the episode; from the end, where
+    the UGV waits, every target is in reach.
 
     Episodes where a UGV start or a target found no place are drawn again (:func:`draw_placed`);
     UGVs or targets too many for the start disc or the zone are refused with a ``ValueError``.
@@ -242,12 +254,14 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     if start_radius is not None:
         start_disk = min(start_radius, start_disk)
     wider = "a larger zone_radius" + ("" if start_radius is None else f" (UGVs start within {start_radius:g} m of the centre)")
-    if ugv_start is None:
+    if ugv_route is not None and ugv_end is not None:
+        raise ValueError("give the UGVs' ugv_route or their ugv_end, not both")
+    if ugv_route is None:
         check_room(phys, G, config.n_uavs, start_disk, "the zone's centre", f"use fewer UGVs or {wider}")
     else:
-        ugv_start = np.array(ugv_start, dtype=np.float64)
-        if ugv_start.shape != (batch, G, 2):
-            raise ValueError(f"ugv_start must have shape {(batch, G, 2)}, got {ugv_start.shape}")
+        ugv_route = np.array(ugv_route, dtype=np.float64)
+        if ugv_route.ndim != 4 or ugv_route.shape[0] != batch or ugv_route.shape[2:] != (G, 2):
+            raise ValueError(f"ugv_route must have shape ({batch}, steps, {G}, 2), got {ugv_route.shape}")
     if ugv_end is not None:
         ugv_end = np.array(ugv_end, dtype=np.float64)
         if ugv_end.shape != (batch, G, 2):
@@ -267,15 +281,15 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     }
 
     def draw(gen, rows, retry):
-        start = None if ugv_start is None else ugv_start[rows]
+        route = None if ugv_route is None else ugv_route[rows]
         end = None if ugv_end is None else ugv_end[rows]
-        return _draw_arena(config, gen, len(rows), retry, start_disk, start, aerial_reach, end)
+        return _draw_arena(config, gen, len(rows), retry, start_disk, route, aerial_reach, end)
 
     return draw_placed(draw, rng, batch, advice)
 
 
 def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, retry: bool, start_disk: float,
-                ugv_start: np.ndarray | None, aerial_reach: float | None,
+                ugv_route: np.ndarray | None, aerial_reach: float | None,
                 ugv_end: np.ndarray | None) -> tuple[WorldState, dict[str, np.ndarray]]:
     """One round of :func:`generate`: the episodes and, per required kind, where a placement failed."""
     phys = config.physics
@@ -287,12 +301,14 @@ def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, re
     slots = 0
 
     footprint = ugv_footprint(phys, A)
-    if ugv_start is None:
+    if ugv_route is None:
         ugv_pos, ugv_ok = place_ugvs(placer, G, footprint, start_disk, retry)
-    else:  # given starts (demos) are kept as they are
-        ugv_pos, ugv_ok = ugv_start, np.ones(B, dtype=bool)
+    else:  # given routes (demos) are kept as they are
+        ugv_pos, ugv_ok = ugv_route[:, 0], np.ones(B, dtype=bool)
         placer.add(ugv_pos, footprint, "ugv")
+        ugv_end = ugv_route[:, -1]
     slots += G
+    route = route_points(ugv_pos, ugv_end, ugv_route)
 
     def gap_target(kind):
         return {"ugv": START_GAP, "ground": 0.0, "aerial": 0.0}.get(kind)
@@ -332,7 +348,9 @@ def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, re
         # Obstacles and terrain that find no place are left out of the episode (masked out).
         nonlocal slots
         counts = sample_counts(rng, B, spec, name, 0, max_count)
-        pos, ok = placer.place(max_count, radius, config.arena - radius - 2 * vehicle, kind, gap_static)
+        keep_off = None if route is None else (route, radius + phys.ugv_radius + ROUTE_GAP)
+        pos, ok = placer.place(max_count, radius, config.arena - radius - 2 * vehicle, kind, gap_static,
+                               keep_off=keep_off)
         valid = ok & (np.arange(max_count) < counts[:, None])
         placer.mark_invalid(valid, slots)
         slots += max_count
@@ -344,6 +362,20 @@ def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, re
     state = fresh_state(A, phys.uav_battery, ugv_pos, (ground_pos, ground_valid), (aerial_pos, aerial_valid),
                         (obstacle_pos, obstacle_valid), (terrain_pos, terrain_valid))
     return state, {"UGV starts": ~ugv_ok, "ground targets": ground_failed, "aerial targets": aerial_failed}
+
+
+def route_points(ugv_pos: np.ndarray, ugv_end: np.ndarray | None, ugv_route: np.ndarray | None) -> np.ndarray | None:
+    """``[B, P, 2]`` points along every UGV's route, at most :data:`ROUTE_SPACING` apart on a
+    straight one (``ugv_pos`` to ``ugv_end``); a given ``ugv_route``'s own points (a recorded
+    UGV moves at most its top speed per step); ``None`` without a route."""
+    if ugv_route is not None:
+        return ugv_route.reshape(ugv_route.shape[0], -1, 2)
+    if ugv_end is None:
+        return None
+    steps = max(1, int(np.ceil(norm(ugv_end - ugv_pos).max(initial=0.0) / ROUTE_SPACING)))
+    fraction = np.linspace(0.0, 1.0, steps + 1)[None, :, None, None]
+    points = ugv_pos[:, None] + fraction * (ugv_end - ugv_pos)[:, None]
+    return points.reshape(points.shape[0], -1, 2)
 
 
 def fresh_state(n_uavs: int, battery: float, ugv_pos: np.ndarray, ground, aerial, obstacles, terrain) -> WorldState:

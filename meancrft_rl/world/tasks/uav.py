@@ -26,7 +26,8 @@ class UAVTask(Task):
 
     UGVs follow ``ugv_demos`` (``[episodes, T, n_ugvs, 2]`` positions recorded in a ``UGVTask``
     arena of the same zone radius), one demo episode drawn per env episode, or a scripted
-    straight-line path when no demos are given.
+    straight-line path when no demos are given. Obstacles and terrain keep clear of the routes
+    (``scenario.generate``): driven into one, a UGV would be pinned against it.
 
     Without demos, the UGVs start within ``start_radius`` of the zone's centre: by default 0.3
     ``zone_radius``, or anywhere in the arena when ``arena_radius`` gives room beyond the zone
@@ -83,8 +84,7 @@ class UAVTask(Task):
             rng = self.world.rng
             if self.demos is not None:
                 routes = self._demo_routes(n)
-                fresh = generate(self.scenario, rng, n, ugv_start=routes[:, 0], aerial_reach=reach,
-                                 ugv_end=routes[:, -1])
+                fresh = generate(self.scenario, rng, n, ugv_route=routes, aerial_reach=reach)
             else:
                 goal = uniform_in_disk(rng, (n, self.scenario.n_ugvs), 0.5 * self.scenario.zone_radius)
                 fresh = generate(self.scenario, rng, n, start_radius=self.start_radius, aerial_reach=reach,
