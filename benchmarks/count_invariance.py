@@ -19,6 +19,8 @@ fresh episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGV
 the scripted straight-line routes of ``UAVEnv`` without demos, the same in training and evaluation.
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
+``--reward KEY=VALUE`` (repeatable) changes a ``RewardConfig`` coefficient of training, on top of
+the preset's.
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
 actor (``share_actor_params=True, actor_agent_id=False``; a replay buffer per agent count).
@@ -44,7 +46,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.learning import presets, reward_changes  # noqa: E402
+from benchmarks.learning import parse_overrides, presets, reward_changes  # noqa: E402
 from benchmarks.report import machine, mean_with_ci, rate_with_ci, update_section  # noqa: E402
 from meancrft_rl import zoo  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, evaluate_policy, learn_across, load_model  # noqa: E402
@@ -114,10 +116,11 @@ def variants_of(group: str, ids: str | None) -> dict:
     return {known[i][0]: known[i][1:] for i in chosen}
 
 
-def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path) -> float:
+def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path,
+          reward_overrides: dict) -> float:
     """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches (``learn_across``)."""
     env_class = GROUPS[group][0]
-    reward = RewardConfig(**reward_changes(group))
+    reward = RewardConfig(**{**reward_changes(group), **reward_overrides})
     envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=100, reward=reward, **kwargs)
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
@@ -161,10 +164,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=EPISODES, help="fresh episodes per cell")
     parser.add_argument("--variants", help="comma-separated variant ids (default: all; see the docstring)")
     parser.add_argument("--zoo", help="comma-separated shipped models (meancrft_rl.zoo) to fly in every cell too")
+    parser.add_argument("--reward", action="append", default=[], metavar="KEY=VALUE",
+                        help="change a RewardConfig coefficient of training (repeatable)")
     parser.add_argument("--docs", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    group, seeds = args.group, [int(s) for s in args.seeds.split(",")]
+    group, seeds, reward = args.group, [int(s) for s in args.seeds.split(",")], parse_overrides(args.reward)
+    try:
+        RewardConfig(**reward)
+    except (TypeError, ValueError) as error:
+        raise SystemExit(f"--reward: {error}") from None
     cells, variants, algo = GROUPS[group][1], variants_of(group, args.variants), args.algo
     rates: dict = {}  # (variant, cell) -> [success per seed, or why the cell has none]
     minutes: dict = {}
@@ -172,7 +181,8 @@ def main() -> None:
         for variant, (network, trained_on) in variants.items():
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
-                minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path) / 60)
+                minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path,
+                                                                 reward) / 60)
                 home_rate = success(group, path, home(trained_on), seed, args.episodes)
                 rates.setdefault((variant, "home"), []).append(home_rate)
                 for key, kwargs in cells.items():
@@ -199,7 +209,7 @@ def main() -> None:
         f"`python benchmarks/count_invariance.py --group {group} --algo {algo} --frames {args.frames} --seeds {args.seeds}"
         f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'}"
         f"{'' if args.variants is None else f' --variants {args.variants}'}"
-        f"{'' if args.zoo is None else f' --zoo {args.zoo}'} --docs` "
+        f"{'' if args.zoo is None else f' --zoo {args.zoo}'}{''.join(f' --reward {r}' for r in args.reward)} --docs` "
         f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
         "episodes per cell, 150-step limit; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the "

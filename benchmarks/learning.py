@@ -87,6 +87,14 @@ def reward_changes(task: str) -> dict:
     return {k: v for k, v in presets("mappo", task)[1].items() if k != "_target_" and v != defaults[k]}
 
 
+def parse_overrides(items: list[str]) -> dict:
+    """``["key=value", ...]`` as a dict, the values read as YAML reads them (numbers, booleans, strings)."""
+    malformed = [item for item in items if "=" not in item]
+    if malformed:
+        raise SystemExit(f"overrides must read KEY=VALUE, got {malformed}")
+    return {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in items)}
+
+
 def make_env(task: str, num_envs: int, seed: int, reward: dict | None = None, target_reach: float | None = None):
     reward = RewardConfig(**(reward or {}))
     if task == "ugv":
@@ -234,10 +242,8 @@ def main() -> None:
     sub.add_parser("table")
     args = parser.parse_args()
     if args.command == "run":
-        def parse(items):  # numbers, booleans and strings as YAML reads them
-            return {key: yaml.safe_load(value) for key, _, value in (item.partition("=") for item in items)}
-
-        run(args.algo, args.task, args.seed, args.minutes, parse(args.set), parse(args.reward), args.frames)
+        run(args.algo, args.task, args.seed, args.minutes, parse_overrides(args.set), parse_overrides(args.reward),
+            args.frames)
     elif args.command == "scripted":
         scripted()
     else:
