@@ -296,8 +296,8 @@ class MADDPG(MultiAgentAlgorithm):
             shape=(s.n_agents,))})
         if c.noise == "gaussian":
             return AdditiveGaussianModule(spec=action_spec, sigma_init=float(c.sigma_init),
-                                          sigma_end=float(c.sigma_end), annealing_num_steps=c.annealing_frames, action_key=self.key("action"),
-                                          device=self.device)
+                                          sigma_end=float(c.sigma_end), annealing_num_steps=c.annealing_frames,
+                                          action_key=self.key("action"), device=self.device)
         theta = c.ou_theta  # dt = 1; sigma_ou normalises the stationary std to 1, eps scales it
         return OrnsteinUhlenbeckProcessModule(
             spec=action_spec, eps_init=float(c.sigma_init), eps_end=float(c.sigma_end),

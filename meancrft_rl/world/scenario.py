@@ -256,16 +256,17 @@ def generate(config: ScenarioConfig, rng: np.random.Generator, batch: int, start
     wider = "a larger zone_radius" + ("" if start_radius is None else f" (UGVs start within {start_radius:g} m of the centre)")
     if ugv_route is not None and ugv_end is not None:
         raise ValueError("give the UGVs' ugv_route or their ugv_end, not both")
-    if ugv_route is None:
-        check_room(phys, G, config.n_uavs, start_disk, "the zone's centre", f"use fewer UGVs or {wider}")
-    else:
+    if ugv_route is not None:
         ugv_route = np.array(ugv_route, dtype=np.float64)
         if ugv_route.ndim != 4 or ugv_route.shape[0] != batch or ugv_route.shape[2:] != (G, 2):
             raise ValueError(f"ugv_route must have shape ({batch}, steps, {G}, 2), got {ugv_route.shape}")
-    if ugv_end is not None:
-        ugv_end = np.array(ugv_end, dtype=np.float64)
-        if ugv_end.shape != (batch, G, 2):
-            raise ValueError(f"ugv_end must have shape {(batch, G, 2)}, got {ugv_end.shape}")
+        ugv_end = ugv_route[:, -1]  # where the UGVs wait
+    else:
+        check_room(phys, G, config.n_uavs, start_disk, "the zone's centre", f"use fewer UGVs or {wider}")
+        if ugv_end is not None:
+            ugv_end = np.array(ugv_end, dtype=np.float64)
+            if ugv_end.shape != (batch, G, 2):
+                raise ValueError(f"ugv_end must have shape {(batch, G, 2)}, got {ugv_end.shape}")
     check_fill(config, start_disk)
     # An aerial target keeps START_GAP off the footprint of the UGV its UAV rides, whatever the reach.
     shortest = ugv_footprint(phys, config.n_uavs) + START_GAP - phys.uav_radius
@@ -306,7 +307,6 @@ def _draw_arena(config: ScenarioConfig, rng: np.random.Generator, batch: int, re
     else:  # given routes (demos) are kept as they are
         ugv_pos, ugv_ok = ugv_route[:, 0], np.ones(B, dtype=bool)
         placer.add(ugv_pos, footprint, "ugv")
-        ugv_end = ugv_route[:, -1]
     slots += G
     route = route_points(ugv_pos, ugv_end, ugv_route)
 
