@@ -20,7 +20,8 @@ the scripted straight-line routes of ``UAVEnv`` without demos, the same in train
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
 ``--reward KEY=VALUE`` (repeatable) changes a ``RewardConfig`` coefficient of training, on top of
-the preset's.
+the preset's. ``--train-steps`` is the training episodes' step limit (default 100; the cells are
+flown with 150).
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
 actor (``share_actor_params=True, actor_agent_id=False``; a replay buffer per agent count).
@@ -58,6 +59,7 @@ OBSTACLES = {25.0: (1, 6), 10.0: (1, 3)}  # a 10 m zone cannot hold six 3 m obst
 RADII = (25.0, 10.0)
 EPISODES = 500
 CHUNK_BATCHES = 8
+TRAIN_STEPS, EVAL_STEPS = 100, 150  # episode step limits of training and of the cells
 
 
 def world(radius: float) -> dict:
@@ -117,11 +119,11 @@ def variants_of(group: str, ids: str | None) -> dict:
 
 
 def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path,
-          reward_overrides: dict) -> float:
+          reward_overrides: dict, max_steps: int = TRAIN_STEPS) -> float:
     """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches (``learn_across``)."""
     env_class = GROUPS[group][0]
     reward = RewardConfig(**{**reward_changes(group), **reward_overrides})
-    envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=100, reward=reward, **kwargs)
+    envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=max_steps, reward=reward, **kwargs)
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
     options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {})}
@@ -137,7 +139,7 @@ def success(group: str, path: Path, env_kwargs: dict, seed: int, episodes: int):
     """The success rate on the cell's episodes (seeded ``10_000 + seed``, the same for every
     model); a string when the env or the model refuses the cell."""
     try:
-        env = GROUPS[group][0](num_envs=episodes, seed=10_000 + seed, max_steps=150, **env_kwargs)
+        env = GROUPS[group][0](num_envs=episodes, seed=10_000 + seed, max_steps=EVAL_STEPS, **env_kwargs)
     except ValueError as error:  # a start state the arena cannot hold
         return f"env refuses: {error}"
     try:
@@ -166,6 +168,8 @@ def main() -> None:
     parser.add_argument("--zoo", help="comma-separated shipped models (meancrft_rl.zoo) to fly in every cell too")
     parser.add_argument("--reward", action="append", default=[], metavar="KEY=VALUE",
                         help="change a RewardConfig coefficient of training (repeatable)")
+    parser.add_argument("--train-steps", type=int, default=TRAIN_STEPS,
+                        help=f"step limit of the training episodes (default {TRAIN_STEPS}; the cells use {EVAL_STEPS})")
     parser.add_argument("--docs", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -174,6 +178,8 @@ def main() -> None:
         RewardConfig(**reward)
     except (TypeError, ValueError) as error:
         raise SystemExit(f"--reward: {error}") from None
+    if args.train_steps < 1:
+        raise SystemExit(f"--train-steps must be a positive step count, got {args.train_steps}")
     cells, variants, algo = GROUPS[group][1], variants_of(group, args.variants), args.algo
     rates: dict = {}  # (variant, cell) -> [success per seed, or why the cell has none]
     minutes: dict = {}
@@ -182,7 +188,7 @@ def main() -> None:
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
                 minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path,
-                                                                 reward) / 60)
+                                                                 reward, args.train_steps) / 60)
                 home_rate = success(group, path, home(trained_on), seed, args.episodes)
                 rates.setdefault((variant, "home"), []).append(home_rate)
                 for key, kwargs in cells.items():
@@ -209,11 +215,12 @@ def main() -> None:
         f"`python benchmarks/count_invariance.py --group {group} --algo {algo} --frames {args.frames} --seeds {args.seeds}"
         f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'}"
         f"{'' if args.variants is None else f' --variants {args.variants}'}"
-        f"{'' if args.zoo is None else f' --zoo {args.zoo}'}{''.join(f' --reward {r}' for r in args.reward)} --docs` "
+        f"{'' if args.zoo is None else f' --zoo {args.zoo}'}{''.join(f' --reward {r}' for r in args.reward)}"
+        f"{'' if args.train_steps == TRAIN_STEPS else f' --train-steps {args.train_steps}'} --docs` "
         f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
-        "episodes per cell, 150-step limit; the R = 10 m zone lies in a 20 m arena, `arena_radius`). One seed: the "
-        "95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
+        f"episodes per cell, {EVAL_STEPS}-step limit, {args.train_steps} in training; the R = 10 m zone lies in a 20 m "
+        "arena, `arena_radius`). One seed: the 95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
         "Training minutes per run: " + ", ".join(f"{v} {sum(m) / len(m):.1f}" for v, m in minutes.items()) + ".", "",
         f"| {vehicles} | zone R (arena) | obstacles | " + " | ".join(variants) + " |",
         "|---:|---:|---|" + "---|" * len(variants),

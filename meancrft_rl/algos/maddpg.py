@@ -325,22 +325,25 @@ class MADDPG(MultiAgentAlgorithm):
     def _make_replay_buffer(self, num_envs: int, index: int) -> CompactReplayBuffer:
         """A fresh buffer for batches of ``num_envs`` envs, the model's ``index``-th layout."""
         c = self.config
-        storage = None
-        if c.storage == "memmap":
-            if c.memmap_dir is None and getattr(self, "_memmap_tmp", None) is None:
-                self._memmap_tmp = tempfile.TemporaryDirectory(prefix="maddpg_replay_")
-            scratch = Path(c.memmap_dir if c.memmap_dir is not None else self._memmap_tmp.name)
-            if index:  # the first layout's files where they always were, the others' beside them
-                scratch = scratch / f"layout_{index}"
-            folders = itertools.cycle(("transitions", "observations"))  # its two storages, in the order it makes them
-
-            def storage(size):
-                return LazyMemmapStorage(size, scratch_dir=scratch / next(folders), device=self.device)
-
         return CompactReplayBuffer(c.buffer_size, c.batch_size, self.group, num_envs=num_envs,
                                    observation_dtype=_OBSERVATION_DTYPES[c.replay_observation_dtype],
                                    device=self.device, spare_cells=self._spare_cells(c.buffer_size, num_envs),
-                                   storage=storage)
+                                   storage=self._memmap_storage(index) if c.storage == "memmap" else None)
+
+    def _memmap_storage(self, index: int):
+        """The storage maker of the ``index``-th layout's memory-mapped buffer."""
+        c = self.config
+        if c.memmap_dir is None and getattr(self, "_memmap_tmp", None) is None:
+            self._memmap_tmp = tempfile.TemporaryDirectory(prefix="maddpg_replay_")
+        scratch = Path(c.memmap_dir if c.memmap_dir is not None else self._memmap_tmp.name)
+        if index:  # the first layout's files where they always were, the others' beside them
+            scratch = scratch / f"layout_{index}"
+        folders = itertools.cycle(("transitions", "observations"))  # its two storages, in the order it makes them
+
+        def storage(size):
+            return LazyMemmapStorage(size, scratch_dir=scratch / next(folders), device=self.device)
+
+        return storage
 
     def _num_envs(self) -> int:
         return self._batch_envs() if self.env is not None else 1
