@@ -20,7 +20,8 @@ the scripted straight-line routes of ``UAVEnv`` without demos, the same in train
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
 ``--reward KEY=VALUE`` (repeatable) changes a ``RewardConfig`` coefficient of training, on top of
-the preset's. ``--train-steps`` is the training episodes' step limit (default 100; the cells are
+the preset's. ``--physics KEY=VALUE`` (repeatable) changes a ``PhysicsConfig`` field of the world,
+in training and in the cells alike (shipped models fly in the changed world too). ``--train-steps`` is the training episodes' step limit (default 100; the cells are
 flown with 150).
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
@@ -52,7 +53,7 @@ from benchmarks.report import machine, mean_with_ci, rate_with_ci, update_sectio
 from meancrft_rl import zoo  # noqa: E402
 from meancrft_rl.algos import MADDPG, MAPPO, evaluate_policy, learn_across, load_model  # noqa: E402
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
-from meancrft_rl.world import RewardConfig  # noqa: E402
+from meancrft_rl.world import PhysicsConfig, RewardConfig  # noqa: E402
 
 ARENA = {25.0: None, 10.0: 20.0}  # zone radius -> arena radius
 OBSTACLES = {25.0: (1, 6), 10.0: (1, 3)}  # a 10 m zone cannot hold six 3 m obstacles with room to pass
@@ -119,11 +120,12 @@ def variants_of(group: str, ids: str | None) -> dict:
 
 
 def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path,
-          reward_overrides: dict, max_steps: int = TRAIN_STEPS) -> float:
+          reward_overrides: dict, physics: PhysicsConfig, max_steps: int = TRAIN_STEPS) -> float:
     """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches (``learn_across``)."""
     env_class = GROUPS[group][0]
     reward = RewardConfig(**{**reward_changes(group), **reward_overrides})
-    envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=max_steps, reward=reward, **kwargs)
+    envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=max_steps, reward=reward,
+                      physics=physics, **kwargs)
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
     options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {})}
@@ -135,11 +137,12 @@ def train(algo: str, group: str, network: str, trained_on: list[dict], frames: i
     return time.perf_counter() - started
 
 
-def success(group: str, path: Path, env_kwargs: dict, seed: int, episodes: int):
+def success(group: str, path: Path, env_kwargs: dict, seed: int, episodes: int, physics: PhysicsConfig):
     """The success rate on the cell's episodes (seeded ``10_000 + seed``, the same for every
     model); a string when the env or the model refuses the cell."""
     try:
-        env = GROUPS[group][0](num_envs=episodes, seed=10_000 + seed, max_steps=EVAL_STEPS, **env_kwargs)
+        env = GROUPS[group][0](num_envs=episodes, seed=10_000 + seed, max_steps=EVAL_STEPS, physics=physics,
+                               **env_kwargs)
     except ValueError as error:  # a start state the arena cannot hold
         return f"env refuses: {error}"
     try:
@@ -168,6 +171,8 @@ def main() -> None:
     parser.add_argument("--zoo", help="comma-separated shipped models (meancrft_rl.zoo) to fly in every cell too")
     parser.add_argument("--reward", action="append", default=[], metavar="KEY=VALUE",
                         help="change a RewardConfig coefficient of training (repeatable)")
+    parser.add_argument("--physics", action="append", default=[], metavar="KEY=VALUE",
+                        help="change a PhysicsConfig field of the world, in training and evaluation (repeatable)")
     parser.add_argument("--train-steps", type=int, default=TRAIN_STEPS,
                         help=f"step limit of the training episodes (default {TRAIN_STEPS}; the cells use {EVAL_STEPS})")
     parser.add_argument("--docs", action="store_true")
@@ -178,6 +183,10 @@ def main() -> None:
         RewardConfig(**reward)
     except (TypeError, ValueError) as error:
         raise SystemExit(f"--reward: {error}") from None
+    try:
+        physics = PhysicsConfig(**parse_overrides(args.physics))
+    except (TypeError, ValueError) as error:
+        raise SystemExit(f"--physics: {error}") from None
     if args.train_steps < 1:
         raise SystemExit(f"--train-steps must be a positive step count, got {args.train_steps}")
     cells, variants, algo = GROUPS[group][1], variants_of(group, args.variants), args.algo
@@ -188,18 +197,18 @@ def main() -> None:
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
                 minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path,
-                                                                 reward, args.train_steps) / 60)
-                home_rate = success(group, path, home(trained_on), seed, args.episodes)
+                                                                 reward, physics, args.train_steps) / 60)
+                home_rate = success(group, path, home(trained_on), seed, args.episodes, physics)
                 rates.setdefault((variant, "home"), []).append(home_rate)
                 for key, kwargs in cells.items():
-                    rates.setdefault((variant, key), []).append(success(group, path, kwargs, seed, args.episodes))
+                    rates.setdefault((variant, key), []).append(success(group, path, kwargs, seed, args.episodes, physics))
                 print({k: v for k, v in rates.items() if k[0] == variant}, flush=True)
     for name in [] if args.zoo is None else args.zoo.split(","):
         column, path = f"shipped `{name}`", zoo.path(name) / f"{group}_model.pt"
         variants[column] = None
         rates[column, "home"] = ["not trained here"]
         for key, kwargs in cells.items():
-            rates[column, key] = [success(group, path, kwargs, seed, args.episodes) for seed in seeds]
+            rates[column, key] = [success(group, path, kwargs, seed, args.episodes, physics) for seed in seeds]
     refusals = sorted({v[len("env refuses: "):] for values in rates.values() for v in values
                        if isinstance(v, str) and v.startswith("env refuses")})
 
@@ -216,6 +225,7 @@ def main() -> None:
         f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'}"
         f"{'' if args.variants is None else f' --variants {args.variants}'}"
         f"{'' if args.zoo is None else f' --zoo {args.zoo}'}{''.join(f' --reward {r}' for r in args.reward)}"
+        f"{''.join(f' --physics {item}' for item in args.physics)}"
         f"{'' if args.train_steps == TRAIN_STEPS else f' --train-steps {args.train_steps}'} --docs` "
         f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
