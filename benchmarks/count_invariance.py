@@ -8,9 +8,10 @@ network (``network="set"``), for the UGVs or the UAVs.
 at R = 25 m, on the fast preset's one count (2 targets, 3 obstacles, 1 terrain patch; ids
 ``mlp-one``, ``set-one``) or on the paper's entity ranges (targets 1-6, obstacles 1-6, terrain
 0-2 drawn per episode; ``mlp-ranges``, ``set-ranges``), the set network also across 1, 2 and 4
-UGVs (``set-counts``: ``set_env`` to the next env every 8 batches), then flies 500
-fresh episodes in each cell of the paper-scale issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with
-1-6 obstacles and R = 10 m with 1-3 (targets 1-6, terrain 0-2).
+UGVs (``set-counts``: ``set_env`` to the next env every 8 batches, or as many as one episode
+needs, ``whole_episode_batches``), then flies 500 fresh episodes in each cell of the paper-scale
+issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with 1-6 obstacles and R = 10 m with 1-3 (targets
+1-6, terrain 0-2).
 
 ``--group uav``: MAPPO's UAV stage on the fast preset's count (2 UGVs, 4 UAVs, 4 aerial targets,
 2 obstacles, R = 25 m; ``mlp-one``, ``set-one``), the set network also across every cell
@@ -51,7 +52,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.learning import parse_overrides, presets, reward_changes  # noqa: E402
 from benchmarks.report import machine, mean_with_ci, rate_with_ci, update_section  # noqa: E402
 from meancrft_rl import zoo  # noqa: E402
-from meancrft_rl.algos import MADDPG, MAPPO, evaluate_policy, learn_across, load_model  # noqa: E402
+from meancrft_rl.algos import (MADDPG, MAPPO, evaluate_policy, learn_across, load_model,  # noqa: E402
+                               whole_episode_batches)
 from meancrft_rl.envs import UAVEnv, UGVEnv  # noqa: E402
 from meancrft_rl.world import PhysicsConfig, RewardConfig  # noqa: E402
 
@@ -132,7 +134,8 @@ def train(algo: str, group: str, network: str, trained_on: list[dict], frames: i
     if "lr_frames" in options:  # the preset anneals over its stage's frames: here, over the run's
         options["lr_frames"] = frames
     model = ALGOS[algo](envs[0], group, seed=seed, network=network, verbose=0, **options)
-    learn_across(model, envs, frames, switch_every=CHUNK_BATCHES * model.config.frames_per_batch)
+    batches = whole_episode_batches(model, envs, CHUNK_BATCHES)  # MADDPG's small batches: more of them
+    learn_across(model, envs, frames, switch_every=batches * model.config.frames_per_batch)
     model.save(path)
     return time.perf_counter() - started
 

@@ -4,7 +4,8 @@ set by the frame count, the callbacks' schedules running on across the envs."""
 import pytest
 import torch
 
-from meancrft_rl.algos import MADDPG, EvalCallback, LambdaCallback, MAPPO, evaluate_policy, learn_across
+from meancrft_rl.algos import (MADDPG, EvalCallback, LambdaCallback, MAPPO, evaluate_policy, learn_across,
+                               whole_episode_batches)
 from meancrft_rl.envs import UGVEnv
 
 from conftest import assert_same
@@ -74,6 +75,27 @@ def test_a_callback_that_stops_ends_training_in_every_env():
     model = _model(envs[0])
     learn_across(model, envs, 640, switch_every=128, callback=LambdaCallback(on_batch=lambda m, b: m.num_timesteps < 192))
     assert model.num_timesteps == 128  # the third batch said stop: dropped untrained, and no other env begins
+
+
+def test_stretches_hold_whole_episodes():
+    # 64 frames per batch: 8 steps of 8 envs, 16 of 4 envs; episodes of 100 steps need 13 and 7 batches
+    model = _model(_envs()[0])
+    envs = [UGVEnv(num_envs=8, max_steps=100), UGVEnv(num_envs=4, max_steps=100), UGVEnv(num_envs=8, max_steps=24)]
+    assert whole_episode_batches(model, envs, 1) == 13
+    assert whole_episode_batches(model, envs[1:], 1) == 7
+    assert whole_episode_batches(model, envs[2:], 1) == 3
+    assert whole_episode_batches(model, envs, 20) == 20  # never fewer than asked for
+    assert whole_episode_batches(model, [], 8) == 8
+
+
+def test_a_stretch_that_cuts_episodes_short_says_so(caplog):
+    envs = [UGVEnv(num_envs=8, n_ugvs=n, max_steps=steps) for n, steps in ((1, 16), (2, 40))]
+    model = _model(envs[0])
+    learn_across(model, envs, 256, switch_every=128)  # 16 steps per env in each stretch
+    assert "ends the episodes of envs [1] before their step limits [40]" in caplog.text
+    caplog.clear()
+    learn_across(model, envs, 640, switch_every=whole_episode_batches(model, envs, 1) * 64)
+    assert "ends the episodes" not in caplog.text
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -375,11 +375,11 @@ def test_env_variants_train_one_set_model_across_vehicle_counts_in_both_stages(t
                                                                                self.async_collection))
                         or learn(self, *a, **k))
     cfg = _cfg("group=uav", "algo.hyperparameters.network=set", "collector.asynchronous=true",
-               "env.variant_batches=1", "total_timesteps=2048",
+               "env.variant_batches=1", "total_timesteps=2048", "env.ugv.max_steps=16", "env.uav.max_steps=16",
                "env.variants.ugv=[{n_ugvs:1},{n_ugvs:3}]",
                "env.variants.uav=[{n_ugvs:1,n_uavs:2},{n_ugvs:3,n_uavs:6,zone_radius:30.0}]")
     results = train.run(cfg, tmp_path)
-    # 512-frame batches, collected in this process: a worker would start anew at each switch
+    # 512-frame batches of 16 steps (whole episodes), collected in this process: a worker would start anew at each switch
     assert switches == [("ugv", 1, False), ("ugv", 3, False)] * 2 + [("uav", 2, False), ("uav", 6, False)] * 2
     assert np.load(tmp_path / "ugv_demos_variant0.npz")["ugv_positions"].shape[2] == 1
     assert np.load(tmp_path / "ugv_demos_variant1.npz")["ugv_positions"].shape[2] == 3

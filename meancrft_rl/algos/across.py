@@ -3,11 +3,35 @@ entity counts (or zone radii), the env changing every few batches."""
 
 from __future__ import annotations
 
+import logging
+import math
 from typing import Sequence
 
 import numpy as np
 
 from .callbacks import CallbackList, ProgressBarCallback, as_callback
+
+log = logging.getLogger(__name__)
+
+
+def _steps_per_batch(model, env) -> float:
+    """Steps each of ``env``'s envs takes in one of ``model``'s batches."""
+    workers = 1 if model.async_collection else model.collector_workers
+    return model.frames_per_batch / (env.batch_size.numel() * workers)
+
+
+def _step_limit(env):
+    """The episodes' step limit of one of the project's envs (``None`` for another env)."""
+    return getattr(getattr(env, "task", None), "max_steps", None)
+
+
+def whole_episode_batches(model, envs: Sequence, batches: int) -> int:
+    """``batches``, or more where a stretch of that many of ``model``'s batches would give an
+    env of ``envs`` fewer steps than its episodes' step limit: each stretch starts the episodes
+    anew, so a shorter one cuts every long episode short (a UAV would never fly home)."""
+    limits = [math.ceil(limit / _steps_per_batch(model, env)) for env in envs
+              if (limit := _step_limit(env)) is not None]
+    return max([batches] + limits)
 
 
 class _Stretches(CallbackList):
@@ -56,7 +80,9 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
     up to ``(k + 1) * switch_every`` (cycling), each through :meth:`set_env` and one ``learn`` call.
 
     Each stretch's env is seeded from the model's seed and the stretch's first frame, so the
-    episodes depend on the frame count alone. A model resumed at a stretch boundary goes on as it
+    episodes depend on the frame count alone. Each stretch starts its episodes anew: one with
+    fewer steps per env than an env's step limit cuts its long episodes short (a warning says so;
+    :func:`whole_episode_batches` gives the stretch that does not). A model resumed at a stretch boundary goes on as it
     would have; one resumed inside a stretch goes on in that stretch's env with episodes seeded at
     its frame count (not bit-exact). ``callback`` is the same object in every ``learn`` call: its
     evaluation and checkpoint schedules run on across the envs (an ``EvalCallback`` with
@@ -71,6 +97,12 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
                          f"({model.frames_per_batch}), got {switch_every!r}")
     if not isinstance(total_timesteps, int) or total_timesteps < 1:
         raise ValueError(f"total_timesteps must be a positive integer, got {total_timesteps!r}")
+    short = [(i, limit) for i, env in enumerate(envs) if (limit := _step_limit(env)) is not None
+             and switch_every / model.frames_per_batch * _steps_per_batch(model, env) < limit]
+    if short:
+        log.warning("learn_across: a stretch of %d frames ends the episodes of envs %s before their step limits %s "
+                    "(whole_episode_batches gives stretches that do not)", switch_every, [i for i, _ in short],
+                    [limit for _, limit in short])
     end = model.num_timesteps + total_timesteps
     bar = _OneBar(total_timesteps) if progress_bar else None
     callbacks = _Stretches(([] if callback is None else [as_callback(callback)]) + ([] if bar is None else [bar]))

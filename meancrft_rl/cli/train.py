@@ -24,7 +24,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from ..algos import algorithm_class, load_model
+from ..algos import algorithm_class, load_model, whole_episode_batches
 from ..envs import record_ugv_demos
 from ..io import atomic_write_text
 from ..pipeline import StageSettings, imitation_teacher, resume_model, train_group
@@ -112,15 +112,18 @@ class Stage:
         # one would start its worker processes anew each time.
         asynchronous = bool(cfg.collector.asynchronous) and not variant_envs
         if cfg.collector.asynchronous and variant_envs:
-            log.info("%s stage: collecting synchronously, as it switches envs every %d batches (env.variants)",
-                     self.group, cfg.env.variant_batches)
+            log.info("%s stage: collecting synchronously, as it switches envs (env.variants)", self.group)
         collection = dict(collector_workers=cfg.collector.workers, async_collection=asynchronous)
         if resume:
             model = resume_model(self.algo, resume, env, teacher, device=cfg.device, **collection)
         else:
             model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, device=cfg.device, **collection, **hyper)
+        batches = whole_episode_batches(model, variant_envs, cfg.env.variant_batches)
+        if variant_envs and batches > cfg.env.variant_batches:
+            log.info("%s stage: %d batches per variant instead of env.variant_batches=%d, so that its episodes run "
+                     "to their step limit", self.group, batches, cfg.env.variant_batches)
         settings = StageSettings(stage_timesteps(cfg, self.group), cfg.eval_freq, cfg.eval_episodes, cfg.algo.name,
-                                 cfg.progress_bar, switch_every=cfg.env.variant_batches * model.frames_per_batch)
+                                 cfg.progress_bar, switch_every=batches * model.frames_per_batch)
         stage = train_group(model, self.out, settings, self.evaluation_env(10_000, **env_extra),
                             self.final_evaluation_env(**env_extra), resumed=bool(resume), loggers=self.loggers,
                             stop=self.interrupt.should_stop, envs=variant_envs)
