@@ -22,8 +22,8 @@ the scripted straight-line routes of ``UAVEnv`` without demos, the same in train
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
 ``--reward KEY=VALUE`` (repeatable) changes a ``RewardConfig`` coefficient of training, on top of
 the preset's. ``--physics KEY=VALUE`` (repeatable) changes a ``PhysicsConfig`` field of the world,
-in training and in the cells alike (shipped models fly in the changed world too). ``--train-steps`` is the training episodes' step limit (default 100; the cells are
-flown with 150).
+in training and in the cells alike (shipped models fly in the changed world too).
+``--train-steps`` is the training episodes' step limit (default 100; the cells are flown with 150).
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
 actor (``share_actor_params=True, actor_agent_id=False``; a replay buffer per agent count).
@@ -204,7 +204,8 @@ def main() -> None:
                 home_rate = success(group, path, home(trained_on), seed, args.episodes, physics)
                 rates.setdefault((variant, "home"), []).append(home_rate)
                 for key, kwargs in cells.items():
-                    rates.setdefault((variant, key), []).append(success(group, path, kwargs, seed, args.episodes, physics))
+                    rates.setdefault((variant, key), []).append(
+                        success(group, path, kwargs, seed, args.episodes, physics))
                 print({k: v for k, v in rates.items() if k[0] == variant}, flush=True)
     for name in [] if args.zoo is None else args.zoo.split(","):
         column, path = f"shipped `{name}`", zoo.path(name) / f"{group}_model.pt"
@@ -233,7 +234,8 @@ def main() -> None:
         f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
         f"episodes per cell, {EVAL_STEPS}-step limit, {args.train_steps} in training; the R = 10 m zone lies in a 20 m "
-        "arena, `arena_radius`). One seed: the 95% Wilson interval over episodes; several: the mean and its 95% t-interval over seeds. "
+        "arena, `arena_radius`). One seed: the 95% Wilson interval over episodes; several: the mean and its 95% "
+        "t-interval over seeds. "
         "Training minutes per run: " + ", ".join(f"{v} {sum(m) / len(m):.1f}" for v, m in minutes.items()) + ".", "",
         f"| {vehicles} | zone R (arena) | obstacles | " + " | ".join(variants) + " |",
         "|---:|---:|---|" + "---|" * len(variants),

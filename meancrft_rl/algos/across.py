@@ -82,9 +82,9 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
     Each stretch's env is seeded from the model's seed and the stretch's first frame, so the
     episodes depend on the frame count alone. Each stretch starts its episodes anew: one with
     fewer steps per env than an env's step limit cuts its long episodes short (a warning says so;
-    :func:`whole_episode_batches` gives the stretch that does not). A model resumed at a stretch boundary goes on as it
-    would have; one resumed inside a stretch goes on in that stretch's env with episodes seeded at
-    its frame count (not bit-exact). ``callback`` is the same object in every ``learn`` call: its
+    :func:`whole_episode_batches` gives the stretch that does not). A model resumed at a stretch
+    boundary goes on as it would have; one resumed inside a stretch goes on in that stretch's env
+    with episodes seeded at its frame count (not bit-exact). ``callback`` is the same object in every ``learn`` call: its
     evaluation and checkpoint schedules run on across the envs (an ``EvalCallback`` with
     ``eval_at_end`` evaluates at the end of each stretch), and a ``False`` from any of its hooks
     ends training. Returns ``model``.
