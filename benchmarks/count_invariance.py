@@ -123,7 +123,8 @@ def variants_of(group: str, ids: str | None) -> dict:
 
 def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path,
           reward_overrides: dict, physics: PhysicsConfig, max_steps: int = TRAIN_STEPS) -> float:
-    """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches (``learn_across``)."""
+    """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches, or as
+    many as one episode needs (``learn_across``, ``whole_episode_batches``)."""
     env_class = GROUPS[group][0]
     reward = RewardConfig(**{**reward_changes(group), **reward_overrides})
     envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=max_steps, reward=reward,

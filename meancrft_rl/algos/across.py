@@ -97,12 +97,12 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
                          f"({model.frames_per_batch}), got {switch_every!r}")
     if not isinstance(total_timesteps, int) or total_timesteps < 1:
         raise ValueError(f"total_timesteps must be a positive integer, got {total_timesteps!r}")
-    short = [(i, limit) for i, env in enumerate(envs) if (limit := _step_limit(env)) is not None
-             and switch_every / model.frames_per_batch * _steps_per_batch(model, env) < limit]
+    short = [i for i, env in enumerate(envs) if whole_episode_batches(model, [env], 1) * model.frames_per_batch
+             > switch_every]
     if short:
         log.warning("learn_across: a stretch of %d frames ends the episodes of envs %s before their step limits %s "
-                    "(whole_episode_batches gives stretches that do not)", switch_every, [i for i, _ in short],
-                    [limit for _, limit in short])
+                    "(whole_episode_batches gives stretches that do not)", switch_every, short,
+                    [_step_limit(envs[i]) for i in short])
     end = model.num_timesteps + total_timesteps
     bar = _OneBar(total_timesteps) if progress_bar else None
     callbacks = _Stretches(([] if callback is None else [as_callback(callback)]) + ([] if bar is None else [bar]))
