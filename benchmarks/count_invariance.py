@@ -27,7 +27,7 @@ in training and in the cells alike (shipped models fly in the changed world too)
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
 actor (``share_actor_params=True, actor_agent_id=False``; a replay buffer per agent count).
-``--variants`` trains some of the variants only (their ids above; default all). ``--zoo
+``--variants`` trains some of the variants only (their ids above; default all; ``none``: none). ``--zoo
 mappo_paper_scale`` also flies a shipped model (``meancrft_rl.zoo``, trained by ``train.py``)
 in every cell, untrained here, beside the variants.
 
@@ -112,8 +112,11 @@ SET_OPTIONS = {"mappo": {}, "maddpg": dict(share_actor_params=True, actor_agent_
 
 def variants_of(group: str, ids: str | None) -> dict:
     """``{column name: (network, training env kwargs)}`` of the variants ``ids`` names (comma
-    separated; ``None``: all), or a ``SystemExit`` naming the unknown ones."""
+    separated; ``None``: all; ``"none"``: none, to fly ``--zoo`` models only), or a ``SystemExit``
+    naming the unknown ones."""
     known = GROUPS[group][2]
+    if ids == "none":
+        return {}
     chosen = list(known) if ids is None else ids.split(",")
     unknown = [i for i in chosen if i not in known]
     if unknown:
@@ -171,7 +174,9 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=1_000_000)
     parser.add_argument("--seeds", default="0")
     parser.add_argument("--episodes", type=int, default=EPISODES, help="fresh episodes per cell")
-    parser.add_argument("--variants", help="comma-separated variant ids (default: all; see the docstring)")
+    parser.add_argument("--variants",
+                        help="comma-separated variant ids (default: all; none: only the --zoo models; see the "
+                             "docstring)")
     parser.add_argument("--zoo", help="comma-separated shipped models (meancrft_rl.zoo) to fly in every cell too")
     parser.add_argument("--reward", action="append", default=[], metavar="KEY=VALUE",
                         help="change a RewardConfig coefficient of training (repeatable)")
@@ -194,6 +199,8 @@ def main() -> None:
     if args.train_steps < 1:
         raise SystemExit(f"--train-steps must be a positive step count, got {args.train_steps}")
     cells, variants, algo = GROUPS[group][1], variants_of(group, args.variants), args.algo
+    if not variants and args.zoo is None:
+        raise SystemExit("--variants none trains nothing: name the shipped models to fly with --zoo")
     rates: dict = {}  # (variant, cell) -> [success per seed, or why the cell has none]
     minutes: dict = {}
     with tempfile.TemporaryDirectory() as scratch:

@@ -281,3 +281,25 @@ def test_count_per_ugv_counts_the_selected_uavs_of_each_ugv():
     which = np.array([[True, True, False, True], [True, False, True, True]])
     ugv = np.array([[0, 1, 1, 1], [-1, 0, 2, 2]])  # -1: no UGV
     np.testing.assert_array_equal(count_per_ugv(which, ugv, 3), [[1, 2, 0], [0, 0, 2]])
+
+
+@pytest.mark.parametrize("around, battery, returns", [(False, 25.0, False), (True, 25.0, True), (True, 26.0, False)])
+def test_the_return_rule_can_measure_the_way_home_around_the_obstacles(around, battery, returns):
+    # UGV at 0, UAV at 20 m flying on toward its target at 30 m, an obstacle halfway.
+    s = scene(n_ugvs=1, n_uavs=1, aerial=[[30, 0]], obstacles=[[10, 0]], ugv_pos=[[0, 0]])
+    world = world_from(s, PhysicsConfig(return_around_obstacles=around))
+    world.state.uav_status[0, 0] = FLYING
+    world.state.uav_pos[0, 0] = [20.0, 0.0]
+    world.state.uav_battery[0, 0] = battery + 1.0
+    world.reassign(np.ones(1, bool))
+    world.step(None, np.array([[[1.0, 0.0]]]))
+    # At 21 m with `battery` left. Straight: returns below 21 - 2 + 5 = 24. Around the 4 m disc
+    # (obstacle 3 m + UAV 1 m) at 10 m: tangents sqrt(11^2 - 16) + sqrt(10^2 - 16) = 19.412, arc
+    # 4 (pi - acos(4/11) - acos(4/10)) = 3.135, so it returns below 22.547 - 2 + 5 = 25.547.
+    assert world.state.uav_battery[0, 0] == battery
+    assert world.state.uav_returning[0, 0] == returns
+
+
+def test_the_return_rule_switch_must_be_a_bool():
+    with pytest.raises(ValueError, match="PhysicsConfig.return_around_obstacles must be True or False, got 'no'"):
+        PhysicsConfig(return_around_obstacles="no")

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Optional, Tuple, Union
 
-from ..validation import check_choice, check_number
+from ..validation import check_bool, check_choice, check_number
 
 CountSpec = Union[int, Tuple[int, int]]
 """A count fixed for every episode (``3``) or sampled per episode from an inclusive range (``(1, 6)``)."""
@@ -58,6 +58,9 @@ class PhysicsConfig:
     """Flight range in metres; flying costs ``uav_max_speed * dt`` per step, moving or not."""
     battery_margin: float = 5.0
     """A UAV returns once its battery is below the distance to its landing UGV plus this margin."""
+    return_around_obstacles: bool = False
+    """Measure that distance around the obstacles in the way (each grown by the UAV's radius,
+    ``geometry.path_around_discs``) instead of straight: a UAV whose way home is blocked turns back sooner."""
     landing_distance: float = 2.0
     """A returning UAV this close to a UGV with free capacity lands on it."""
     approach_distance: float = 50.0
@@ -81,6 +84,7 @@ class PhysicsConfig:
     def validate(self) -> "PhysicsConfig":
         _check_positive(self)
         check_number("PhysicsConfig.ugv_capacity", self.ugv_capacity, integer=True, minimum=1)
+        check_bool("PhysicsConfig.return_around_obstacles", self.return_around_obstacles)
         if self.battery_margin + self.landing_distance >= self.uav_battery:
             raise ValueError(f"PhysicsConfig.battery_margin={self.battery_margin!r} leaves no flight: it plus "
                              f"landing_distance={self.landing_distance!r} must stay below uav_battery={self.uav_battery!r}")

@@ -361,19 +361,32 @@ class World:
         return landed, newly_lost, landing_dist
 
     def _start_returns(self, flying: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return rule: no task left, or not enough battery to reach the nearest UGV with room.
+        """Return rule: no task left, or not enough battery to reach the nearest UGV with room
+        (straight, or around the obstacles with ``PhysicsConfig.return_around_obstacles``).
         Returns :meth:`landing_ugv` with the places promised to the UAVs that start returning."""
         s, p = self.state, self.physics
         landing_index, landing_dist = self.landing_ugv()
         task_done = (s.uav_target < 0) | (
             np.take_along_axis(s.aerial_reached, np.maximum(s.uav_target, 0), axis=1) if s.aerial_reached.shape[1] else True)
-        critical = s.uav_battery < landing_dist - p.landing_distance + p.battery_margin
+        way_home = (self._way_around_obstacles(landing_index, landing_dist) if p.return_around_obstacles
+                    else landing_dist)
+        critical = s.uav_battery < way_home - p.landing_distance + p.battery_margin
         started_return = flying & ~s.uav_returning & (task_done | critical)
         s.uav_returning |= started_return
         if started_return.any():
             self._promise_places(s, started_return)
             landing_index, landing_dist = self.landing_ugv()
         return landing_index, landing_dist
+
+    def _way_around_obstacles(self, landing_index: np.ndarray, landing_dist: np.ndarray) -> np.ndarray:
+        """Metres from each UAV to its landing UGV around the obstacles between them (``inf`` where it has none)."""
+        s, p = self.state, self.physics
+        if s.obstacle_pos.shape[1] == 0:
+            return landing_dist
+        ugv = np.take_along_axis(s.ugv_pos, np.maximum(landing_index, 0)[..., None], axis=1)
+        radii = np.full(s.obstacle_pos.shape[1], p.obstacle_radius + p.uav_radius)
+        around = path_around_discs(s.uav_pos, ugv, s.obstacle_pos, radii, s.obstacle_valid)
+        return np.where(np.isfinite(landing_dist), around, landing_dist)
 
     def _land(self, flying: np.ndarray, landing_index: np.ndarray, landing_dist: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
