@@ -16,7 +16,8 @@ issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with 1-6 obstacles and R = 10 m wit
 ``--group uav``: MAPPO's UAV stage on the fast preset's count (2 UGVs, 4 UAVs, 4 aerial targets,
 2 obstacles, R = 25 m; ``mlp-one``, ``set-one``), the set network also across every cell
 (``set-cells``), then 500 episodes in each cell of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8),
-(4, 16), R = 25 m with 1-6 obstacles and R = 10 m with 1-3 (4 aerial targets). The UGVs drive
+(4, 16), R = 25 m with 1-6 obstacles and R = 10 m with 1-3 (4 aerial targets); ``set-one-cells``:
+the one count and every cell in turn. The UGVs drive
 the scripted straight-line routes of ``UAVEnv`` without demos, the same in training and evaluation.
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
@@ -24,6 +25,8 @@ A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`
 the preset's. ``--physics KEY=VALUE`` (repeatable) changes a ``PhysicsConfig`` field of the world,
 in training and in the cells alike (shipped models fly in the changed world too).
 ``--train-steps`` is the training episodes' step limit (default 100; the cells are flown with 150).
+``--lead-frames N``: a curriculum, the first N frames of a variant with several training envs in
+its first alone (``learn_across(lead_frames=N)``; ``set-one-cells``: the one count).
 
 ``--algo maddpg`` trains the ``algo=maddpg`` preset instead, its set network with one shared
 actor (``share_actor_params=True, actor_agent_id=False``; a replay buffer per agent count).
@@ -97,7 +100,9 @@ GROUPS = {
             {(p, r): uav_cell(p, r) for r in RADII for p in UAV_POINTS},
             {"mlp-one": ("MLP, one count", "mlp", [UAV_ONE_COUNT]),
              "set-one": ("deep sets, one count", "set", [UAV_ONE_COUNT]),
-             "set-cells": ("deep sets, every cell", "set", [uav_cell(p, r) for r in RADII for p in UAV_POINTS])}),
+             "set-cells": ("deep sets, every cell", "set", [uav_cell(p, r) for r in RADII for p in UAV_POINTS]),
+             "set-one-cells": ("deep sets, one count and every cell", "set",
+                               [UAV_ONE_COUNT] + [uav_cell(p, r) for r in RADII for p in UAV_POINTS])}),
 }
 
 
@@ -125,9 +130,10 @@ def variants_of(group: str, ids: str | None) -> dict:
 
 
 def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path,
-          reward_overrides: dict, physics: PhysicsConfig, max_steps: int = TRAIN_STEPS) -> float:
+          reward_overrides: dict, physics: PhysicsConfig, max_steps: int = TRAIN_STEPS, lead_frames: int = 0) -> float:
     """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches, or as
-    many as one episode needs (``learn_across``, ``whole_episode_batches``)."""
+    many as one episode needs (``learn_across``, ``whole_episode_batches``), after ``lead_frames``
+    in the first."""
     env_class = GROUPS[group][0]
     reward = RewardConfig(**{**reward_changes(group), **reward_overrides})
     envs = [env_class(num_envs=256, seed=seed + 1000 * i, max_steps=max_steps, reward=reward,
@@ -139,7 +145,8 @@ def train(algo: str, group: str, network: str, trained_on: list[dict], frames: i
         options["lr_frames"] = frames
     model = ALGOS[algo](envs[0], group, seed=seed, network=network, verbose=0, **options)
     batches = whole_episode_batches(model, envs, CHUNK_BATCHES)  # MADDPG's small batches: more of them
-    learn_across(model, envs, frames, switch_every=batches * model.config.frames_per_batch)
+    learn_across(model, envs, frames, switch_every=batches * model.config.frames_per_batch,
+                 lead_frames=lead_frames if len(envs) > 1 else 0)
     model.save(path)
     return time.perf_counter() - started
 
@@ -184,6 +191,8 @@ def main() -> None:
                         help="change a PhysicsConfig field of the world, in training and evaluation (repeatable)")
     parser.add_argument("--train-steps", type=int, default=TRAIN_STEPS,
                         help=f"step limit of the training episodes (default {TRAIN_STEPS}; the cells use {EVAL_STEPS})")
+    parser.add_argument("--lead-frames", type=int, default=0,
+                        help="frames in a variant's first training env alone before the turns (default 0)")
     parser.add_argument("--docs", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -198,6 +207,8 @@ def main() -> None:
         raise SystemExit(f"--physics: {error}") from None
     if args.train_steps < 1:
         raise SystemExit(f"--train-steps must be a positive step count, got {args.train_steps}")
+    if args.lead_frames < 0:
+        raise SystemExit(f"--lead-frames must be a non-negative frame count, got {args.lead_frames}")
     cells, variants, algo = GROUPS[group][1], variants_of(group, args.variants), args.algo
     if not variants and args.zoo is None:
         raise SystemExit("--variants none trains nothing: name the shipped models to fly with --zoo")
@@ -208,7 +219,8 @@ def main() -> None:
             for seed in seeds:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
                 minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path,
-                                                                 reward, physics, args.train_steps) / 60)
+                                                                 reward, physics, args.train_steps,
+                                                                 args.lead_frames) / 60)
                 home_rate = success(group, path, home(trained_on), seed, args.episodes, physics)
                 rates.setdefault((variant, "home"), []).append(home_rate)
                 for key, kwargs in cells.items():
@@ -238,7 +250,8 @@ def main() -> None:
         f"{'' if args.variants is None else f' --variants {args.variants}'}"
         f"{'' if args.zoo is None else f' --zoo {args.zoo}'}{''.join(f' --reward {r}' for r in args.reward)}"
         f"{''.join(f' --physics {item}' for item in args.physics)}"
-        f"{'' if args.train_steps == TRAIN_STEPS else f' --train-steps {args.train_steps}'} --docs` "
+        f"{'' if args.train_steps == TRAIN_STEPS else f' --train-steps {args.train_steps}'}"
+        f"{f' --lead-frames {args.lead_frames}' if args.lead_frames else ''} --docs` "
         f"on {machine()}. {algo.upper()} (`algo={algo}` preset, its {group.upper()} stage) trained {args.frames:,} frames per "
         f"run, {seeds_text}; the variants, cells and episodes are those of the script's docstring ({args.episodes} fresh "
         f"episodes per cell, {EVAL_STEPS}-step limit, {args.train_steps} in training; the R = 10 m zone lies in a 20 m "

@@ -37,6 +37,8 @@ class StageSettings:
     progress_bar: bool = False
     switch_every: Optional[int] = None
     """With ``train_group``'s ``envs``: frames in each of them before the next (``learn_across``)."""
+    lead_frames: int = 0
+    """With ``train_group``'s ``envs``: the first frames in ``envs[0]`` alone (``learn_across``)."""
 
 
 @dataclass
@@ -107,7 +109,8 @@ def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_
     evaluation runs. Otherwise the model's training memory is released and the saved final model
     is evaluated on ``final_eval_env`` (``settings.eval_episodes`` episodes).
 
-    ``envs``: train in these in turn, ``settings.switch_every`` frames each (:func:`learn_across`,
+    ``envs``: train in these in turn, ``settings.switch_every`` frames each after
+    ``settings.lead_frames`` in the first alone (:func:`learn_across`,
     e.g. other vehicle counts for a count-invariant model) instead of the model's env, which the
     model is given back before it is saved.
     """
@@ -125,7 +128,8 @@ def train_group(model, out: Path, settings: StageSettings, eval_env, final_eval_
     callbacks, home = [metrics, evaluation, checkpoints, halt], model.env
     started, before = time.perf_counter(), dict(model.seconds)
     if remaining and not stopped() and envs:
-        learn_across(model, envs, remaining, settings.switch_every, callback=callbacks, progress_bar=settings.progress_bar)
+        learn_across(model, envs, remaining, settings.switch_every, callback=callbacks, progress_bar=settings.progress_bar,
+                     lead_frames=settings.lead_frames)
         model.set_env(home)
     elif remaining and not stopped():
         model.learn(remaining, callback=callbacks, progress_bar=settings.progress_bar)

@@ -34,6 +34,23 @@ def test_the_env_changes_every_switch_every_frames_in_turn():
     assert seen == [1, 1, 2, 2, 4, 4, 1] and model.num_timesteps == 7 * 64
 
 
+def test_a_lead_trains_in_the_first_env_alone_before_the_turns():
+    envs = _envs()
+    model = _model(envs[1])
+    seen, callback = _agents_per_batch()
+    learn_across(model, envs, 9 * 64, switch_every=128, lead_frames=192, callback=callback)
+    assert seen == [1, 1, 1] + [1, 1, 2, 2, 4, 4] and model.num_timesteps == 9 * 64
+
+
+def test_a_model_resumed_inside_its_lead_finishes_it_then_takes_turns():
+    envs = _envs()
+    model = _model(envs[0])
+    learn_across(model, envs, 64, switch_every=64, lead_frames=128)
+    seen, callback = _agents_per_batch()
+    learn_across(model, envs, 4 * 64, switch_every=64, lead_frames=128, callback=callback)
+    assert seen == [1, 1, 2, 4]
+
+
 def test_a_resumed_model_goes_on_in_the_env_of_its_frame_count():
     envs = _envs()
     model = _model(envs[0])
@@ -103,6 +120,10 @@ def test_a_stretch_that_cuts_episodes_short_says_so(caplog):
     (dict(switch_every=100), r"switch_every must be a positive multiple of the model's frames_per_batch \(64\), got 100"),
     (dict(switch_every=0), "switch_every must be a positive multiple"),
     (dict(total_timesteps=0), "total_timesteps must be a positive integer, got 0"),
+    (dict(lead_frames=100), r"lead_frames \(frames in envs\[0\] before the turns\) must be 0 or a positive multiple "
+                            r"of the model's frames_per_batch \(64\), got 100"),
+    (dict(lead_frames=-64), "lead_frames .* got -64"),
+    (dict(lead_frames=True), "lead_frames .* got True"),
 ])
 def test_bad_arguments_are_named(kwargs, message):
     envs = _envs(2)

@@ -388,14 +388,37 @@ def test_env_variants_train_one_set_model_across_vehicle_counts_in_both_stages(t
         assert 0.0 <= results[group]["success_rate"] <= 1.0
 
 
+def test_env_variant_lead_frames_train_in_the_first_variant_alone_first(tmp_path, monkeypatch):
+    switches = []
+    learn = MAPPO.learn
+    monkeypatch.setattr(MAPPO, "learn", lambda self, frames, **k: switches.append((self.spec.n_agents, frames))
+                        or learn(self, frames, **k))
+    cfg = _cfg("group=ugv", "algo.hyperparameters.network=set", "env.variant_batches=1", "total_timesteps=2048",
+               "env.ugv.max_steps=16", "env.variants.ugv=[{n_ugvs:3},{n_ugvs:1}]", "env.variant_lead_frames.ugv=1024")
+    train.run(cfg, tmp_path)
+    assert switches == [(3, 1024), (3, 512), (1, 512)]  # 512-frame batches: the lead, then one batch each
+
+
 @pytest.mark.parametrize("override, message", [
     ("env.variants.ugv=[{n_ugv:1}]", r"env.variants.ugv changes \['n_ugv'\], which are not env.ugv keys"),
+    ("env.variant_lead_frames.ugv=1024", r"env.variant_lead_frames.ugv=1024 leads with the first of env.variants.ugv, "
+                                         "which has none"),
+    ("env.variant_lead_frames.ugv=-1", "env.variant_lead_frames.ugv must be a non-negative frame count, got -1"),
+    ("+env.variant_lead_frames.mission=1", "env.variant_lead_frames has group 'mission'"),
     ("env.variants.ugv=[{num_envs:4}]", r"changes \['num_envs'\]"),
     ("env.variant_batches=0", "env.variant_batches must be a positive integer, got 0"),
 ])
 def test_bad_env_variants_are_named(tmp_path, override, message):
     with pytest.raises(ValueError, match=message):
         train.run(_cfg("group=ugv", override), tmp_path)
+
+
+def test_a_lead_that_is_no_whole_number_of_batches_is_named(tmp_path):
+    cfg = _cfg("group=ugv", "algo.hyperparameters.network=set", "env.variants.ugv=[{n_ugvs:1}]",
+               "env.variant_lead_frames.ugv=1000")
+    with pytest.raises(ValueError, match=r"env.variant_lead_frames.ugv=1000 must be a multiple of the stage's "
+                                         r"frames_per_batch \(512\)"):
+        train.run(cfg, tmp_path)
 
 
 def test_variants_in_other_counts_need_a_set_network(tmp_path):

@@ -75,9 +75,14 @@ class _OneBar(ProgressBarCallback):
 
 
 def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int, callback=None,
-                 progress_bar: bool = False):
+                 progress_bar: bool = False, lead_frames: int = 0):
     """Train ``model`` for ``total_timesteps`` frames, in ``envs[k]`` for the frames ``k * switch_every``
     up to ``(k + 1) * switch_every`` (cycling), each through :meth:`set_env` and one ``learn`` call.
+
+    ``lead_frames`` (a curriculum): the model's first ``lead_frames`` frames (its frame count, so
+    a resumed model keeps to it) are one stretch in ``envs[0]`` alone; the turns start after them.
+    E.g. MADDPG's UAVs learn from scratch with 2 UGVs and 4 UAVs, and not with 8 or 16 UAVs or one
+    UGV, but go on to learn those after a lead in the first (``docs/benchmarks.md``).
 
     Each stretch's env is seeded from the model's seed and the stretch's first frame, so the
     episodes depend on the frame count alone. Each stretch starts its episodes anew: one with
@@ -97,6 +102,10 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
                          f"({model.frames_per_batch}), got {switch_every!r}")
     if not isinstance(total_timesteps, int) or total_timesteps < 1:
         raise ValueError(f"total_timesteps must be a positive integer, got {total_timesteps!r}")
+    if (not isinstance(lead_frames, int) or isinstance(lead_frames, bool) or lead_frames < 0
+            or lead_frames % model.frames_per_batch):
+        raise ValueError(f"lead_frames (frames in envs[0] before the turns) must be 0 or a positive multiple of the "
+                         f"model's frames_per_batch ({model.frames_per_batch}), got {lead_frames!r}")
     short = [i for i, env in enumerate(envs) if whole_episode_batches(model, [env], 1) * model.frames_per_batch
              > switch_every]
     if short:
@@ -109,10 +118,14 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
     try:
         while model.num_timesteps < end and not callbacks.stop_requested:
             start = model.num_timesteps
-            env = envs[start // switch_every % len(envs)]
+            if start < lead_frames:
+                env, stretch_left = envs[0], lead_frames - start
+            else:
+                turn = start - lead_frames
+                env, stretch_left = envs[turn // switch_every % len(envs)], switch_every - turn % switch_every
             env.set_seed(int(np.random.SeedSequence([model.seed, start]).generate_state(1)[0]))
             model.set_env(env)
-            model.learn(min(switch_every - start % switch_every, end - start), callback=callbacks)
+            model.learn(min(stretch_left, end - start), callback=callbacks)
     finally:
         if bar is not None:
             bar.close()

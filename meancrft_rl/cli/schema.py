@@ -85,6 +85,8 @@ class EnvSchema:
     # e.g. env.variants.ugv=[{n_ugvs:1},{n_ugvs:4}]; empty: env.<group> alone. Evaluations use env.<group>.
     variants: Dict[str, List[Dict[str, Any]]] = field(default_factory=lambda: {"ugv": [], "uav": []})
     variant_batches: int = 8  # batches in one variant before the next
+    # A curriculum: a stage's first frames in its first variant alone, then the variants in turn.
+    variant_lead_frames: Dict[str, int] = field(default_factory=lambda: {"ugv": 0, "uav": 0})
 
 
 @dataclass

@@ -118,12 +118,17 @@ class Stage:
             model = resume_model(self.algo, resume, env, teacher, device=cfg.device, **collection)
         else:
             model = self.algo(env, self.group, seed=cfg.seed, teacher=teacher, device=cfg.device, **collection, **hyper)
+        lead_frames = int(cfg.env.variant_lead_frames.get(self.group, 0))
+        if lead_frames % model.frames_per_batch:
+            raise ValueError(f"env.variant_lead_frames.{self.group}={lead_frames} must be a multiple of the stage's "
+                             f"frames_per_batch ({model.frames_per_batch})")
         batches = whole_episode_batches(model, variant_envs, cfg.env.variant_batches)
         if variant_envs and batches > cfg.env.variant_batches:
             log.info("%s stage: %d batches per variant instead of env.variant_batches=%d, so that its episodes run "
                      "to their step limit", self.group, batches, cfg.env.variant_batches)
         settings = StageSettings(stage_timesteps(cfg, self.group), cfg.eval_freq, cfg.eval_episodes, cfg.algo.name,
-                                 cfg.progress_bar, switch_every=batches * model.frames_per_batch)
+                                 cfg.progress_bar, switch_every=batches * model.frames_per_batch,
+                                 lead_frames=lead_frames)
         stage = train_group(model, self.out, settings, self.evaluation_env(10_000, **env_extra),
                             self.final_evaluation_env(**env_extra), resumed=bool(resume), loggers=self.loggers,
                             stop=self.interrupt.should_stop, envs=variant_envs)
@@ -217,6 +222,14 @@ def check_variants(env: DictConfig) -> None:
     """``env.variants``: lists of changes to ``env.<group>`` keys, for the training groups."""
     if not (isinstance(env.variant_batches, int) and env.variant_batches >= 1):
         raise ValueError(f"env.variant_batches must be a positive integer, got {env.variant_batches!r}")
+    for group, frames in env.variant_lead_frames.items():
+        if group not in TRAINING_STAGES:
+            raise ValueError(f"env.variant_lead_frames has group {group!r}; its groups are {list(TRAINING_STAGES)}")
+        if not (isinstance(frames, int) and not isinstance(frames, bool) and frames >= 0):
+            raise ValueError(f"env.variant_lead_frames.{group} must be a non-negative frame count, got {frames!r}")
+        if frames and not env.variants.get(group):
+            raise ValueError(f"env.variant_lead_frames.{group}={frames} leads with the first of env.variants.{group}, "
+                             "which has none")
     for group, variants in env.variants.items():
         if group not in TRAINING_STAGES:
             raise ValueError(f"env.variants has group {group!r}; its groups are {list(TRAINING_STAGES)}")
