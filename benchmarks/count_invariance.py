@@ -22,7 +22,7 @@ the scripted straight-line routes of ``UAVEnv`` without demos, the same in train
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
 ``--reward KEY=VALUE`` (repeatable) changes a ``RewardConfig`` coefficient of training, on top of
-the preset's. ``--physics KEY=VALUE`` (repeatable) changes a ``PhysicsConfig`` field of the world,
+the preset's; ``--hyper KEY=VALUE`` (repeatable) a hyperparameter of the algorithm's config. ``--physics KEY=VALUE`` (repeatable) changes a ``PhysicsConfig`` field of the world,
 in training and in the cells alike (shipped models fly in the changed world too).
 ``--train-steps`` is the training episodes' step limit (default 100; the cells are flown with 150).
 ``--lead-frames N``: a curriculum, the first N frames of a variant with several training envs in
@@ -130,7 +130,8 @@ def variants_of(group: str, ids: str | None) -> dict:
 
 
 def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path,
-          reward_overrides: dict, physics: PhysicsConfig, max_steps: int = TRAIN_STEPS, lead_frames: int = 0) -> float:
+          reward_overrides: dict, physics: PhysicsConfig, max_steps: int = TRAIN_STEPS, lead_frames: int = 0,
+          hyperparameters: dict | None = None) -> float:
     """Train one model, in the next of ``trained_on`` every :data:`CHUNK_BATCHES` batches, or as
     many as one episode needs (``learn_across``, ``whole_episode_batches``), after ``lead_frames``
     in the first."""
@@ -140,7 +141,7 @@ def train(algo: str, group: str, network: str, trained_on: list[dict], frames: i
                       physics=physics, **kwargs)
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
-    options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {})}
+    options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {}), **(hyperparameters or {})}
     if "lr_frames" in options:  # the preset anneals over its stage's frames: here, over the run's
         options["lr_frames"] = frames
     model = ALGOS[algo](envs[0], group, seed=seed, network=network, verbose=0, **options)
@@ -187,6 +188,8 @@ def main() -> None:
     parser.add_argument("--zoo", help="comma-separated shipped models (meancrft_rl.zoo) to fly in every cell too")
     parser.add_argument("--reward", action="append", default=[], metavar="KEY=VALUE",
                         help="change a RewardConfig coefficient of training (repeatable)")
+    parser.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
+                        help="change a hyperparameter of the algorithm's config in training (repeatable)")
     parser.add_argument("--physics", action="append", default=[], metavar="KEY=VALUE",
                         help="change a PhysicsConfig field of the world, in training and evaluation (repeatable)")
     parser.add_argument("--train-steps", type=int, default=TRAIN_STEPS,
@@ -201,6 +204,11 @@ def main() -> None:
         RewardConfig(**reward)
     except (TypeError, ValueError) as error:
         raise SystemExit(f"--reward: {error}") from None
+    hyperparameters = parse_overrides(args.hyper)
+    try:
+        ALGOS[args.algo].Config(**hyperparameters).validate()
+    except (TypeError, ValueError) as error:
+        raise SystemExit(f"--hyper: {error}") from None
     try:
         physics = PhysicsConfig(**parse_overrides(args.physics))
     except (TypeError, ValueError) as error:
@@ -220,7 +228,7 @@ def main() -> None:
                 path = Path(scratch) / f"{network}_{len(minutes)}_{seed}.pt"
                 minutes.setdefault(variant, []).append(train(algo, group, network, trained_on, args.frames, seed, path,
                                                                  reward, physics, args.train_steps,
-                                                                 args.lead_frames) / 60)
+                                                                 args.lead_frames, hyperparameters) / 60)
                 home_rate = success(group, path, home(trained_on), seed, args.episodes, physics)
                 rates.setdefault((variant, "home"), []).append(home_rate)
                 for key, kwargs in cells.items():
@@ -249,6 +257,7 @@ def main() -> None:
         f"{'' if args.episodes == EPISODES else f' --episodes {args.episodes}'}"
         f"{'' if args.variants is None else f' --variants {args.variants}'}"
         f"{'' if args.zoo is None else f' --zoo {args.zoo}'}{''.join(f' --reward {r}' for r in args.reward)}"
+        f"{''.join(f' --hyper {h}' for h in args.hyper)}"
         f"{''.join(f' --physics {item}' for item in args.physics)}"
         f"{'' if args.train_steps == TRAIN_STEPS else f' --train-steps {args.train_steps}'}"
         f"{f' --lead-frames {args.lead_frames}' if args.lead_frames else ''} --docs` "
