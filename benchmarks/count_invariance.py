@@ -17,13 +17,14 @@ issue's UGV table: 1, 2 and 4 UGVs, R = 25 m with 1-6 obstacles and R = 10 m wit
 2 obstacles, R = 25 m; ``mlp-one``, ``set-one``), the set network also across every cell
 (``set-cells``), then 500 episodes in each cell of the UAV table: (UGVs, UAVs) = (1, 2), (2, 8),
 (4, 16), R = 25 m with 1-6 obstacles and R = 10 m with 1-3 (4 aerial targets); ``set-one-cells``:
-the one count and every cell in turn. The UGVs drive
-the scripted straight-line routes of ``UAVEnv`` without demos, the same in training and evaluation.
+the one count and every cell in turn. The UGVs drive the scripted straight-line routes of
+``UAVEnv`` without demos, the same in training and evaluation.
 
 A preset that anneals its learning rate (``lr_end``) anneals it over ``--frames`` here.
 ``--reward KEY=VALUE`` (repeatable) changes a ``RewardConfig`` coefficient of training, on top of
-the preset's; ``--hyper KEY=VALUE`` (repeatable) a hyperparameter of the algorithm's config. ``--physics KEY=VALUE`` (repeatable) changes a ``PhysicsConfig`` field of the world,
-in training and in the cells alike (shipped models fly in the changed world too).
+the preset's; ``--hyper KEY=VALUE`` (repeatable) a hyperparameter of the algorithm's config.
+``--physics KEY=VALUE`` (repeatable) changes a ``PhysicsConfig`` field of the world, in training
+and in the cells alike (shipped models fly in the changed world too).
 ``--train-steps`` is the training episodes' step limit (default 100; the cells are flown with 150).
 ``--lead-frames N``: a curriculum, the first N frames of a variant with several training envs in
 its first alone (``learn_across(lead_frames=N)``; ``set-one-cells``: the one count).
