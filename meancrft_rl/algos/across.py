@@ -81,8 +81,9 @@ def learn_across(model, envs: Sequence, total_timesteps: int, switch_every: int,
 
     ``lead_frames`` (a curriculum): the model's first ``lead_frames`` frames (its frame count, so
     a resumed model keeps to it) are one stretch in ``envs[0]`` alone; the turns start after them.
-    E.g. MADDPG's UAVs learn from scratch with 2 UGVs and 4 UAVs, and not with 8 or 16 UAVs or one
-    UGV, but go on to learn those after a lead in the first (``docs/benchmarks.md``).
+    E.g. MADDPG's UAVs learn from scratch with 2 UGVs and 4 UAVs, and not across the paper-scale
+    cells (1, 2), (2, 8), (4, 16), but go on to learn those after a lead in the first
+    (``docs/benchmarks.md``).
 
     Each stretch's env is seeded from the model's seed and the stretch's first frame, so the
     episodes depend on the frame count alone. Each stretch starts its episodes anew: one with
