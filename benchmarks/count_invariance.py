@@ -130,6 +130,16 @@ def variants_of(group: str, ids: str | None) -> dict:
     return {known[i][0]: known[i][1:] for i in chosen}
 
 
+def training_options(algo: str, group: str, network: str, frames: int, hyperparameters: dict) -> dict:
+    """The algorithm's keyword arguments of one run: the preset's stage, the set network's options,
+    then ``--hyper``; a preset that anneals its learning rate anneals it over the run's frames."""
+    options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {}), **hyperparameters,
+               "network": network}
+    if "lr_frames" in options:
+        options["lr_frames"] = frames
+    return options
+
+
 def train(algo: str, group: str, network: str, trained_on: list[dict], frames: int, seed: int, path: Path,
           reward_overrides: dict, physics: PhysicsConfig, max_steps: int = TRAIN_STEPS, lead_frames: int = 0,
           hyperparameters: dict | None = None) -> float:
@@ -142,10 +152,8 @@ def train(algo: str, group: str, network: str, trained_on: list[dict], frames: i
                       physics=physics, **kwargs)
             for i, kwargs in enumerate(trained_on)]
     started = time.perf_counter()
-    options = {**presets(algo, group)[0], **(SET_OPTIONS[algo] if network == "set" else {}), **(hyperparameters or {})}
-    if "lr_frames" in options:  # the preset anneals over its stage's frames: here, over the run's
-        options["lr_frames"] = frames
-    model = ALGOS[algo](envs[0], group, seed=seed, network=network, verbose=0, **options)
+    options = training_options(algo, group, network, frames, hyperparameters or {})
+    model = ALGOS[algo](envs[0], group, seed=seed, verbose=0, **options)
     batches = whole_episode_batches(model, envs, CHUNK_BATCHES)  # MADDPG's small batches: more of them
     learn_across(model, envs, frames, switch_every=batches * model.config.frames_per_batch,
                  lead_frames=lead_frames if len(envs) > 1 else 0)
@@ -207,10 +215,6 @@ def main() -> None:
         raise SystemExit(f"--reward: {error}") from None
     hyperparameters = parse_overrides(args.hyper)
     try:
-        ALGOS[args.algo].Config(**hyperparameters).validate()
-    except (TypeError, ValueError) as error:
-        raise SystemExit(f"--hyper: {error}") from None
-    try:
         physics = PhysicsConfig(**parse_overrides(args.physics))
     except (TypeError, ValueError) as error:
         raise SystemExit(f"--physics: {error}") from None
@@ -221,6 +225,11 @@ def main() -> None:
     cells, variants, algo = GROUPS[group][1], variants_of(group, args.variants), args.algo
     if not variants and args.zoo is None:
         raise SystemExit("--variants none trains nothing: name the shipped models to fly with --zoo")
+    for network in {network for network, _ in variants.values()}:  # what each run builds, before any training
+        try:
+            ALGOS[algo].Config(**training_options(algo, group, network, args.frames, hyperparameters)).validate()
+        except (TypeError, ValueError) as error:
+            raise SystemExit(f"--hyper: {error}") from None
     rates: dict = {}  # (variant, cell) -> [success per seed, or why the cell has none]
     minutes: dict = {}
     with tempfile.TemporaryDirectory() as scratch:
