@@ -133,7 +133,8 @@ def _evaluate(world, index: int, run: str, episodes: int, seed: int, jobs: int) 
     series = "scripted" if controllers == "scripted" else type(controllers["ugv"]).__name__.lower()
     return {"step": index, "x": step.label, "method": series, "run": run, "episodes": metrics["episodes"],
             "seconds": round(time.perf_counter() - started, 1),
-            **{k: metrics[k]["total"] if k == "collisions_per_1k" else metrics[k] for k in METRICS}}
+            **{k: metrics[k]["total"] if k == "collisions_per_1k" else metrics[k] for k in METRICS},
+            "steps_per_episode_std": metrics["steps_per_episode_std"]}
 
 
 def write(out: Path, rows: list[dict]) -> None:
@@ -142,7 +143,7 @@ def write(out: Path, rows: list[dict]) -> None:
 
     out.mkdir(parents=True, exist_ok=True)
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+    writer = csv.DictWriter(buffer, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))  # older CSVs lack columns
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(out / "ablation.csv", buffer.getvalue())

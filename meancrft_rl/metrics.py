@@ -12,8 +12,8 @@ from typing import Sequence
 
 import numpy as np
 
-METRIC_KEYS = ("completion_rate", "collisions_per_1k", "steps_per_episode", "accuracy", "completion_time", "uavs_lost",
-               "episodes")
+METRIC_KEYS = ("completion_rate", "collisions_per_1k", "steps_per_episode", "steps_per_episode_std", "accuracy",
+               "completion_time", "uavs_lost", "episodes")
 """The keys of every method's entry in ``metrics.json``."""
 
 
@@ -68,6 +68,13 @@ def steps_per_episode(r: EpisodeRecords) -> float | None:
     return float(r.steps[r.completed].mean()) if r.completed.any() else None
 
 
+def steps_per_episode_std(r: EpisodeRecords) -> float | None:
+    """Sample standard deviation of the completed episodes' steps (``None`` below two completed):
+    with :func:`steps_per_episode` and the completed count, the interval of that mean."""
+    steps = r.steps[r.completed]
+    return float(steps.std(ddof=1)) if len(steps) > 1 else None
+
+
 def accuracy(r: EpisodeRecords) -> float:
     """Mean over episodes of the share of targets reached."""
     return float((r.targets_reached / np.maximum(r.targets_total, 1)).mean())
@@ -91,6 +98,7 @@ def mission_metrics(r: EpisodeRecords, max_steps: int) -> dict:
         "completion_rate": completion_rate(r),
         "collisions_per_1k": collisions_per_1k(r),
         "steps_per_episode": steps_per_episode(r),
+        "steps_per_episode_std": steps_per_episode_std(r),
         "accuracy": accuracy(r),
         "completion_time": completion_time(r, max_steps),
         "uavs_lost": uavs_lost(r),

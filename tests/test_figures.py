@@ -2,6 +2,7 @@
 the world, training curves of short runs, experiment panels with distinguishable series and
 95% intervals; and rollout.py on Hydra."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -148,9 +149,9 @@ def test_benchmark_curves_without_success_keep_one_panel(tmp_path, saved):
 
 
 # --------------------------------------------------------------------------- experiment figures
-def _metrics(steps=300.0, collisions=40.0, completion=0.5, accuracy=0.8, episodes=50):
-    return {"steps_per_episode": steps, "collisions_per_1k": {"total": collisions}, "completion_rate": completion,
-            "accuracy": accuracy, "episodes": episodes}
+def _metrics(steps=300.0, collisions=40.0, completion=0.5, accuracy=0.8, episodes=50, steps_std=None):
+    return {"steps_per_episode": steps, "steps_per_episode_std": steps_std, "collisions_per_1k": {"total": collisions},
+            "completion_rate": completion, "accuracy": accuracy, "episodes": episodes}
 
 
 def _sweep(sweep_dir: Path, jobs, x="env.mission.n_targets", xlabel="number of targets"):
@@ -183,10 +184,23 @@ def test_overlapping_series_stay_distinguishable_with_error_bars(tmp_path, saved
                        (collisions, *intervals.poisson(2, 0.05))):
         segments = _series(ax, "iadrl/scripted").lines[2][0].get_segments()
         np.testing.assert_allclose([s[:, 1] for s in segments], [[lo, hi]] * 3)
-    assert not any(len(s) for s in _series(steps, "iadrl/scripted").lines[2][0].get_segments())  # one run: only a mean
+    assert not any(len(s) for s in _series(steps, "iadrl/scripted").lines[2][0].get_segments())  # no spread: a mean
     caption = texts(fig)
     assert "95% confidence intervals" in caption and "Wilson" in caption and "Poisson" in caption
     assert "steps per episode of one run: none" in caption and "50 episodes per run, 1 run per point" in fig.get_suptitle()
+
+
+def test_steps_of_one_run_get_the_t_interval_of_its_completed_episodes(tmp_path, saved):
+    # 0.5 of 50 episodes completed: 25 steps counts, mean 300, sd 20; t(24, 0.975) = 2.0639 -> 300 -/+ 8.256.
+    _sweep(tmp_path, [({"env": {"mission": {"n_targets": n}}}, {"meancrft/scripted": _metrics(steps_std=20.0)})
+                      for n in (4, 6)])
+    fig = saved[-1]
+    segments = _series(fig.axes[0], "meancrft/scripted").lines[2][0].get_segments()
+    np.testing.assert_allclose([s[:, 1] for s in segments], [[291.744, 308.256]] * 2, atol=1e-3)
+    assert "Student-t interval of the mean over its completed episodes" in texts(fig)
+    assert "steps per episode of one run: none" not in texts(fig)
+    csv_rows = list(csv.DictReader((tmp_path / "figure.csv").open()))
+    assert [float(r["steps_per_episode_std"]) for r in csv_rows] == [20.0, 20.0]
 
 
 def test_seeds_give_t_intervals_over_runs(tmp_path, saved):
@@ -214,6 +228,17 @@ def test_runs_that_agree_keep_the_interval_of_their_pooled_episodes():
     assert (mean, lo, hi, kind) == (pytest.approx(0.5), 0.0, 1.0, "t") and t_lo < 0 and t_hi > 1
     steps = [{"steps_per_episode": s, "episodes": 100} for s in (300.0, 310.0, 320.0)]
     assert metric_interval("steps_per_episode", steps)[1:3] == pytest.approx(intervals.t_interval([300.0, 310.0, 320.0]))
+    # Three seeds at 300 steps, sd 20 over 25 completed each: the 75 episodes pooled (sd sqrt(3 * 24 * 400 / 74)), t(74) = 1.9925.
+    agree = [{"steps_per_episode": 300.0, "steps_per_episode_std": 20.0, "completion_rate": 0.25, "episodes": 100}] * 3
+    half = 1.9925 * (3 * 24 * 400 / 74) ** 0.5 / 75 ** 0.5
+    assert metric_interval("steps_per_episode", agree) == (300.0, pytest.approx(300 - half, abs=1e-3),
+                                                           pytest.approx(300 + half, abs=1e-3), "t")
+    # Two seeds of 10 completed each, means 100 and 200, sd 10: pooled sd sqrt((2 * 9 * 100 + 2 * 10 * 50 ** 2) / 19).
+    apart = [{"steps_per_episode": m, "steps_per_episode_std": 10.0, "completion_rate": 0.1, "episodes": 100}
+             for m in (100.0, 200.0)]
+    from meancrft_rl.viz.plots import _pooled_steps_interval
+    half = 2.0930 * ((1800 + 50000) / 19) ** 0.5 / 20 ** 0.5
+    assert _pooled_steps_interval(apart) == pytest.approx((150 - half, 150 + half), abs=1e-2)
     lost = [{"uavs_lost": n, "episodes": 100} for n in (0.5, 6.0)]  # two seeds far apart: t's lower end < 0
     assert intervals.t_interval([0.5, 6.0])[0] < 0
     assert metric_interval("uavs_lost", lost)[1:3] == (0.0, pytest.approx(intervals.t_interval([0.5, 6.0])[1]))
@@ -251,6 +276,9 @@ def test_intervals_match_known_values():
     np.testing.assert_allclose(intervals.t_interval([1.0, 2.0, 3.0]), (2 - 2.4841, 2 + 2.4841), atol=1e-4)
     with pytest.raises(ValueError, match="at least 2 runs"):
         intervals.t_interval([1.0])
+    np.testing.assert_allclose(intervals.t_mean(2.0, 1.0, 3), intervals.t_interval([1.0, 2.0, 3.0]))  # sd 1 of 3
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        intervals.t_mean(1.0, 0.0, 1)
 
 
 def test_rates_of_zero_and_one_draw_without_negative_error_bars(tmp_path):

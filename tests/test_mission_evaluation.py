@@ -47,7 +47,8 @@ def test_each_metric_against_hand_computed_values():
     assert tuple(m) == METRIC_KEYS and set(m) == set(METRIC_KEYS)
     assert m == {"completion_rate": 0.5, "collisions_per_1k": {"agent_agent": 750.0, "agent_obstacle": 1250.0,
                                                                "total": 2000.0},
-                 "steps_per_episode": 150.0, "accuracy": pytest.approx(0.625), "completion_time": 325.0,
+                 "steps_per_episode": 150.0, "steps_per_episode_std": pytest.approx(50 * 2 ** 0.5),  # sd of 100, 200
+                 "accuracy": pytest.approx(0.625), "completion_time": 325.0,
                  "uavs_lost": 0.75, "episodes": 4}
 
 
@@ -58,7 +59,9 @@ def test_metrics_when_no_episode_completed():
     assert steps_per_episode(r) is None
     assert completion_time(r, max_steps=400) == 400.0
     assert accuracy(r) == pytest.approx(0.625), "accuracy does not depend on completion"
-    assert mission_metrics(r, 400)["steps_per_episode"] is None
+    assert mission_metrics(r, 400)["steps_per_episode"] is None and mission_metrics(r, 400)["steps_per_episode_std"] is None
+    r.completed = np.array([True, False, False, False])   # one completed episode: a mean, no spread
+    assert mission_metrics(r, 400)["steps_per_episode"] == 100.0 and mission_metrics(r, 400)["steps_per_episode_std"] is None
 
 
 def test_records_from_info_and_bad_records():

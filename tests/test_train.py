@@ -17,6 +17,7 @@ from hydra import compose, initialize_config_dir
 from meancrft_rl.algos import MAPPO
 from meancrft_rl import pipeline
 from meancrft_rl.cli import schema, train
+from meancrft_rl.cli.schema import algorithm_class
 from meancrft_rl.pipeline import final_evaluation, resume_model
 from meancrft_rl.metrics import METRIC_KEYS
 from conftest import offline_wandb_record
@@ -435,3 +436,15 @@ def test_env_paper_counts_builds_every_variant_of_the_papers_counts_and_radii(tm
             cells.add((group, s.n_ugvs, s.n_uavs if group == "uav" else 0, s.zone_radius, s.arena))
     assert cells == {("ugv", n, 0, r, a) for n in (1, 2, 4) for r, a in ((25.0, 25.0), (10.0, 20.0))} | {
         ("uav", g, u, r, a) for g, u in ((1, 2), (2, 8), (4, 16)) for r, a in ((25.0, 25.0), (10.0, 20.0))}
+
+
+def test_env_paper_counts_curriculum_leads_with_four_uavs_then_the_cells_in_32_step_episodes(tmp_path):
+    cfg = _cfg("env=paper_counts_curriculum", "algo=maddpg", "env.uav.num_envs=4", base=[])
+    envs = train.Stage(cfg, tmp_path, "uav").variant_envs()
+    cells = [(e.task.scenario.n_ugvs, e.task.scenario.n_uavs, e.task.scenario.zone_radius) for e in envs]
+    assert cells == [(2, 4, 25.0)] + [(g, u, r) for r in (25.0, 10.0) for g, u in ((1, 2), (2, 8), (4, 16))]
+    assert {e.task.max_steps for e in envs} == {32} and cfg.env.uav.max_steps == 150   # the evaluations keep 150
+    for algo in ("maddpg", "mappo"):   # the lead is a whole number of either algorithm's UAV batches
+        algo_cfg = _cfg("env=paper_counts_curriculum", f"algo={algo}", base=[]).algo
+        config = algorithm_class(algo_cfg.name).Config(**train.group_hyperparameters(algo_cfg, "uav"))
+        assert cfg.env.variant_lead_frames.uav % config.frames_per_batch == 0

@@ -34,6 +34,7 @@ def collect(sweep_dir: Path, x_keys: Sequence[str]) -> list[dict[str, Any]]:
         x = "-".join(str(OmegaConf.select(cfg, k)) for k in x_keys)
         for name, m in json.loads((job / "metrics.json").read_text()).items():
             rows.append({"x": x, "method": name, "steps_per_episode": m["steps_per_episode"],
+                         "steps_per_episode_std": m["steps_per_episode_std"],
                          "collisions_per_1k": m["collisions_per_1k"]["total"], "completion_rate": m["completion_rate"],
                          "accuracy": m["accuracy"], "episodes": m["episodes"], "job": job.name})
     return rows
@@ -41,8 +42,8 @@ def collect(sweep_dir: Path, x_keys: Sequence[str]) -> list[dict[str, Any]]:
 
 def rows_csv(rows: list[dict[str, Any]]) -> str:
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=["x", "method", "steps_per_episode", "collisions_per_1k", "completion_rate",
-                                                "accuracy", "episodes", "job"])
+    writer = csv.DictWriter(buffer, fieldnames=["x", "method", "steps_per_episode", "steps_per_episode_std",
+                                                "collisions_per_1k", "completion_rate", "accuracy", "episodes", "job"])
     writer.writeheader()
     writer.writerows(rows)
     return buffer.getvalue()

@@ -40,6 +40,14 @@ def t_interval(values: Sequence[float]) -> tuple[float, float]:
     return float(v.mean() - half), float(v.mean() + half)
 
 
+def t_mean(mean: float, std: float, n: int) -> tuple[float, float]:
+    """Student-t interval of a mean of ``n`` (at least two) samples of sample standard deviation ``std``."""
+    if n < 2:
+        raise ValueError(f"a t-interval needs at least 2 samples, got {n}")
+    half = stats.t.ppf(0.5 + LEVEL / 2, n - 1) * std / math.sqrt(n)
+    return mean - half, mean + half
+
+
 def normal(mean: float, std: float, n: int) -> tuple[float, float]:
     """Normal-approximation interval of a mean of ``n`` samples of standard deviation ``std``."""
     half = _Z * std / math.sqrt(n)

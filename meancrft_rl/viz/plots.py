@@ -112,13 +112,14 @@ EXPERIMENT_PANELS = (("steps_per_episode", "steps per episode"), ("collisions_pe
                      ("completion_rate", "task completion rate"), ("accuracy", "target reaching accuracy"))
 
 INTERVAL_NOTES = {
-    "t": "points with several runs (seeds): mean and Student-t interval over the runs, for rates and collisions "
-         "widened where it is narrower to the interval of all their episodes pooled (runs that agree exactly, "
-         "e.g. all at 0, have a t-interval of zero width)",
+    "t": "points with several runs (seeds): mean and Student-t interval over the runs, widened where it is narrower "
+         "to the interval of all their episodes pooled (runs that agree exactly, e.g. all at 0, have a t-interval of "
+         "zero width)",
     "wilson": "completion rate and accuracy of one run: Wilson interval over its episodes (for accuracy, a mean of "
               "per-episode shares, a conservative one)",
     "poisson": "collisions of one run: exact Poisson interval of its collision count",
-    "none": "steps per episode of one run: none (only its mean is recorded)",
+    "steps": "steps per episode of one run: Student-t interval of the mean over its completed episodes",
+    "none": "steps per episode of one run: none (fewer than two completed episodes, or no spread recorded)",
 }
 """The caption's sentence for each kind of interval drawn."""
 
@@ -190,19 +191,34 @@ def metric_interval(key: str, runs: Rows) -> tuple[float, float, float, Optional
     value = float(runs[0][key])
     if pooled is None:
         return value, math.nan, math.nan, "none"
-    return (value, *pooled, "wilson" if key in ("completion_rate", "accuracy") else "poisson")
+    kind = {"completion_rate": "wilson", "accuracy": "wilson", "collisions_per_1k": "poisson"}.get(key, "steps")
+    return (value, *pooled, kind)
 
 
 def _pooled_interval(key: str, runs: Rows) -> Optional[tuple[float, float]]:
     """The interval of ``key`` over the episodes of every run together (Wilson for a rate, exact
-    Poisson for collisions), or None for a metric without one (steps per episode)."""
+    Poisson for collisions, Student t for the steps of the completed episodes), or None where the
+    runs do not record what it needs (a run's spread of steps)."""
     episodes = [int(r["episodes"]) for r in runs]
     total = sum(episodes)
     if key in ("completion_rate", "accuracy"):
         return intervals.wilson(sum(float(r[key]) * n for r, n in zip(runs, episodes)) / total, total)
     if key == "collisions_per_1k":
         return intervals.poisson(round(sum(float(r[key]) * n for r, n in zip(runs, episodes)) / 1000), total / 1000)
-    return None
+    return _pooled_steps_interval(runs)
+
+
+def _pooled_steps_interval(runs: Rows) -> Optional[tuple[float, float]]:
+    """Student-t interval of the mean steps of all the runs' completed episodes together, from each
+    run's mean, standard deviation and completed count (rate x episodes)."""
+    if any(r.get("steps_per_episode_std") is None for r in runs):
+        return None
+    n = np.array([round(float(r["completion_rate"]) * int(r["episodes"])) for r in runs], dtype=np.float64)
+    means = np.array([float(r["steps_per_episode"]) for r in runs])
+    stds = np.array([float(r["steps_per_episode_std"]) for r in runs])
+    mean = float((n * means).sum() / n.sum())
+    variance = (((n - 1) * stds ** 2).sum() + (n * (means - mean) ** 2).sum()) / (n.sum() - 1)
+    return intervals.t_mean(mean, math.sqrt(variance), int(n.sum()))
 
 
 def _offsets(n_series: int, xs: Sequence[str]) -> np.ndarray:
