@@ -239,6 +239,8 @@ def test_runs_that_agree_keep_the_interval_of_their_pooled_episodes():
     from meancrft_rl.viz.plots import _pooled_steps_interval
     half = 2.0930 * ((1800 + 50000) / 19) ** 0.5 / 20 ** 0.5
     assert _pooled_steps_interval(apart) == pytest.approx((150 - half, 150 + half), abs=1e-2)
+    one = {"uavs_lost": 0.5, "completion_time": 900.0, **agree[0]}   # a spread of steps says nothing of the rest
+    assert metric_interval("uavs_lost", [one])[3] == "none" and metric_interval("completion_time", [one])[3] == "none"
     lost = [{"uavs_lost": n, "episodes": 100} for n in (0.5, 6.0)]  # two seeds far apart: t's lower end < 0
     assert intervals.t_interval([0.5, 6.0])[0] < 0
     assert metric_interval("uavs_lost", lost)[1:3] == (0.0, pytest.approx(intervals.t_interval([0.5, 6.0])[1]))

@@ -197,15 +197,17 @@ def metric_interval(key: str, runs: Rows) -> tuple[float, float, float, Optional
 
 def _pooled_interval(key: str, runs: Rows) -> Optional[tuple[float, float]]:
     """The interval of ``key`` over the episodes of every run together (Wilson for a rate, exact
-    Poisson for collisions, Student t for the steps of the completed episodes), or None where the
-    runs do not record what it needs (a run's spread of steps)."""
+    Poisson for collisions, Student t for the steps of the completed episodes), or None for another
+    metric or where the runs do not record what it needs (a run's spread of steps)."""
     episodes = [int(r["episodes"]) for r in runs]
     total = sum(episodes)
     if key in ("completion_rate", "accuracy"):
         return intervals.wilson(sum(float(r[key]) * n for r, n in zip(runs, episodes)) / total, total)
     if key == "collisions_per_1k":
         return intervals.poisson(round(sum(float(r[key]) * n for r, n in zip(runs, episodes)) / 1000), total / 1000)
-    return _pooled_steps_interval(runs)
+    if key == "steps_per_episode":
+        return _pooled_steps_interval(runs)
+    return None
 
 
 def _pooled_steps_interval(runs: Rows) -> Optional[tuple[float, float]]:
