@@ -36,15 +36,15 @@ def t_interval(values: Sequence[float]) -> tuple[float, float]:
     v = np.asarray(values, dtype=np.float64)
     if len(v) < 2:
         raise ValueError(f"a t-interval needs at least 2 runs, got {len(v)}")
-    half = stats.t.ppf(0.5 + LEVEL / 2, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v))
-    return float(v.mean() - half), float(v.mean() + half)
+    lo, hi = t_mean(float(v.mean()), float(v.std(ddof=1)), len(v))
+    return float(lo), float(hi)
 
 
 def t_mean(mean: float, std: float, n: int) -> tuple[float, float]:
     """Student-t interval of a mean of ``n`` (at least two) samples of sample standard deviation ``std``."""
     if n < 2:
         raise ValueError(f"a t-interval needs at least 2 samples, got {n}")
-    half = stats.t.ppf(0.5 + LEVEL / 2, n - 1) * std / math.sqrt(n)
+    half = float(stats.t.ppf(0.5 + LEVEL / 2, n - 1)) * std / math.sqrt(n)
     return mean - half, mean + half
 
 
