@@ -15,6 +15,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from meancrft_rl.io import atomic_write_text  # noqa: E402
+from meancrft_rl.viz.intervals import t_interval, wilson  # noqa: E402
 
 BENCHMARKS_MD = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 
@@ -61,35 +62,22 @@ def best_of_interleaved(measures: dict, repeats: int, key=max) -> dict:
     return {name: key(values) for name, values in runs.items()}
 
 
-def wilson_interval(rate: float, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95% Wilson score interval of a share ``rate`` of ``n`` episodes (``rate * n`` successes)."""
-    if n <= 0:
-        raise ValueError(f"n must be positive, got {n}")
-    k = round(rate * n)
-    p, z2 = k / n, z * z
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = z * (p * (1 - p) / n + z2 / (4 * n * n)) ** 0.5 / (1 + z2 / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
 def rate_with_ci(rate: float, n: int) -> str:
     """``0.981 [0.971, 0.988]``: a share of ``n`` episodes with its 95% Wilson interval."""
-    lo, hi = wilson_interval(rate, n)
+    if n <= 0:
+        raise ValueError(f"n must be positive, got {n}")
+    lo, hi = wilson(rate, n)
     return f"{rate:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
 def mean_with_ci(values, digits: int = 3, bounds: tuple[float, float] | None = (0.0, 1.0)) -> str:
     """``0.965 [0.922, 1.000]``: the mean of per-seed values with its 95% Student-t interval over
     the seeds (clipped to ``bounds``; a single value has no interval)."""
-    import numpy as np
-    from scipy import stats
-
-    x = np.asarray(list(values), dtype=float)
-    mean = x.mean()
+    x = [float(v) for v in values]
+    mean = sum(x) / len(x)
     if len(x) < 2:
         return f"{mean:.{digits}f}"
-    half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
-    lo, hi = mean - half, mean + half
+    lo, hi = t_interval(x)
     if bounds is not None:
         lo, hi = max(bounds[0], lo), min(bounds[1], hi)
     return f"{mean:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
