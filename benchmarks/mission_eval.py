@@ -27,6 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.mission_learned import with_stall_takeover  # noqa: E402
 from benchmarks.report import machine, rate_with_ci, update_section  # noqa: E402
 from meancrft_rl import zoo  # noqa: E402
 from meancrft_rl.cli.evaluate import training_layouts  # noqa: E402
@@ -38,17 +39,6 @@ from meancrft_rl.mission.scenario import MissionScenarioConfig  # noqa: E402
 
 PAPER = MissionScenarioConfig(world_size=2000.0, n_targets=10, n_clusters=(2, 4), cluster_radius=40.0)
 RESULTS = Path(__file__).resolve().parent / "results" / "mission" / "paper.json"
-
-
-def with_stall_takeover(name: str) -> str:
-    """The method ``name`` with the ``stall_takeover`` switch on: ``meancrft`` ->
-    ``meancrft+stall_takeover``, ``meancrft+<switches>`` -> ``meancrft+<switches>+stall_takeover``;
-    ``meancrft_plus`` (which has it) and the baselines unchanged."""
-    if name == "meancrft":
-        return "meancrft+stall_takeover"
-    if name.startswith("meancrft+") and "stall_takeover" not in name.split("+")[1:]:
-        return name + "+stall_takeover"
-    return name
 
 
 def controller(name: str):

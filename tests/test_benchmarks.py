@@ -1,4 +1,4 @@
-"""The interval strings of the benchmark tables (benchmarks/report.py), against hand-computed values."""
+"""The benchmarks' helpers (benchmarks/): interval strings against hand-computed values, method names."""
 
 import pytest
 
@@ -22,3 +22,13 @@ def test_mean_with_ci_is_the_student_t_interval_clipped_to_its_bounds():
     # mean 150, sd 70.71, t(0.975, 1) = 12.706: half-width 635.3, unclipped
     assert mean_with_ci([100, 200], digits=0, bounds=None) == "150 [-485, 785]"
     assert mean_with_ci([0.5]) == "0.500"
+
+
+def test_with_stall_takeover_adds_the_switch_once():
+    from benchmarks.mission_learned import with_stall_takeover
+
+    assert with_stall_takeover("meancrft") == "meancrft+stall_takeover"
+    assert with_stall_takeover("meancrft+zone_order") == "meancrft+zone_order+stall_takeover"
+    assert with_stall_takeover("meancrft+stall_takeover") == "meancrft+stall_takeover"
+    assert with_stall_takeover("meancrft_plus") == "meancrft_plus"
+    assert with_stall_takeover("iadrl") == "iadrl"
