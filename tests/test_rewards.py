@@ -142,10 +142,10 @@ def test_progress_around_obstacles_must_be_a_bool():
         RewardConfig(progress_around_obstacles=1.5).validate()
 
 
-def _uav_task(state):
+def _uav_task(state, **reward):
     task = UAVTask(ScenarioConfig(n_ugvs=state.n_ugvs, n_uavs=state.n_uavs, n_ground_targets=0,
                                   n_aerial_targets=state.aerial_pos.shape[1], n_obstacles=state.obstacle_pos.shape[1],
-                                  n_terrain=0), RewardConfig(), num_envs=1)
+                                  n_terrain=0), RewardConfig(**reward), num_envs=1)
     task.world = world_from(state)
     task.routes[:] = state.ugv_pos[:, None]  # UGVs stand still
     return task
@@ -168,6 +168,36 @@ def test_uav_reaches_target_returns_and_lands():
     np.testing.assert_allclose(out.reward["uav"], [[1.0]], atol=1e-6)
     assert out.terminated[0] and out.info["success"][0] and out.info["uavs_landed"][0] == 1
     assert task.state.uav_battery[0, 0] == 50.0, "a carried UAV recharges to full"
+
+
+def test_progress_around_obstacles_pays_a_returning_uav_for_going_around_one_in_the_way():
+    # The UGV at (0, 0), a UAV 20 m north of it on its way back (its target reached), an obstacle
+    # halfway: grown by the UAV radius and the danger width 2, a disc of radius 6 centred 10 m away
+    # (the UGV test's geometry above, upside down). The UAV hovers a step (it starts returning),
+    # then steps 1 m east, sideways.
+    r = 6.0
+
+    def around(x):  # from (x, 20) to (0, 0) past the disc
+        d_start, d_end = math.hypot(x, 10.0), 10.0
+        arc = math.acos(-10.0 / d_start) - math.acos(r / d_start) - math.acos(r / d_end)
+        return math.sqrt(d_start**2 - r**2) + math.sqrt(d_end**2 - r**2) + r * arc
+
+    def east_reward(**reward):
+        state = scene(n_ugvs=1, n_uavs=1, aerial=[[30, 30]], obstacles=[[0, 10]], ugv_pos=[[0, 0]])
+        task = _uav_task(state, **reward)
+        s = task.state
+        s.uav_status[:], s.uav_carrier[:], s.uav_pos[0, 0] = FLYING, -1, [0.0, 20.0]
+        s.aerial_reached[:], s.uav_target[:] = True, -1
+        task.world.refresh()
+        task.step({"uav": np.zeros((1, 1, 2))})
+        assert s.uav_returning[0, 0]
+        return task.step({"uav": np.array([[[1.0, 0.0]]])}).reward["uav"]
+
+    r6 = -0.05 * math.hypot(1.0, 20.0)  # minus T1 times the straight distance to the UGV
+    np.testing.assert_allclose(east_reward(), [[r6 + 20.0 - math.hypot(1.0, 20.0)]], atol=1e-5)
+    progress = around(0.0) - around(1.0)  # the landing gap is the way around less the landing distance
+    assert progress > 0.3
+    np.testing.assert_allclose(east_reward(progress_around_obstacles=True), [[r6 + progress]], atol=1e-5)
 
 
 def test_uav_lost_when_battery_empties_in_the_air():

@@ -182,8 +182,10 @@ class World:
             dist = path_around_discs(pos, held, centres, radii, valid)
         return np.where(index >= 0, np.maximum(dist - radius - p.target_radius, 0.0), 0.0)
 
-    def _landing_gap(self, dist: np.ndarray) -> np.ndarray:
-        """Metres left before landing range, from the distance to the landing UGV (0 when there is none)."""
+    def _landing_gap(self, landing_index: np.ndarray, landing_dist: np.ndarray, margin: Optional[float]) -> np.ndarray:
+        """Metres left before each UAV is in landing range of its landing UGV (0 when it has none),
+        straight or, with a ``margin``, around the obstacles in the way (see :meth:`step`)."""
+        dist = landing_dist if margin is None else self._way_around_obstacles(landing_index, landing_dist, margin)
         return np.where(np.isfinite(dist), np.maximum(dist - self.physics.landing_distance, 0.0), 0.0)
 
     def landing_ugv(self, uav_ugv_dist: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
@@ -263,10 +265,10 @@ class World:
         # Positions are final now (but for landing UAVs): geometry from here on comes from relations.
         self.refresh()
         target_event = self._reach_targets(flying)
-        landed, newly_lost, landing_dist = self._return_and_land(flying)
+        landed, newly_lost, landing_index, landing_dist = self._return_and_land(flying)
         new_collisions = self._collision_events(ugv_contacts, uav_contacts, launch, landed)
         s.steps += 1
-        ugv_progress, uav_progress = self._progress(before, landed, landing_dist, progress_margin)
+        ugv_progress, uav_progress = self._progress(before, landed, landing_index, landing_dist, progress_margin)
         # Reassign where the pool of targets or free agents changed.
         self.reassign(target_event | (self._uav_free(s) != uav_free_before).any(axis=1))
         return StepOutcome(ugv_progress, uav_progress, new_collisions, newly_lost, landed)
@@ -292,7 +294,7 @@ class World:
         uav_gap = self._target_gap("uav", s.aerial_pos, uav_target, margin)
         returning = s.uav_returning & (s.uav_status == FLYING)
         # Relations predate the take-off, which moved UAVs onto their pads: distances afresh.
-        land_gap = self._landing_gap(self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1])[1])
+        land_gap = self._landing_gap(*self.landing_ugv(pairwise(s.uav_pos, s.ugv_pos)[1]), margin)
         return ugv_gap, uav_target, uav_gap, returning, land_gap
 
     def _move_ugvs(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -348,17 +350,17 @@ class World:
         s.ground_reached, s.aerial_reached = reached_ground, reached_aerial
         return target_event
 
-    def _return_and_land(self, flying: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _return_and_land(self, flying: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Return rule, landing, lost UAVs and the landing pause, for the UAVs ``flying`` this step.
-        Returns the UAVs that landed and were lost ``[B, A]``, and each UAV's distance to the UGV
-        it will land on, after the landings."""
+        Returns the UAVs that landed and were lost ``[B, A]``, and each UAV's landing UGV and its
+        distance (:meth:`landing_ugv`), after the landings."""
         landing_index, landing_dist = self._start_returns(flying)
         landed, newly_lost = self._land(flying, landing_index, landing_dist)
         if landed.any():
             self.refresh()
             landing_index, landing_dist = self.landing_ugv()
         self._pause_for_landings(landing_index, landing_dist)
-        return landed, newly_lost, landing_dist
+        return landed, newly_lost, landing_index, landing_dist
 
     def _start_returns(self, flying: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return rule: no task left, or not enough battery to reach the nearest UGV with room
@@ -368,7 +370,7 @@ class World:
         landing_index, landing_dist = self.landing_ugv()
         task_done = (s.uav_target < 0) | (
             np.take_along_axis(s.aerial_reached, np.maximum(s.uav_target, 0), axis=1) if s.aerial_reached.shape[1] else True)
-        way_home = (self._way_around_obstacles(landing_index, landing_dist) if p.return_around_obstacles
+        way_home = (self._way_around_obstacles(landing_index, landing_dist, 0.0) if p.return_around_obstacles
                     else landing_dist)
         critical = s.uav_battery < way_home - p.landing_distance + p.battery_margin
         started_return = flying & ~s.uav_returning & (task_done | critical)
@@ -378,13 +380,14 @@ class World:
             landing_index, landing_dist = self.landing_ugv()
         return landing_index, landing_dist
 
-    def _way_around_obstacles(self, landing_index: np.ndarray, landing_dist: np.ndarray) -> np.ndarray:
-        """Metres from each UAV to its landing UGV around the obstacles between them (``inf`` where it has none)."""
+    def _way_around_obstacles(self, landing_index: np.ndarray, landing_dist: np.ndarray, margin: float) -> np.ndarray:
+        """Metres from each UAV to its landing UGV around the obstacles between them, each grown by
+        the UAV's radius and ``margin`` (``inf`` where it has none)."""
         s, p = self.state, self.physics
         if s.obstacle_pos.shape[1] == 0:
             return landing_dist
         ugv = np.take_along_axis(s.ugv_pos, np.maximum(landing_index, 0)[..., None], axis=1)
-        radii = np.full(s.obstacle_pos.shape[1], p.obstacle_radius + p.uav_radius)
+        radii = np.full(s.obstacle_pos.shape[1], p.obstacle_radius + p.uav_radius + margin)
         around = path_around_discs(s.uav_pos, ugv, s.obstacle_pos, radii, s.obstacle_valid)
         return np.where(np.isfinite(landing_dist), around, landing_dist)
 
@@ -447,14 +450,14 @@ class World:
         s.contact_uav_uav, s.contact_uav_obstacle = contact_aa, contact_ao
         return new_collisions
 
-    def _progress(self, before: tuple, landed: np.ndarray, landing_dist: np.ndarray, margin: Optional[float]
-                  ) -> tuple[np.ndarray, np.ndarray]:
+    def _progress(self, before: tuple, landed: np.ndarray, landing_index: np.ndarray, landing_dist: np.ndarray,
+                  margin: Optional[float]) -> tuple[np.ndarray, np.ndarray]:
         """Progress toward what each agent was heading for at the start of the step (``before``:
         :meth:`_progress_potentials`): per UGV ``[B, G]`` and per UAV ``[B, A]``."""
         s = self.state
         ugv_gap_before, uav_target_before, uav_gap_before, returning_before, land_gap_before = before
         ugv_progress = ugv_gap_before - self._target_gap("ugv", s.ground_pos, s.ugv_target, margin)
         toward_target = uav_gap_before - self._target_gap("uav", s.aerial_pos, uav_target_before, margin)
-        toward_ugv = land_gap_before - np.where(landed, 0.0, self._landing_gap(landing_dist))
+        toward_ugv = land_gap_before - np.where(landed, 0.0, self._landing_gap(landing_index, landing_dist, margin))
         uav_progress = np.where(uav_target_before >= 0, toward_target, np.where(returning_before, toward_ugv, 0.0))
         return ugv_progress, uav_progress
