@@ -161,5 +161,10 @@ def test_stage_budgets_per_group_and_the_top_level_override():
     assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 3_000_000
     cfg = _compose("algo=mappo", "total_timesteps=2048")
     assert schema.stage_timesteps(cfg, "ugv") == schema.stage_timesteps(cfg, "uav") == 2048
+    assert schema.overridden_stage_budgets(cfg, ["ugv", "uav"]) == ["algo.group_total_timesteps.uav=4500000"]
+    assert schema.overridden_stage_budgets(cfg, ["ugv"]) == []
+    cfg = _compose("algo=maddpg", "algo.total_timesteps=1000000", "+algo.group_total_timesteps.uav=1500000")
+    assert (schema.stage_timesteps(cfg, "ugv"), schema.stage_timesteps(cfg, "uav")) == (1_000_000, 1_500_000)
+    assert schema.overridden_stage_budgets(cfg, ["ugv", "uav"]) == []
     with pytest.raises(ValueError, match=r"unknown stage\(s\) \['uvg'\]"):
         schema.stage_timesteps(_compose("algo=mappo", "+algo.group_total_timesteps.uvg=5"), "ugv")

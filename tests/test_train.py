@@ -101,6 +101,7 @@ def test_same_seed_same_numbers(tmp_path):
 def test_group_uav_without_ugv_model_trains_one_first(tmp_path, caplog):
     train.run(_cfg("group=uav"), tmp_path)
     assert "training a UGV model first" in caplog.text
+    assert "total_timesteps=1024 overrides algo.group_total_timesteps.uav=4500000" in caplog.text
     assert (tmp_path / "ugv_model.pt").exists() and (tmp_path / "uav_model.pt").exists()
 
 

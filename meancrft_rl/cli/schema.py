@@ -216,6 +216,17 @@ def stage_timesteps(cfg, group: str) -> int:
     return value
 
 
+def overridden_stage_budgets(cfg, groups) -> list[str]:
+    """The ``algo.group_total_timesteps`` entries of ``groups`` that a top-level
+    ``total_timesteps=`` overrides (``["algo.group_total_timesteps.uav=4500000"]``), for a warning:
+    ``algo.total_timesteps=`` changes the stages without a budget of their own instead."""
+    if cfg.total_timesteps is None:
+        return []
+    budgets = cfg.algo.group_total_timesteps
+    return [f"algo.group_total_timesteps.{g}={budgets[g]}" for g in groups
+            if g in budgets and budgets[g] != cfg.total_timesteps]
+
+
 def group_hyperparameters(algo_cfg, group: str) -> dict[str, Any]:
     """The hyperparameters of ``group``'s stage: ``hyperparameters`` updated with
     ``group_hyperparameters[group]``; a key that is not a field of the algorithm's config fails

@@ -30,7 +30,7 @@ from ..io import atomic_write_text
 from ..pipeline import StageSettings, imitation_teacher, resume_model, train_group
 from .evaluate import evaluate_mission
 from . import schema
-from .schema import group_hyperparameters, stage_timesteps
+from .schema import group_hyperparameters, overridden_stage_budgets, stage_timesteps
 from .wandb_run import RunLoggers
 
 log = logging.getLogger("meancrft_rl.train")
@@ -171,6 +171,9 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     for group in (g for g in stages if g in TRAINING_STAGES):
         group_hyperparameters(cfg.algo, group)
         stage_timesteps(cfg, group)
+    for budget in overridden_stage_budgets(cfg, [g for g in stages if g in TRAINING_STAGES]):
+        log.warning("total_timesteps=%d overrides %s; algo.total_timesteps= changes the stages without a budget "
+                    "of their own and keeps it", cfg.total_timesteps, budget)
     check_variants(cfg.env)
     if {"ugv", "uav"} <= set(stages) and cfg.env.ugv.n_ugvs != cfg.env.uav.n_ugvs:
         raise ValueError(f"env.ugv.n_ugvs={cfg.env.ugv.n_ugvs} and env.uav.n_ugvs={cfg.env.uav.n_ugvs} must match: "
