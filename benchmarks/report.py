@@ -64,8 +64,6 @@ def best_of_interleaved(measures: dict, repeats: int, key=max) -> dict:
 
 def rate_with_ci(rate: float, n: int) -> str:
     """``0.981 [0.971, 0.988]``: a share of ``n`` episodes with its 95% Wilson interval."""
-    if n <= 0:
-        raise ValueError(f"n must be positive, got {n}")
     lo, hi = wilson(rate, n)
     return f"{rate:.3f} [{lo:.3f}, {hi:.3f}]"
 

@@ -17,6 +17,8 @@ _Z = float(stats.norm.ppf(0.5 + LEVEL / 2))
 def wilson(rate: float, n: int) -> tuple[float, float]:
     """Wilson score interval of a rate seen over ``n`` trials; unlike the normal one it stays
     inside [0, 1] and keeps a width at rates of 0 or 1."""
+    if n <= 0:
+        raise ValueError(f"n must be positive, got {n}")
     z2 = _Z * _Z / n
     centre = (rate + z2 / 2) / (1 + z2)
     half = _Z * math.sqrt(rate * (1 - rate) / n + z2 / (4 * n)) / (1 + z2)
@@ -36,8 +38,7 @@ def t_interval(values: Sequence[float]) -> tuple[float, float]:
     v = np.asarray(values, dtype=np.float64)
     if len(v) < 2:
         raise ValueError(f"a t-interval needs at least 2 runs, got {len(v)}")
-    lo, hi = t_mean(float(v.mean()), float(v.std(ddof=1)), len(v))
-    return float(lo), float(hi)
+    return t_mean(float(v.mean()), float(v.std(ddof=1)), len(v))
 
 
 def t_mean(mean: float, std: float, n: int) -> tuple[float, float]:
