@@ -168,10 +168,11 @@ def _run(cfg: DictConfig, out: Path, interrupt: Interrupt) -> dict[str, Any]:
     if "uav" in stages and "ugv" not in stages and cfg.ugv_model is None:
         log.warning("group=uav without ugv_model=<checkpoint>: training a UGV model first")
         stages = ["ugv", *stages]
-    for group in (g for g in stages if g in TRAINING_STAGES):
+    training = [g for g in stages if g in TRAINING_STAGES]
+    for group in training:
         group_hyperparameters(cfg.algo, group)
         stage_timesteps(cfg, group)
-    for budget in overridden_stage_budgets(cfg, [g for g in stages if g in TRAINING_STAGES]):
+    for budget in overridden_stage_budgets(cfg, training):
         log.warning("total_timesteps=%d overrides %s; algo.total_timesteps= changes the stages without a budget "
                     "of their own and keeps it", cfg.total_timesteps, budget)
     check_variants(cfg.env)
