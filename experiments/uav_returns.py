@@ -28,23 +28,10 @@ from meancrft_rl import zoo  # noqa: E402
 from meancrft_rl.algos import load_model  # noqa: E402
 from meancrft_rl.algos.evaluation import reading_layout_of  # noqa: E402
 from meancrft_rl.envs import UAVEnv  # noqa: E402
-from meancrft_rl.world.geometry import path_around_discs  # noqa: E402
 from meancrft_rl.world.state import CARRIED, FLYING, LOST  # noqa: E402
 
 CELLS = (((1, 2), 25.0), ((2, 8), 25.0), ((4, 16), 25.0))
 BLOCKED = 0.5  # metres the way around the obstacles must add to count as blocked
-
-
-def detour(world, uavs: np.ndarray) -> np.ndarray:
-    """Metres the way around the obstacles adds to each of ``uavs`` (``[k, 2]`` (env, UAV) pairs)
-    straight way to its landing UGV."""
-    s, p = world.state, world.physics
-    index, dist = world.landing_ugv()
-    b, a = uavs[:, 0], uavs[:, 1]
-    ugv = s.ugv_pos[b, np.maximum(index[b, a], 0)]
-    radii = np.full(s.obstacle_pos.shape[1], p.obstacle_radius + p.uav_radius)
-    around = path_around_discs(s.uav_pos[b, a][:, None], ugv[:, None], s.obstacle_pos[b], radii, s.obstacle_valid[b])
-    return around[:, 0] - dist[b, a]
 
 
 def flights_home(model_path: Path, cell: tuple, episodes: int) -> dict[str, np.ndarray]:
@@ -65,9 +52,10 @@ def flights_home(model_path: Path, cell: tuple, episodes: int) -> dict[str, np.n
             s = world.state
             started = np.argwhere(s.uav_returning & ~returning & running[:, None])
             if len(started):
-                _, dist = world.landing_ugv()
-                slack = s.uav_battery[started[:, 0], started[:, 1]] - dist[started[:, 0], started[:, 1]]
-                starts.update(zip(map(tuple, started), zip(slack, detour(world, started))))
+                index, dist = world.landing_ugv()
+                b, a = started[:, 0], started[:, 1]
+                detour = world.way_around_obstacles(index, dist, 0.0)[b, a] - dist[b, a]
+                starts.update(zip(map(tuple, started), zip(s.uav_battery[b, a] - dist[b, a], detour)))
             for outcome, now in (("landed", CARRIED), ("lost", LOST)):
                 ended = (s.uav_status == now) & (status == FLYING) & running[:, None]
                 ends[outcome] += [starts.pop(key) for key in map(tuple, np.argwhere(ended)) if key in starts]

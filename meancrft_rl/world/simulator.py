@@ -185,7 +185,7 @@ class World:
     def _landing_gap(self, landing_index: np.ndarray, landing_dist: np.ndarray, margin: Optional[float]) -> np.ndarray:
         """Metres left before each UAV is in landing range of its landing UGV (0 when it has none),
         straight or, with a ``margin``, around the obstacles in the way (see :meth:`step`)."""
-        dist = landing_dist if margin is None else self._way_around_obstacles(landing_index, landing_dist, margin)
+        dist = landing_dist if margin is None else self.way_around_obstacles(landing_index, landing_dist, margin)
         return np.where(np.isfinite(dist), np.maximum(dist - self.physics.landing_distance, 0.0), 0.0)
 
     def landing_ugv(self, uav_ugv_dist: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray]:
@@ -370,7 +370,7 @@ class World:
         landing_index, landing_dist = self.landing_ugv()
         task_done = (s.uav_target < 0) | (
             np.take_along_axis(s.aerial_reached, np.maximum(s.uav_target, 0), axis=1) if s.aerial_reached.shape[1] else True)
-        way_home = (self._way_around_obstacles(landing_index, landing_dist, 0.0) if p.return_around_obstacles
+        way_home = (self.way_around_obstacles(landing_index, landing_dist, 0.0) if p.return_around_obstacles
                     else landing_dist)
         critical = s.uav_battery < way_home - p.landing_distance + p.battery_margin
         started_return = flying & ~s.uav_returning & (task_done | critical)
@@ -380,9 +380,9 @@ class World:
             landing_index, landing_dist = self.landing_ugv()
         return landing_index, landing_dist
 
-    def _way_around_obstacles(self, landing_index: np.ndarray, landing_dist: np.ndarray, margin: float) -> np.ndarray:
-        """Metres from each UAV to its landing UGV around the obstacles between them, each grown by
-        the UAV's radius and ``margin`` (``inf`` where it has none)."""
+    def way_around_obstacles(self, landing_index: np.ndarray, landing_dist: np.ndarray, margin: float) -> np.ndarray:
+        """Metres from each UAV to its landing UGV (``landing_index``, ``landing_dist``: :meth:`landing_ugv`)
+        around the obstacles between them, each grown by the UAV's radius and ``margin`` (``inf`` where it has none)."""
         s, p = self.state, self.physics
         if s.obstacle_pos.shape[1] == 0:
             return landing_dist
