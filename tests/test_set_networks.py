@@ -78,28 +78,74 @@ def test_absent_slots_change_nothing():
     torch.testing.assert_close(policy(padded), expected, atol=1e-6, rtol=0)
 
 
-def test_pooling_is_the_mean_and_max_over_each_rows_present_entities():
+POOLING_LAYOUT = [{"name": "self_position", "slots": 1, "fields": ["x", "y"]},
+                  {"name": "targets", "slots": 4, "fields": ["dx", "dy", "present"]}]
+
+
+@pytest.mark.parametrize("entity_context", [False, True])
+def test_pooling_is_the_mean_and_max_over_each_rows_present_entities(entity_context):
     """The packed pooling against a row-by-row reference, with its gradient; a row without
-    present entities pools to zeros."""
-    layout = [{"name": "self_position", "slots": 1, "fields": ["x", "y"]},
-              {"name": "targets", "slots": 4, "fields": ["dx", "dy", "present"]}]
-    encoder = SetEncoder(layout, (8,), torch.nn.Tanh, 6)
+    present entities pools to zeros. With ``entity_context`` each entity is read beside its
+    row's fixed features."""
+    encoder = SetEncoder(POOLING_LAYOUT, (8,), torch.nn.Tanh, 6, entity_context=entity_context)
     rows = torch.randn(5, 2 + 4 * 3, dtype=torch.float64)
     entities = rows[:, 2:].unflatten(-1, (4, 3))
     entities[..., 2] = torch.tensor([[1, 0, 1, 1], [0, 0, 0, 0], [0, 1, 0, 0], [1, 1, 1, 1], [0, 0, 1, 0]])
+    fixed = rows[:, :2]
     encoder.double()
-    mean, top = encoder._pool("targets", entities, present=2)
+    mean, top = encoder._pool("targets", entities, present=2, context=fixed if entity_context else None)
     mlp = encoder.entity["targets"]
+    assert mlp[0].in_features == 3 + 2 * entity_context
+
+    def encoded(r):
+        present = entities[r][entities[r, :, 2] > 0.5]
+        if entity_context:
+            present = torch.cat([present, fixed[r].expand(len(present), 2)], -1)
+        return mlp(present)
+
     for r in range(5):
-        h = mlp(entities[r][entities[r, :, 2] > 0.5])
+        h = encoded(r)
         torch.testing.assert_close(mean[r], h.mean(0) if len(h) else torch.zeros(6, dtype=torch.float64))
         torch.testing.assert_close(top[r], h.amax(0) if len(h) else torch.zeros(6, dtype=torch.float64))
     weight = mlp[0].weight
     grad = torch.autograd.grad((mean.sum() + top.sum()), weight)[0]
-    expected = torch.autograd.grad(sum(mlp(entities[r][entities[r, :, 2] > 0.5]).mean(0).sum()
-                                       + mlp(entities[r][entities[r, :, 2] > 0.5]).amax(0).sum()
-                                       for r in (0, 2, 3, 4)), weight)[0]
+    expected = torch.autograd.grad(sum(encoded(r).mean(0).sum() + encoded(r).amax(0).sum() for r in (0, 2, 3, 4)),
+                                   weight)[0]
     torch.testing.assert_close(grad, expected)
+
+
+def test_entity_context_makes_the_entity_encodings_depend_on_the_agents_own_features():
+    """Moving the agent (its fixed features) and its entities by the opposite offset leaves every
+    entity's own fields but changes its encoding only with ``entity_context``."""
+    rows = torch.randn(3, 2 + 4 * 3)
+    entities = rows[:, 2:].unflatten(-1, (4, 3))
+    entities[..., 2] = 1.0
+    moved = rows[:, :2] + 1.0
+    for context, changes in ((False, False), (True, True)):
+        encoder = SetEncoder(POOLING_LAYOUT, (8,), torch.nn.Tanh, 6, entity_context=context)
+        here = encoder._pool("targets", entities, 2, rows[:, :2] if context else None)
+        there = encoder._pool("targets", entities, 2, moved if context else None)
+        assert (not torch.allclose(here[0], there[0])) == changes
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.permutations(range(4)), st.permutations(range(3)), st.permutations(range(3)))
+def test_with_entity_context_permuting_entities_changes_nothing_and_agents_permute_outputs(targets, obstacles, agents):
+    env, obs = _observations(n_ugvs=3, n_targets=4)
+    layout, blocks = env.observation_layout("ugv"), layout_blocks(env.observation_layout("ugv"))
+    torch.manual_seed(0)
+    policy = SetPolicy(blocks, 4, (16, 16), torch.nn.Tanh, 8, entity_context=True)
+    critic = SetCritic(blocks, (16, 16), torch.nn.Tanh, 8, per_agent=True, entity_context=True)
+    q_critic = SetQCritic(blocks, 2, (16, 16), torch.nn.Tanh, 8, entity_context=True)
+    permuted = _permute_block(_permute_block(obs, layout, "targets", list(targets)), layout, "obstacles", list(obstacles))
+    actions = torch.randn(*obs.shape[:-1], 2)
+    order = list(agents)
+    for net in (policy, critic):
+        torch.testing.assert_close(net(permuted), net(obs), atol=1e-5, rtol=0)
+        torch.testing.assert_close(net(obs[:, order]), net(obs)[:, order], atol=1e-5, rtol=0)
+    torch.testing.assert_close(q_critic(permuted, actions), q_critic(obs, actions), atol=1e-5, rtol=0)
+    torch.testing.assert_close(q_critic(obs[:, order], actions[:, order]), q_critic(obs, actions)[:, order],
+                               atol=1e-5, rtol=0)
 
 
 @pytest.mark.parametrize("n_ugvs", [1, 2, 4])
@@ -142,6 +188,8 @@ def test_a_uav_model_with_a_per_agent_critic_trains():
     (dict(network="set", recurrent=True), "network='set' is one feed-forward policy"),
     (dict(network="set", share_params=False), "network='set' is one feed-forward policy"),
     (dict(network="deep"), "network"),
+    (dict(entity_context=True), "entity_context=True is a setting of the set network"),
+    (dict(network="set", entity_context=1), "entity_context"),
 ])
 def test_bad_network_settings_name_the_problem(kwargs, message):
     with pytest.raises(ValueError, match=message):
@@ -194,6 +242,30 @@ def test_the_set_q_critic_is_agent_equivariant_and_takes_each_agents_own_action_
 def test_maddpg_set_networks_need_one_shared_actor_and_the_agent_centric_critic(kwargs):
     with pytest.raises(ValueError, match="network='set' acts for any number of agents"):
         MADDPG(UGVEnv(num_envs=2), "ugv", **kwargs)
+
+
+def test_maddpg_entity_context_needs_the_set_network():
+    with pytest.raises(ValueError, match="MADDPG entity_context=True is a setting of the set network"):
+        MADDPG(UGVEnv(num_envs=2), "ugv", entity_context=True)
+
+
+@pytest.mark.parametrize("algo", ["mappo", "maddpg"])
+def test_a_model_with_entity_context_trains_saves_and_loads_into_other_counts(algo, tmp_path):
+    env = UAVEnv(num_envs=16, n_ugvs=2, n_uavs=4, seed=0)
+    if algo == "mappo":
+        model = MAPPO(env, "uav", network="set", entity_context=True, frames_per_batch=512, minibatch_size=256,
+                      verbose=0).learn(512)
+    else:
+        model = MADDPG(env, "uav", entity_context=True, frames_per_batch=256, warmup_frames=256, batch_size=128,
+                       verbose=0, **MADDPG_SET).learn(512)
+    assert model.num_updates > 0 and model.config.entity_context
+    model.save(tmp_path / "m.pt")
+    other = UAVEnv(num_envs=4, n_ugvs=1, n_uavs=2, seed=1)
+    loaded = type(model).load(tmp_path / "m.pt", env=other, verbose=0)
+    assert loaded.config.entity_context
+    obs = other.reset()["uav", "observation"].numpy()
+    model.use_observation_layout(other.observation_layout("uav"))
+    np.testing.assert_allclose(loaded.predict(obs), model.predict(obs), atol=1e-6)
 
 
 def test_set_env_trains_one_mappo_model_across_agent_and_entity_counts():

@@ -111,7 +111,8 @@ class MADDPGConfig:
     the paper's | "multi_head": one trunk, one output per agent), ``policy_gradient`` ("own" | "all");
     ``network`` ("mlp": fixed-slot MLPs | "set": deep sets for any number of agents and entities,
     :mod:`~meancrft_rl.algos.set_networks`, with one shared actor and the agent-centric
-    :class:`~meancrft_rl.algos.set_networks.SetQCritic`), ``entity_width`` (its per-entity MLP).
+    :class:`~meancrft_rl.algos.set_networks.SetQCritic`), ``entity_width`` (its per-entity MLP),
+    ``entity_context`` (that MLP also reads the agent's fixed features).
     Replay: ``storage`` ("memory" | "memmap"), ``memmap_dir``, ``replay_observation_dtype``
     ("float32" | "float16": how observations are stored; they are sampled as float32).
     Imitation: ``imitation_coef`` weighs the squared distance between the actor's action and a
@@ -144,6 +145,7 @@ class MADDPGConfig:
     critic: str = "agent_centric"
     network: str = "mlp"
     entity_width: int = 32
+    entity_context: bool = False
     policy_gradient: str = "own"
     storage: str = "memory"
     memmap_dir: Optional[str] = None
@@ -192,7 +194,7 @@ class MADDPGConfig:
         check_number(field("ou_theta"), self.ou_theta, positive=True, below=1)  # mean reversion per step
         check_choice(field("warmup_actions"), self.warmup_actions, ("random", "policy"))
         check_choice(field("noise"), self.noise, ("gaussian", "ou"))
-        for name in ("share_actor_params", "actor_agent_id"):
+        for name in ("share_actor_params", "actor_agent_id", "entity_context"):
             check_bool(field(name), getattr(self, name))
         check_choice(field("critic"), self.critic, sorted(CRITICS))
         check_choice(field("network"), self.network, ("mlp", "set"))
@@ -201,6 +203,8 @@ class MADDPGConfig:
             raise ValueError("MADDPG network='set' acts for any number of agents: one shared actor without agent ids "
                              "and the agent-centric critic (share_actor_params=True, actor_agent_id=False, "
                              "critic='agent_centric')")
+        if self.entity_context and self.network != "set":
+            raise ValueError("MADDPG entity_context=True is a setting of the set network: use network='set'")
         check_choice(field("policy_gradient"), self.policy_gradient, ("own", "all"))  # own: paper eq. 3
         check_choice(field("storage"), self.storage, ("memory", "memmap"))
         if self.memmap_dir is not None and not isinstance(self.memmap_dir, str):
@@ -250,9 +254,9 @@ class MADDPG(MultiAgentAlgorithm):
         activation = _ACTIVATIONS[c.activation]
         obs_key, act_key = self.key("observation"), self.key("action")
         if c.network == "set":
-            actor = SetPolicy(self.observation_layout, act_dim, c.hidden, activation, c.entity_width)
+            actor = SetPolicy(self.observation_layout, act_dim, c.hidden, activation, c.entity_width, c.entity_context)
             critic = SetQCritic(self.observation_layout, act_dim, c.hidden, activation, c.entity_width,
-                                own_action_grad=c.policy_gradient == "own")
+                                own_action_grad=c.policy_gradient == "own", entity_context=c.entity_context)
         else:
             actor = Actor(n, obs_dim, act_dim, c.hidden, activation, c.share_actor_params, c.actor_agent_id)
             critic = CRITICS[c.critic](n, obs_dim, act_dim, c.hidden, activation, own_action_grad=c.policy_gradient == "own")

@@ -108,6 +108,9 @@ class MAPPOConfig:
     env with other counts). Needs ``share_params`` and an env that describes its observation layout."""
     entity_width: int = 32
     """``network="set"``: width of the two-layer MLP every entity goes through before pooling."""
+    entity_context: bool = False
+    """``network="set"``: that MLP also reads the agent's fixed features (own position, velocity,
+    assigned target, status), so that it encodes each entity relative to them."""
     recurrent: bool = False
     """GRU policy and critic (the paper's pseudo-code): ``hidden[:-1]`` MLP layers, then TorchRL's
     ``GRUModule`` of ``hidden[-1]`` units. Needs ``share_params``."""
@@ -158,7 +161,7 @@ class MAPPOConfig:
         if self.minibatch_size > self.frames_per_batch:
             raise ValueError(f"MAPPO minibatch_size ({self.minibatch_size}) must not exceed frames_per_batch "
                              f"({self.frames_per_batch})")
-        for name in ("clip_value", "normalize_advantage", "share_params", "recurrent"):
+        for name in ("clip_value", "normalize_advantage", "share_params", "recurrent", "entity_context"):
             check_bool(field(name), getattr(self, name))
         check_choice(field("loss_critic_type"), self.loss_critic_type, _CRITIC_LOSSES)
         check_choice(field("value_norm"), self.value_norm, _VALUE_NORMS)
@@ -168,6 +171,8 @@ class MAPPOConfig:
         if self.network == "set" and (self.recurrent or not self.share_params):
             raise ValueError("MAPPO network='set' is one feed-forward policy for every agent: use recurrent=False "
                              "and share_params=True")
+        if self.entity_context and self.network != "set":
+            raise ValueError("MAPPO entity_context=True is a setting of the set network: use network='set'")
         check_layers(field("hidden"), self.hidden)
         if self.recurrent and self.imitation_coef > 0:
             raise ValueError("MAPPO imitation_coef > 0 is for feed-forward policies: use recurrent=False")
@@ -271,7 +276,8 @@ class MAPPO(MultiAgentAlgorithm):
             _orthogonal_init(self.actor_module, hidden_gain, cfg.policy_final_gain)
         else:
             if cfg.network == "set":
-                policy_net = SetPolicy(self.observation_layout, 2 * act_dim, cfg.hidden, activation, cfg.entity_width).to(self.device)
+                policy_net = SetPolicy(self.observation_layout, 2 * act_dim, cfg.hidden, activation, cfg.entity_width,
+                                       cfg.entity_context).to(self.device)
             else:
                 policy_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=2 * act_dim, n_agents=n,
                                            centralized=False, share_params=cfg.share_params, **mlp_kwargs)
@@ -296,7 +302,7 @@ class MAPPO(MultiAgentAlgorithm):
                                           value_key).to(self.device)
         elif cfg.network == "set":
             critic_net = SetCritic(self.observation_layout, cfg.hidden, activation, cfg.entity_width,
-                                   cfg.critic == "per_agent").to(self.device)
+                                   cfg.critic == "per_agent", cfg.entity_context).to(self.device)
         elif cfg.critic == "shared":
             critic_net = MultiAgentMLP(n_agent_inputs=obs_dim, n_agent_outputs=1, n_agents=n, centralized=True,
                                        share_params=True, **mlp_kwargs)

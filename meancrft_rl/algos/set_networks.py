@@ -6,7 +6,10 @@ An observation is read through its layout (``[{"name", "slots", "fields"}, ...]`
 block is a fixed feature (own position, velocity, assigned target, status). Each set block's
 present entities go through one small MLP shared by them and are pooled (mean and max), so
 permuting the slots changes nothing and a block may have any number of slots. The pooled sets
-and the fixed features then go through an MLP.
+and the fixed features then go through an MLP. With ``entity_context`` each entity's MLP also
+reads the agent's fixed features (where it is, how it moves, its assigned target, its status), so
+that an entity is encoded relative to what the agent is doing: an obstacle in the way of the
+target apart from one behind it, before the pooling mixes them.
 
 The policy applies this encoder to each agent separately (shared parameters), so it acts for
 any number of agents. The critic pools the agents' encodings too (mean), so the centralised
@@ -40,18 +43,22 @@ def is_set(block: dict) -> bool:
 
 
 class SetEncoder(nn.Module):
-    """``[..., obs_dim] -> [..., hidden[-1]]``: per-entity MLPs (two layers of ``entity_width``)
-    pooled per set block, then an MLP of ``hidden``."""
+    """``[..., obs_dim] -> [..., hidden[-1]]``: per-entity MLPs (two layers of ``entity_width``;
+    with ``entity_context`` they also read the fixed features) pooled per set block, then an MLP
+    of ``hidden``."""
 
-    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, entity_width: int):
+    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, entity_width: int,
+                 entity_context: bool = False):
         super().__init__()
         if not layout:
             raise ValueError("a set network needs the observation layout of its group (an env that describes it)")
         self.signature = [(b["name"], tuple(b["fields"]), is_set(b)) for b in layout]
         width = entity_width
-        self.entity = nn.ModuleDict({b["name"]: _mlp(len(b["fields"]), (width, width), activation)[0]
-                                     for b in layout if is_set(b)})
         fixed = sum(len(b["fields"]) for b in layout if not is_set(b))
+        self.entity_context = entity_context
+        context = fixed if entity_context else 0
+        self.entity = nn.ModuleDict({b["name"]: _mlp(len(b["fields"]) + context, (width, width), activation)[0]
+                                     for b in layout if is_set(b)})
         self.trunk, self.out_dim = _mlp(fixed + 2 * width * len(self.entity), hidden, activation)
         self.use_layout(layout)
 
@@ -83,22 +90,28 @@ class SetEncoder(nn.Module):
         if self._fixed.device != observation.device:
             self._fixed = self._fixed.to(observation.device)
         rows = observation.reshape(-1, self.observation_dim)
-        parts = [rows.index_select(-1, self._fixed)]
+        fixed = rows.index_select(-1, self._fixed)
+        parts = [fixed]
         for name, start, slots, n_fields, present in self._sets:
-            parts += self._pool(name, rows[:, start:start + slots * n_fields].unflatten(-1, (slots, n_fields)), present)
+            entities = rows[:, start:start + slots * n_fields].unflatten(-1, (slots, n_fields))
+            parts += self._pool(name, entities, present, fixed if self.entity_context else None)
         return self.trunk(torch.cat(parts, -1)).reshape(*observation.shape[:-1], -1)
 
-    def _pool(self, name: str, entities: torch.Tensor, present: int) -> list[torch.Tensor]:
+    def _pool(self, name: str, entities: torch.Tensor, present: int, context=None) -> list[torch.Tensor]:
         """Mean and max of the encodings of the present entities of each row (zeros for none):
-        ``[rows, slots, fields] -> 2 x [rows, width]``. Only the present entities go through the
-        entity MLP (packed), a half or less of the slots at the paper's maxima; pooling them by
-        row index gives the values of the dense masked pooling."""
+        ``[rows, slots, fields] -> 2 x [rows, width]``; ``context [rows, fixed]`` (or None) goes
+        beside each entity of its row. Only the present entities go through the entity MLP
+        (packed), a half or less of the slots at the paper's maxima; pooling them by row index
+        gives the values of the dense masked pooling."""
         width = self.entity[name][-2].out_features
         if entities.shape[1] == 0:  # a block with no slots: its MLP takes no part (no gradient, no optimiser step)
             return [entities.new_zeros(entities.shape[0], width)] * 2
         is_present = entities[..., present] > 0.5
         row = is_present.nonzero()[:, 0]  # the row of each present entity, in the order of entities[is_present]
-        h = self.entity[name](entities[is_present])
+        inputs = entities[is_present]
+        if context is not None:
+            inputs = torch.cat([inputs, context[row]], -1)
+        h = self.entity[name](inputs)
         count = is_present.sum(-1, keepdim=True)
         mean = h.new_zeros(entities.shape[0], width).index_add(0, row, h) / count.clamp(min=1)
         top = h.new_full((entities.shape[0], width), -torch.inf).scatter_reduce(
@@ -109,9 +122,10 @@ class SetEncoder(nn.Module):
 class SetPolicy(nn.Module):
     """``[..., n_agents, obs_dim] -> [..., n_agents, out]``, one network for every agent."""
 
-    def __init__(self, layout: Layout, out: int, hidden: Sequence[int], activation: type, entity_width: int):
+    def __init__(self, layout: Layout, out: int, hidden: Sequence[int], activation: type, entity_width: int,
+                 entity_context: bool = False):
         super().__init__()
-        self.encoder = SetEncoder(layout, hidden, activation, entity_width)
+        self.encoder = SetEncoder(layout, hidden, activation, entity_width, entity_context)
         self.head = nn.Linear(self.encoder.out_dim, out)  # last: the final-layer init applies here
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
@@ -123,9 +137,10 @@ class SetCritic(nn.Module):
     all of theirs (``per_agent``), or the mean alone, one value for the team (``shared``);
     ``[..., n_agents, obs_dim] -> [..., n_agents, 1]``."""
 
-    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, entity_width: int, per_agent: bool):
+    def __init__(self, layout: Layout, hidden: Sequence[int], activation: type, entity_width: int, per_agent: bool,
+                 entity_context: bool = False):
         super().__init__()
-        self.encoder = SetEncoder(layout, hidden, activation, entity_width)
+        self.encoder = SetEncoder(layout, hidden, activation, entity_width, entity_context)
         self.per_agent = per_agent
         width = self.encoder.out_dim
         self.head = nn.Sequential(nn.Linear(2 * width if per_agent else width, width), activation(), nn.Linear(width, 1))
@@ -148,9 +163,9 @@ class SetQCritic(nn.Module):
     """
 
     def __init__(self, layout: Layout, action_dim: int, hidden: Sequence[int], activation: type, entity_width: int,
-                 own_action_grad: bool = True):
+                 own_action_grad: bool = True, entity_context: bool = False):
         super().__init__()
-        self.encoder = SetEncoder(layout, hidden, activation, entity_width)
+        self.encoder = SetEncoder(layout, hidden, activation, entity_width, entity_context)
         width = self.encoder.out_dim
         self.own_action_grad = own_action_grad
         self.joint = nn.Sequential(nn.Linear(width + action_dim, width), activation())
