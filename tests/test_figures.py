@@ -141,6 +141,16 @@ def test_training_curve_shows_success_and_evaluations(tmp_path, saved):
     np.testing.assert_allclose(success.containers[0].lines[2][0].get_segments()[0][:, 1], [lo, hi])
 
 
+def test_evaluations_of_an_env_without_success_draw_their_returns_and_no_success_point(tmp_path, saved):
+    evaluations = [(512, {"runner": {"mean_reward": -2.0, "std_reward": 1.0}, "success_rate": float("nan"),
+                          "episodes": 20})]  # evaluate_policy on an env with no ("info", "success")
+    training_curves(tmp_path / "curve.png", {"mappo": []}, {"mappo": evaluations})
+    ret, success = saved[-1].axes
+    (bars,) = [c for c in ret.containers if isinstance(c, ErrorbarContainer)]
+    assert list(bars.lines[0].get_ydata()) == [-2.0]
+    assert np.isnan(success.containers[0].lines[0].get_ydata()).all()
+
+
 def test_benchmark_curves_without_success_keep_one_panel(tmp_path, saved):
     rows = [{"frames": f, "episode_return": f / 1e3} for f in range(0, 5000, 100)]  # benchmarks/learning.py's mean curves
     training_curves(tmp_path / "curve.png", {"MAPPO": rows})
@@ -273,6 +283,9 @@ def test_long_category_names_slant_and_short_ones_stay_level():
 def test_intervals_match_known_values():
     np.testing.assert_allclose(intervals.wilson(0.5, 100), (0.4038, 0.5962), atol=1e-4)
     assert intervals.wilson(0.0, 20)[0] == 0.0 and intervals.wilson(0.0, 20)[1] == pytest.approx(0.1611, abs=1e-4)
+    for rate in (307, -0.1, float("nan")):  # a count instead of a rate, a negative one, a missing one
+        with pytest.raises(ValueError, match="rate must be a share in"):
+            intervals.wilson(rate, 500)
     np.testing.assert_allclose(intervals.poisson(0), (0.0, 3.6889), atol=1e-4)
     np.testing.assert_allclose(intervals.poisson(10, 2.0), (4.7954 / 2, 18.3904 / 2), atol=1e-4)
     np.testing.assert_allclose(intervals.t_interval([1.0, 2.0, 3.0]), (2 - 2.4841, 2 + 2.4841), atol=1e-4)

@@ -19,6 +19,8 @@ def wilson(rate: float, n: int) -> tuple[float, float]:
     inside [0, 1] and keeps a width at rates of 0 or 1."""
     if n <= 0:
         raise ValueError(f"n must be positive, got {n}")
+    if not 0.0 <= rate <= 1.0:  # also NaN; a count passed for the rate would fail inside sqrt
+        raise ValueError(f"rate must be a share in [0, 1], got {rate}")
     z2 = _Z * _Z / n
     centre = (rate + z2 / 2) / (1 + z2)
     half = _Z * math.sqrt(rate * (1 - rate) / n + z2 / (4 * n)) / (1 + z2)

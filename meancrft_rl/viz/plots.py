@@ -81,8 +81,8 @@ def _evaluation_points(ax, key: str, evaluations: Evaluations, colour: str, labe
     for f, result in evaluations:
         n = int(result["episodes"])
         if key == "success":
-            mean = result["success_rate"]
-            points.append((mean, *intervals.wilson(mean, n)))
+            mean = result["success_rate"]  # nan where the env reports no success: no point
+            points.append((mean, *intervals.wilson(mean, n)) if np.isfinite(mean) else (mean, mean, mean))
         else:
             group = next(v for v in result.values() if isinstance(v, Mapping) and "mean_reward" in v)  # {"<group>": {...}}
             mean = group["mean_reward"]
