@@ -54,7 +54,7 @@ def flights(model_path: Path, cell: tuple, episodes: int) -> dict[str, np.ndarra
     world = env.task.world
     p = world.physics
     danger = p.obstacle_radius + p.uav_radius + RewardConfig().obstacle_danger_width
-    starts, ends = {}, {"landed": [], "lost": [], "lost_gap": []}
+    starts, ends, lost_gap = {}, {"landed": [], "lost": []}, []
     outbound = np.zeros((episodes, world.state.n_uavs, 3))
     lost_uav = np.zeros((episodes, world.state.n_uavs), dtype=bool)
     with reading_layout_of(model, env):
@@ -63,13 +63,11 @@ def flights(model_path: Path, cell: tuple, episodes: int) -> dict[str, np.ndarra
         running = np.ones(episodes, dtype=bool)  # the env's first episode has not ended
         s = world.state
         returning, status, position = s.uav_returning.copy(), s.uav_status.copy(), s.uav_pos.copy()
-        gap = world.landing_ugv()[1]
+        gap, near_obstacle = world.landing_ugv()[1], _near_obstacle(world, danger)
         for _ in range(EVAL_STEPS):
             td = env.step(policy(td))
             s = world.state
             out = (status == FLYING) & ~returning & running[:, None]  # flew out this step
-            to_obstacle = np.linalg.norm(position[:, :, None] - s.obstacle_pos[:, None], axis=-1)
-            near_obstacle = np.where(s.obstacle_valid[:, None], to_obstacle, np.inf).min(-1, initial=np.inf) < danger
             speed = np.linalg.norm(s.uav_pos - position, axis=-1) / (p.uav_max_speed * p.dt)
             outbound += out[..., None] * np.stack([np.ones_like(speed), near_obstacle, speed < SLOW], axis=-1)
             started = np.argwhere(s.uav_returning & ~returning & running[:, None])
@@ -82,14 +80,21 @@ def flights(model_path: Path, cell: tuple, episodes: int) -> dict[str, np.ndarra
                 ended = (s.uav_status == now) & (status == FLYING) & running[:, None]
                 ends[outcome] += [starts.pop(key) for key in map(tuple, np.argwhere(ended)) if key in starts]
                 if outcome == "lost":
-                    ends["lost_gap"] += list(gap[ended])
+                    lost_gap += list(gap[ended])
                     lost_uav |= ended
             returning, status, position = s.uav_returning.copy(), s.uav_status.copy(), s.uav_pos.copy()
-            gap = world.landing_ugv()[1]
+            gap, near_obstacle = world.landing_ugv()[1], _near_obstacle(world, danger)
             running &= ~td["next", "done"].reshape(episodes, -1).any(-1).numpy()
             td = step_mdp(td)
-    result = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in ends.items() if k != "lost_gap"}
-    return {**result, "lost_gap": np.array(ends["lost_gap"]), "outbound": outbound, "lost_uav": lost_uav}
+    result = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in ends.items()}
+    return {**result, "lost_gap": np.array(lost_gap), "outbound": outbound, "lost_uav": lost_uav}
+
+
+def _near_obstacle(world, danger: float) -> np.ndarray:
+    """``[B, A]`` whether each UAV is closer than ``danger`` (centre distance) to an obstacle."""
+    s = world.state
+    dist = np.where(s.obstacle_valid[:, None, :], world.relations.dist("uav", "obstacle"), np.inf)
+    return dist.min(axis=-1, initial=np.inf) < danger
 
 
 def outbound_line(outbound: np.ndarray, uavs: np.ndarray) -> str:
