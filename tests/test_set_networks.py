@@ -115,8 +115,8 @@ def test_pooling_is_the_mean_and_max_over_each_rows_present_entities(entity_cont
 
 
 def test_entity_context_makes_the_entity_encodings_depend_on_the_agents_own_features():
-    """Moving the agent (its fixed features) and its entities by the opposite offset leaves every
-    entity's own fields but changes its encoding only with ``entity_context``."""
+    """Other fixed features (the agent moved) with the same entity fields change the entities'
+    encodings with ``entity_context`` only."""
     rows = torch.randn(3, 2 + 4 * 3)
     entities = rows[:, 2:].unflatten(-1, (4, 3))
     entities[..., 2] = 1.0
