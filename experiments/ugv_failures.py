@@ -64,7 +64,7 @@ def main() -> None:
     model = ModelController(load_model(Path(args.run) / "ugv_model.pt" if args.run else args.model))
     if args.recovery:
         layout, p = task.layouts["ugv"], task.physics
-        model = StallRecovery(model, ScriptedController(layout, p.clearance_range), layout, p.ugv_max_speed, p.dt)
+        model = StallRecovery(model, ScriptedController(layout), layout, p.ugv_max_speed, p.dt)
 
     observation, ended = task.reset(), np.zeros(args.episodes, bool)
     final, trail = {}, []

@@ -9,6 +9,7 @@ import torch
 from meancrft_rl.algos import MADDPG, MAPPO, load_model
 from meancrft_rl.algos.checkpoint import FORMAT_VERSION
 from meancrft_rl.envs import UGVEnv
+from meancrft_rl.world import PhysicsConfig
 
 torch.set_num_threads(1)
 TINY_MAPPO = dict(frames_per_batch=64, minibatch_size=32, epochs=1, hidden=(16,))
@@ -50,8 +51,34 @@ def test_the_checkpoint_records_the_layout_by_block(saved):
     _, model, path = saved
     layout = torch.load(path, weights_only=True)["observation_layout"]
     assert [b["name"] for b in layout] == [b.name for b in env().observation_layout("ugv").blocks]
-    assert layout[4] == {"name": "obstacles", "slots": 3, "fields": ["dir_x", "dir_y", "gap", "present"]}
+    assert layout[4] == {"name": "obstacles", "slots": 3, "fields": ["dir_x", "dir_y", "gap", "present"], "scale": 5.0}
     assert load_model(path).observation_layout == layout == model.observation_layout
+
+
+def test_a_model_refuses_a_world_of_other_observation_scales_and_reads_its_own(saved):
+    cls, model, path = saved
+    finer = env(physics=PhysicsConfig(clearance_range=3.0))
+    with pytest.raises(ValueError, match=r"'obstacles' \(3 x .*5 m per unit\), environment has .*3 m per unit.*"
+                                         r"PhysicsConfig.sensing_range and clearance_range"):
+        cls.load(path, env=finer)
+    with pytest.raises(ValueError, match="3 m per unit"):
+        model.set_env(finer)
+    trained_finer = cls(finer, "ugv", verbose=0, **(TINY_MAPPO if cls is MAPPO else TINY_MADDPG))
+    scales = {b["name"]: b["scale"] for b in trained_finer.observation_layout}
+    assert scales["obstacles"] == scales["others"] == 3.0 and scales["targets"] == 20.0 and scales["self_velocity"] is None
+    cls.load(trained_finer.save(path.with_name("finer.pt")), env=env(physics=PhysicsConfig(clearance_range=3.0)))
+
+
+def test_a_checkpoint_recorded_without_scales_loads_at_any_scale(saved):
+    cls, model, path = saved
+
+    def drop_scales(payload):
+        payload["observation_layout"] = [{k: v for k, v in b.items() if k != "scale"} for b in payload["observation_layout"]]
+    rewrite(path, drop_scales)
+    finer = env(physics=PhysicsConfig(clearance_range=3.0))
+    assert cls.load(path, env=finer).predict(finer.reset())["ugv", "action"].shape == (8, 2, 2)
+    with pytest.raises(ValueError, match=r"observation block 4: model has 'obstacles' \(3 x"):  # the rest is checked
+        cls.load(path, env=env(n_obstacles=2, n_terrain=2))
 
 
 # ------------------------------------------------------------------------------ no code runs

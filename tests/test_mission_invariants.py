@@ -181,3 +181,20 @@ def test_a_vehicle_observes_its_own_group_and_anyone_within_sensing_range(k, gap
     gap = min((gap_x - 2 * p.ugv_radius) / p.clearance_range, 1.0)
     expected = [1.0, 0.0, gap, 1.0] if seen else [0.0, 0.0, 1.0, 0.0]  # (direction, gap, present)
     np.testing.assert_allclose(others, expected, atol=1e-6)
+
+
+def test_the_mission_encodes_with_the_scales_of_its_layouts_not_its_world():
+    from meancrft_rl.mission.task import DEFAULT_LAYOUTS
+    from meancrft_rl.world import PhysicsConfig
+    from meancrft_rl.world.observation import vehicle_layout
+
+    finer = {"ugv": vehicle_layout(2, 3, 1, 1, aerial=False, physics=PhysicsConfig(clearance_range=2.5)),
+             "uav": DEFAULT_LAYOUTS["uav"]}
+    task = MissionTask(MissionConfig(SEVERAL_ZONES, zone_radius=12.0, coalitions_per_zone=None), BEFORE_TAKEOVER,
+                       num_envs=1, seed=0, layouts=finer)
+    assert task.physics.clearance_range == 5.0  # the mission world keeps the default
+    s, p = task.state, task.physics
+    s.ugv_pos[0, 1] = s.ugv_pos[0, 0] + [3.0, 0.0]
+    task.world.refresh()
+    others = task.observe()["ugv"][0, 0, finer["ugv"]["others"].slice]
+    np.testing.assert_allclose(others, [1.0, 0.0, (3.0 - 2 * p.ugv_radius) / 2.5, 1.0], atol=1e-6)

@@ -15,7 +15,7 @@ TOUCH, RANGE = 1.0, 10.0
 
 
 def _writer(name: str, slots: int, fields) -> ObservationWriter:
-    layout = ObservationLayout().add("before", 1, ("x",), "").add(name, slots, fields, "").add("after", 1, ("x",), "")
+    layout = ObservationLayout().add("before", 1, ("x",), "").add(name, slots, fields, "", RANGE).add("after", 1, ("x",), "")
     writer = ObservationWriter(layout, 1, 2)
     writer.out[:] = -7.0  # what a block writer must not touch
     return writer
@@ -25,7 +25,7 @@ def _writer(name: str, slots: int, fields) -> ObservationWriter:
 def test_targets_unreached_first_then_nearest_cut_or_padded_to_the_slots(slots):
     writer = _writer("targets", slots, TARGET_FIELDS)
     offset, dist = pairwise(AGENTS.astype(np.float32), TARGETS.astype(np.float32))
-    writer.write_targets("targets", offset, dist, np.ones((1, 3), bool), np.array([[False, True, False]]), TOUCH, RANGE)
+    writer.write_targets("targets", offset, dist, np.ones((1, 3), bool), np.array([[False, True, False]]), TOUCH)
     expected = np.array([
         [0.6, 0.8, 0.4, 0.0, 1.0],  # target 0: 5 m, gap (5 - 1) / 10
         [1.0, 0.0, 1.0, 0.0, 1.0],  # target 2: 20 m, gap clipped to 1
@@ -41,7 +41,7 @@ def test_entities_nearest_first_with_absent_ones_last():
     discs = np.array([[[1.0, 0.0], [0.0, 3.0], [-6.0, 0.0]]], dtype=np.float32)
     offset, dist = pairwise(AGENTS.astype(np.float32), discs)
     present = np.array([[[False, True, True]]])  # the nearest disc (1 m) is not there
-    writer.write_entities("obstacles", offset, dist, present, TOUCH, RANGE)
+    writer.write_entities("obstacles", offset, dist, present, TOUCH)
     np.testing.assert_allclose(writer.view("obstacles")[0, 0], [
         [0.0, 1.0, 0.2, 1.0],   # 3 m: gap (3 - 1) / 10
         [-1.0, 0.0, 0.5, 1.0],  # 6 m
@@ -52,16 +52,16 @@ def test_entities_nearest_first_with_absent_ones_last():
 def test_others_leave_out_the_agent_itself_and_inactive_agents():
     writer = _writer("others", 1, ENTITY_FIELDS)
     offset, dist = pairwise(AGENTS.astype(np.float32), AGENTS.astype(np.float32))
-    writer.write_others("others", offset, dist, np.array([[True, True]]), 2 * TOUCH, RANGE)
+    writer.write_others("others", offset, dist, np.array([[True, True]]), 2 * TOUCH)
     np.testing.assert_allclose(writer.view("others")[0], [[[1.0, 0.0, 0.8, 1.0]], [[-1.0, 0.0, 0.8, 1.0]]], atol=1e-6)
-    writer.write_others("others", offset, dist, np.array([[True, False]]), 2 * TOUCH, RANGE)
+    writer.write_others("others", offset, dist, np.array([[True, False]]), 2 * TOUCH)
     np.testing.assert_allclose(writer.view("others")[0, 0], [[0.0, 0.0, 1.0, 0.0]])  # agent 1 carried or lost
 
 
 def test_assigned_target_and_no_target():
     writer = _writer("assigned_target", 1, ("dir_x", "dir_y", "gap", "has_target"))
     offset, dist = pairwise(AGENTS.astype(np.float32), TARGETS.astype(np.float32))
-    writer.write_assigned("assigned_target", offset, dist, np.array([[0, -1]]), TOUCH, RANGE)
+    writer.write_assigned("assigned_target", offset, dist, np.array([[0, -1]]), TOUCH)
     np.testing.assert_allclose(writer.view("assigned_target")[0, :, 0], [[0.6, 0.8, 0.4, 1.0], [0.0, 0.0, 1.0, 0.0]],
                                atol=1e-6)
 

@@ -120,10 +120,10 @@ def test_truncation_empties_agents():
 
 def test_termination_empties_agents():
     env = ugv_parallel_env(n_ugvs=2, n_targets=1, n_obstacles=1, n_terrain=0, max_steps=200)
-    layout, clearance = env.task.layouts["ugv"], env.task.physics.clearance_range
+    layout = env.task.layouts["ugv"]
     observations, _ = env.reset(seed=3)
     for _ in range(200):
-        actions = {a: scripted_actions(o, layout, clearance) for a, o in observations.items()}
+        actions = {a: scripted_actions(o, layout) for a, o in observations.items()}
         observations, _, terminations, truncations, infos = env.step(actions)
         if not env.agents:
             break

@@ -10,6 +10,7 @@ from meancrft_rl.algos import MADDPG, MAPPO
 from meancrft_rl.algos.checkpoint import layout_blocks
 from meancrft_rl.algos.set_networks import SetCritic, SetEncoder, SetPolicy, SetQCritic
 from meancrft_rl.envs import UAVEnv, UGVEnv
+from meancrft_rl.world import PhysicsConfig
 from meancrft_rl.mission.controllers import ModelController
 
 from conftest import assert_same
@@ -201,6 +202,9 @@ def test_layouts_a_set_network_cannot_read_are_refused(model, tmp_path):
         MAPPO(UGVEnv(num_envs=2), "ugv", verbose=0).use_observation_layout(UGVEnv(num_envs=2).observation_layout("ugv"))
     with pytest.raises(ValueError, match="a set network reads the blocks"):
         model.use_observation_layout(UAVEnv(num_envs=2).observation_layout("uav"))
+    finer = UGVEnv(num_envs=2, physics=PhysicsConfig(clearance_range=3.0)).observation_layout("ugv")
+    with pytest.raises(ValueError, match="'obstacles': model has 5 m per unit, environment has 3 m per unit"):
+        model.use_observation_layout(finer)
     encoder = SetEncoder(layout_blocks(UGVEnv(num_envs=2).observation_layout("ugv")), (8, 8), torch.nn.Tanh, 4)
     with pytest.raises(ValueError, match="reads observations of size"):
         encoder(torch.zeros(3, encoder.observation_dim + 1))

@@ -172,6 +172,21 @@ def test_wandb_offline_run_gets_the_resolved_config(tmp_path):
     assert b"total_timesteps" in data and b"mappo" in data and b"ugv/fps" in data
 
 
+def test_env_physics_is_the_world_of_both_stages_and_of_the_mission(tmp_path):
+    from meancrft_rl.cli.evaluate import mission_config, training_layouts
+
+    cfg = _cfg("env.physics.clearance_range=3", "env.physics.uav_battery=60", "mission.battery_margin=7")
+    for group in ("ugv", "uav"):
+        env = train.Stage(cfg, tmp_path, group, []).make_env(0)
+        assert env.task.physics.clearance_range == 3.0 and env.task.physics.uav_battery == 60.0
+        assert env.observation_layout(group)["obstacles"].scale == 3.0
+        assert training_layouts(cfg.env)[group]["others"].scale == 3.0
+    physics = mission_config(cfg).scenario.physics
+    assert (physics.clearance_range, physics.uav_battery, physics.battery_margin) == (3.0, 60.0, 7.0)
+    with pytest.raises(ValueError, match="PhysicsConfig.clearance_range"):
+        train.Stage(_cfg("env.physics.clearance_range=0"), tmp_path, "ugv", []).make_env(0)
+
+
 def test_stage_envs_get_their_groups_reward(tmp_path):
     cfg = _cfg("env.ugv.reward.collision_penalty=7")
     assert train.Stage(cfg, tmp_path, "ugv", []).make_env(0).task.reward_config.collision_penalty == 7.0

@@ -27,7 +27,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from ..io import PathType, atomic_path
 from .callbacks import BaseCallback, CallbackList, ProgressBarCallback, as_callback
 from .checkpoint import (FORMAT_VERSION, check_compatible, env_random_state, layout_blocks, layout_signature,
-                         read_checkpoint, set_env_random_state)
+                         read_checkpoint, scale_difference, set_env_random_state)
 from .collection import check_collection, make_collector
 from .episode_stats import EpisodeStats
 from .frozen import frozen
@@ -214,6 +214,9 @@ class MultiAgentAlgorithm:
             raise ValueError(f"this {type(self).__name__} has fixed-slot networks, which read the layout they were "
                              f"trained on only; network='set' reads any entity count")
         blocks = layout_blocks(layout) if hasattr(layout, "blocks") else [dict(b) for b in layout]
+        difference = scale_difference(self.observation_layout, blocks)
+        if difference:
+            raise ValueError(f"this {type(self).__name__} cannot read that layout: {difference}")
         for module in self._modules().values():
             for encoder in (m for m in module.modules() if isinstance(m, SetEncoder)):
                 encoder.use_layout(blocks)

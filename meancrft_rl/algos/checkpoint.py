@@ -2,9 +2,11 @@
 
 Checkpoints are ``torch.save`` files of tensors and plain Python values, read with
 ``torch.load(weights_only=True)``: loading one never runs code from the file. A checkpoint
-records the observation layout of its group (block names, slots, fields) where the environment
-describes one (``env.observation_layout(group)``), so a model is never loaded into an
-environment whose observation columns mean something else, even when the sizes agree.
+records the observation layout of its group (block names, slots, fields and the metres per unit
+of each block's distances) where the environment describes one (``env.observation_layout(group)``),
+so a model is never loaded into an environment whose observation columns mean something else,
+even when the sizes agree. Checkpoints written before the scales were recorded are not checked
+for them.
 
 Environments that expose ``random_state()`` and ``set_random_state(state)`` (the library's
 ``MultiGroupEnv`` does) have their random state saved with the model and restored on load,
@@ -27,7 +29,12 @@ REQUIRED_KEYS = ("format_version", "algorithm", "config", "group", "spec", "obse
                  "num_timesteps", "num_updates", "parameters", "torch_rng_state", "env_random_state", "extra")
 
 Layout = Optional[list]
-"""``[{"name": str, "slots": int, "fields": [str, ...]}, ...]`` in column order, or ``None``."""
+"""``[{"name": str, "slots": int, "fields": [str, ...], "scale": float | None}, ...]`` in column
+order, or ``None``."""
+
+
+SCALE_HINT = (" (the scales are PhysicsConfig.sensing_range and clearance_range, env.physics in the configs: "
+              "give the environment the model's)")
 
 
 def read_torch_file(path: PathType, what: str, device="cpu") -> Any:
@@ -77,8 +84,18 @@ def layout_signature(env: Optional[EnvBase], group: str) -> Layout:
 
 
 def layout_blocks(layout) -> Layout:
-    """Plain data of a layout object whose ``blocks`` have a ``name``, ``slots`` and ``fields``."""
-    return [{"name": b.name, "slots": int(b.slots), "fields": list(b.fields)} for b in layout.blocks]
+    """Plain data of a layout object whose ``blocks`` have a ``name``, ``slots``, ``fields`` and ``scale``."""
+    return [{"name": b.name, "slots": int(b.slots), "fields": list(b.fields),
+             "scale": None if b.scale is None else float(b.scale)} for b in layout.blocks]
+
+
+def _same_block(a: Optional[dict], b: Optional[dict]) -> bool:
+    """Whether two blocks agree; a block recorded without a scale (an older checkpoint) agrees on any."""
+    if a is None or b is None:
+        return a is b
+    if "scale" not in a or "scale" not in b:
+        a, b = ({k: v for k, v in block.items() if k != "scale"} for block in (a, b))
+    return a == b
 
 
 def layout_difference(saved: Layout, current: Layout) -> Optional[str]:
@@ -88,10 +105,27 @@ def layout_difference(saved: Layout, current: Layout) -> Optional[str]:
     for i in range(max(len(saved), len(current))):
         a = saved[i] if i < len(saved) else None
         b = current[i] if i < len(current) else None
-        if a != b:
+        if not _same_block(a, b):
             def describe(block):
-                return "nothing" if block is None else f"{block['name']!r} ({block['slots']} x {block['fields']})"
-            return f"observation block {i}: model has {describe(a)}, environment has {describe(b)}"
+                if block is None:
+                    return "nothing"
+                scale = "" if block.get("scale") is None else f", {block['scale']:g} m per unit"
+                return f"{block['name']!r} ({block['slots']} x {block['fields']}{scale})"
+            same_but_scale = a is not None and b is not None and _same_block(dict(a, scale=None), dict(b, scale=None))
+            hint = SCALE_HINT if same_but_scale else ""
+            return f"observation block {i}: model has {describe(a)}, environment has {describe(b)}{hint}"
+    return None
+
+
+def scale_difference(saved: Layout, current: Layout) -> Optional[str]:
+    """The first block, by name, whose distances ``saved`` and ``current`` scale differently, in
+    words; ``None`` when they agree (or a scale is unknown)."""
+    scales = {b["name"]: b.get("scale") for b in saved or []}
+    for block in current or []:
+        a, b = scales.get(block["name"]), block.get("scale")
+        if a is not None and b is not None and a != b:
+            return (f"observation block {block['name']!r}: model has {a:g} m per unit, environment has {b:g} m per "
+                    f"unit{SCALE_HINT}")
     return None
 
 

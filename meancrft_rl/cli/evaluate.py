@@ -32,9 +32,9 @@ from ..mission import MissionConfig
 from ..mission.config import method as resolve_method
 from ..mission.evaluate import evaluate_controllers
 from ..mission.report import flat_metrics, mission_media, report_markdown, write_metrics
-from ..world import PhysicsConfig, UAVTask, UGVTask
+from ..world import UAVTask, UGVTask
 from ..mission.scenario import MissionScenarioConfig
-from .schema import kwargs_of
+from .schema import kwargs_of, physics_config
 from .wandb_run import start_wandb
 
 log = logging.getLogger("meancrft_rl.evaluate")
@@ -43,13 +43,15 @@ CONTROLLERS = ("learned", "recovering", "scripted")
 
 
 def mission_config(cfg: DictConfig) -> MissionConfig:
-    """The :class:`MissionConfig` of ``cfg.env.mission`` (world), ``cfg.coalition`` and
-    ``cfg.mission.battery_margin``."""
+    """The :class:`MissionConfig` of ``cfg.env.mission`` (world), ``cfg.env.physics``, ``cfg.coalition``
+    and ``cfg.mission.battery_margin`` (which replaces ``env.physics.battery_margin`` when set)."""
     world = kwargs_of(cfg.env.mission)
     max_steps, stall_limit = world.pop("max_steps"), world.pop("stall_limit")
     c = cfg.coalition
     margin = cfg.mission.battery_margin
-    physics = PhysicsConfig() if margin is None else PhysicsConfig(battery_margin=float(margin))
+    physics = physics_config(cfg.env)
+    if margin is not None:
+        physics = replace(physics, battery_margin=float(margin))
     scenario = MissionScenarioConfig(n_ugvs=int(c.n_ugvs), n_uavs=int(c.n_uavs), physics=physics, **world)
     return MissionConfig(scenario=scenario, zone_radius=float(c.zone_radius),
                          coalitions_per_zone=c.coalitions_per_zone, max_steps=int(max_steps),
@@ -58,8 +60,9 @@ def mission_config(cfg: DictConfig) -> MissionConfig:
 
 def training_layouts(env_cfg: DictConfig) -> dict:
     """Observation layouts of the training environments the models were trained in."""
-    return {"ugv": UGVTask.observation_layout(UGVEnv.scenario(**kwargs_of(env_cfg.ugv)).validate()),
-            "uav": UAVTask.observation_layout(UAVEnv.scenario(**kwargs_of(env_cfg.uav)).validate())}
+    physics = physics_config(env_cfg)
+    return {"ugv": UGVTask.observation_layout(UGVEnv.scenario(**kwargs_of(env_cfg.ugv), physics=physics).validate()),
+            "uav": UAVTask.observation_layout(UAVEnv.scenario(**kwargs_of(env_cfg.uav), physics=physics).validate())}
 
 
 def methods(cfg: DictConfig) -> list:

@@ -16,25 +16,29 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 from ..algos import MADDPG, MAPPO, algorithm_class
-from ..world import RewardConfig
+from ..world import PhysicsConfig, RewardConfig
 
 
-def _hydra_schema(config_cls: type, target: bool = False) -> type:
+def _hydra_schema(config_cls: type, name: str, target: bool = False) -> type:
     """A mutable copy of a frozen config dataclass (OmegaConf makes frozen ones read-only,
-    which would refuse command-line overrides); with ``target``, ``hydra.utils.instantiate``
-    builds the class from it."""
+    which would refuse command-line overrides), importable as ``schema.<name>`` (so that a
+    multirun's worker processes unpickle the same class); with ``target``,
+    ``hydra.utils.instantiate`` builds the class from it."""
     hints = typing.get_type_hints(config_cls)
     specs = [("_target_", str, field(default=f"{config_cls.__module__}.{config_cls.__qualname__}"))] if target else []
     for f in dataclasses.fields(config_cls):
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         specs.append((f.name, hints[f.name], field(default_factory=lambda d=default: d) if isinstance(default, (list, tuple, dict))
                       else field(default=default)))
-    return dataclasses.make_dataclass(f"{config_cls.__name__}Schema", specs)
+    schema = dataclasses.make_dataclass(name, specs)
+    schema.__module__ = __name__
+    return schema
 
 
-MADDPGHyperparameters = _hydra_schema(MADDPG.Config)
-MAPPOHyperparameters = _hydra_schema(MAPPO.Config)
-RewardSchema = _hydra_schema(RewardConfig, target=True)
+MADDPGHyperparameters = _hydra_schema(MADDPG.Config, "MADDPGHyperparameters")
+MAPPOHyperparameters = _hydra_schema(MAPPO.Config, "MAPPOHyperparameters")
+RewardSchema = _hydra_schema(RewardConfig, "RewardSchema", target=True)
+PhysicsSchema = _hydra_schema(PhysicsConfig, "PhysicsSchema")
 
 
 # Types only: the values live in conf/env/*.yaml, the defaults in the environments' constructors;
@@ -79,6 +83,8 @@ class MissionWorldSchema:
 class EnvSchema:
     ugv: UGVEnvSchema = MISSING
     uav: UAVEnvSchema = MISSING
+    # The world's constants (PhysicsConfig), one set for both stages and the mission.
+    physics: PhysicsSchema = field(default_factory=PhysicsSchema)
     eval_num_envs: int = MISSING
     mission: MissionWorldSchema = MISSING
     # A stage's training envs: env.<group> with each dict's keys changed, in turn (learn_across),
@@ -242,6 +248,11 @@ def group_hyperparameters(algo_cfg, group: str) -> dict[str, Any]:
             raise ValueError(f"algo.group_hyperparameters.{name}: unknown hyperparameter(s) {unknown} for "
                              f"{config_cls.__name__}")
     return {**OmegaConf.to_container(algo_cfg.hyperparameters, resolve=True), **changes.get(group, {})}
+
+
+def physics_config(env_cfg) -> PhysicsConfig:
+    """The :class:`PhysicsConfig` of ``env.physics`` (its defaults for a run saved before it existed)."""
+    return PhysicsConfig(**kwargs_of(env_cfg.physics)) if "physics" in env_cfg else PhysicsConfig()
 
 
 def kwargs_of(node) -> dict[str, Any]:

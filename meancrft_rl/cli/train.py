@@ -30,7 +30,7 @@ from ..io import atomic_write_text
 from ..pipeline import StageSettings, imitation_teacher, resume_model, train_group
 from .evaluate import evaluate_mission
 from . import schema
-from .schema import group_hyperparameters, overridden_stage_budgets, stage_timesteps
+from .schema import group_hyperparameters, overridden_stage_budgets, physics_config, stage_timesteps
 from .wandb_run import RunLoggers
 
 log = logging.getLogger("meancrft_rl.train")
@@ -81,10 +81,13 @@ class Stage:
         self.algo = algorithm_class(cfg.algo.name)
 
     def make_env(self, seed: int, num_envs: Optional[int] = None, **extra):
-        """The stage's environment (``env.<group>``, built by ``hydra.utils.instantiate``)."""
+        """The stage's environment (``env.<group>`` in the world of ``env.physics``, built by
+        ``hydra.utils.instantiate``)."""
         if num_envs is not None:
             extra["num_envs"] = num_envs
-        return instantiate(self.cfg.env[self.group], seed=seed, **extra, _convert_="all")
+        # Partial, so that the PhysicsConfig reaches the env as it is (instantiate would turn it into a dict).
+        make = instantiate(self.cfg.env[self.group], seed=seed, **extra, _partial_=True, _convert_="all")
+        return make(physics=physics_config(self.cfg.env))
 
     def variant_envs(self, variant_extras: Sequence[dict] = ()) -> list:
         """The stage's training envs of ``env.variants.<group>`` (``[]``: its env alone), each with

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from ..algos.checkpoint import layout_blocks, layout_difference
 from ..algos.recurrent import hidden_keys
 from ..policies.scripted import scripted_actions
 from ..world.observation import ObservationLayout
@@ -27,11 +28,11 @@ Controller = Callable[[np.ndarray], np.ndarray]
 class ScriptedController:
     """The scripted go-to-target controller on a group's observation layout."""
 
-    def __init__(self, layout: ObservationLayout, clearance_range: float):
-        self.layout, self.clearance_range = layout, clearance_range
+    def __init__(self, layout: ObservationLayout):
+        self.layout = layout
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
-        return scripted_actions(observation, self.layout, self.clearance_range)
+        return scripted_actions(observation, self.layout)
 
 
 class StallRecovery:
@@ -108,7 +109,11 @@ class ModelController:
     def __init__(self, model, layout: Optional[ObservationLayout] = None):
         self.model = model
         if getattr(model, "count_invariant", False) and layout is not None:
-            model.use_observation_layout(layout)
+            model.use_observation_layout(layout)  # refuses a layout of other scales
+        elif layout is not None:
+            difference = layout_difference(getattr(model, "observation_layout", None), layout_blocks(layout))
+            if difference:
+                raise ValueError(f"the {model.group} model cannot act in this mission: {difference}")
         # A count-invariant model acts for all of the mission's agents at once.
         self.n_agents = None if getattr(model, "count_invariant", False) else model.spec.n_agents
         self.observation_dim = model.spec.observation_dim

@@ -32,7 +32,7 @@ ControllerSpec = Union[str, Mapping[str, object]]
 def make_controllers(spec: ControllerSpec, task: MissionTask, recover: Sequence[str] = ()) -> dict[str, Controller]:
     """``"scripted"``, or a trained model (anything with ``predict``) or controller per group;
     the groups in ``recover`` get the scripted controller as their :class:`StallRecovery`."""
-    scripted = {g: ScriptedController(task.layouts[g], task.physics.clearance_range) for g in task.groups}
+    scripted = {g: ScriptedController(task.layouts[g]) for g in task.groups}
     unknown = set(recover) - set(task.groups)
     if unknown:
         raise ValueError(f"recover names groups the mission does not have: {sorted(unknown)}; its groups are "

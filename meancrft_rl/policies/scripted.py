@@ -29,10 +29,10 @@ class PotentialField:
     """Sideways push around an obstacle in the way, so the vehicle slides past instead of stopping."""
 
 
-def scripted_actions(observation: np.ndarray, layout: ObservationLayout, clearance_range: float,
+def scripted_actions(observation: np.ndarray, layout: ObservationLayout,
                      field: PotentialField = PotentialField()) -> np.ndarray:
-    """Actions ``[..., 2]`` in the unit disk for observations ``[..., obs_dim]``; ``clearance_range``
-    is the scale of the observation's clearances (``PhysicsConfig.clearance_range``)."""
+    """Actions ``[..., 2]`` in the unit disk for observations ``[..., obs_dim]`` of ``layout``
+    (its blocks' scales turn the clearances back into metres)."""
     parts = layout.split(np.asarray(observation, dtype=np.float64))
     target = parts["assigned_target"][..., 0, :]
     goal = target[..., :2] * target[..., 3:4]
@@ -52,7 +52,7 @@ def scripted_actions(observation: np.ndarray, layout: ObservationLayout, clearan
         block = parts[name]
         if block.shape[-2] == 0:
             continue
-        direction, gap_m, present = block[..., :2], block[..., 2] * clearance_range, block[..., 3]
+        direction, gap_m, present = block[..., :2], block[..., 2] * layout[name].scale, block[..., 3]
         weight = present * np.clip((field.influence - gap_m) / field.influence, 0.0, 1.0)
         away = -direction
         # Slide around: the perpendicular of "away" that points more toward the goal.
@@ -82,13 +82,12 @@ class ScriptedPolicy(TensorDictModuleBase):
             raise ValueError(f"unknown group {group!r}; the environment's groups are {list(env.groups)}")
         self.group = group
         self.layout = env.observation_layout(group)
-        self.clearance_range = env.task.physics.clearance_range
         self.field = field
         self.in_keys = [(group, "observation")]
         self.out_keys = [(group, "action")]
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         observation = tensordict.get((self.group, "observation")).detach().cpu().numpy()
-        action = scripted_actions(observation, self.layout, self.clearance_range, self.field)
+        action = scripted_actions(observation, self.layout, self.field)
         tensordict.set((self.group, "action"), torch.as_tensor(action, dtype=torch.float32, device=tensordict.device))
         return tensordict

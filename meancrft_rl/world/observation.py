@@ -18,6 +18,7 @@ from typing import Optional
 
 import numpy as np
 
+from .config import PhysicsConfig
 from .geometry import EPS, clip_to_unit_disk
 from .simulator import World
 from .state import FLYING
@@ -37,6 +38,9 @@ class Block:
     slots: int
     fields: tuple[str, ...]
     doc: str
+    scale: Optional[float] = None
+    """Metres per unit of the block's gaps and positions (``PhysicsConfig.sensing_range`` or
+    ``clearance_range``); ``None``: the block holds no distances. A model records it with the layout."""
 
     @property
     def stop(self) -> int:
@@ -53,8 +57,9 @@ class ObservationLayout:
 
     blocks: list[Block] = field(default_factory=list)
 
-    def add(self, name: str, slots: int, fields: tuple[str, ...], doc: str) -> "ObservationLayout":
-        self.blocks.append(Block(name, self.dim, slots, fields, doc))
+    def add(self, name: str, slots: int, fields: tuple[str, ...], doc: str,
+            scale: Optional[float] = None) -> "ObservationLayout":
+        self.blocks.append(Block(name, self.dim, slots, fields, doc, scale))
         return self
 
     @property
@@ -78,24 +83,29 @@ class ObservationLayout:
         }
 
     def markdown(self) -> str:
-        rows = ["| block | columns | slots x fields | meaning |", "|---|---|---|---|"]
+        rows = ["| block | columns | slots x fields | scale (m) | meaning |", "|---|---|---|---:|---|"]
         for b in self.blocks:
-            rows.append(f"| `{b.name}` | {b.start}:{b.stop} | {b.slots} x ({', '.join(b.fields)}) | {b.doc} |")
+            scale = "-" if b.scale is None else f"{b.scale:g}"
+            rows.append(f"| `{b.name}` | {b.start}:{b.stop} | {b.slots} x ({', '.join(b.fields)}) | {scale} | {b.doc} |")
         return "\n".join(rows)
 
 
-def vehicle_layout(n_targets: int, n_obstacles: int, n_terrain: int, n_others: int, aerial: bool) -> ObservationLayout:
-    """The layout of a UGV's (``aerial=False``) or a UAV's observation."""
+def vehicle_layout(n_targets: int, n_obstacles: int, n_terrain: int, n_others: int, aerial: bool,
+                   physics: PhysicsConfig = PhysicsConfig()) -> ObservationLayout:
+    """The layout of a UGV's (``aerial=False``) or a UAV's observation; its blocks' scales are
+    ``physics.sensing_range`` (own position, targets, the UGV to land on) and
+    ``physics.clearance_range`` (obstacles, terrain, other vehicles)."""
+    sensing, clearance = physics.sensing_range, physics.clearance_range
     layout = ObservationLayout()
-    layout.add("self_position", 1, ("x", "y"), "own position relative to the zone centre, / sensing range, clipped to the unit disk")
+    layout.add("self_position", 1, ("x", "y"), "own position relative to the zone centre, / sensing range, clipped to the unit disk", sensing)
     layout.add("self_velocity", 1, ("vx", "vy"), "own velocity of the last step / max speed, clipped to the unit disk (pushes add to it)")
-    layout.add("assigned_target", 1, ASSIGNED_FIELDS, "the target assigned to this agent (zeros and has_target=0 when none)")
-    layout.add("targets", n_targets, TARGET_FIELDS, "all targets of this agent's kind, unreached first, then nearest first")
-    layout.add("obstacles", n_obstacles, ENTITY_FIELDS, "obstacles nearest first; gap = clearance to contact / clearance range")
-    layout.add("terrain", n_terrain, ENTITY_FIELDS, "rough terrain patches nearest first (UAVs fly over them); gap / clearance range")
-    layout.add("others", n_others, ENTITY_FIELDS, "other vehicles of the same kind nearest first (flying ones, for UAVs); gap / clearance range")
+    layout.add("assigned_target", 1, ASSIGNED_FIELDS, "the target assigned to this agent (zeros and has_target=0 when none)", sensing)
+    layout.add("targets", n_targets, TARGET_FIELDS, "all targets of this agent's kind, unreached first, then nearest first", sensing)
+    layout.add("obstacles", n_obstacles, ENTITY_FIELDS, "obstacles nearest first; gap = clearance to contact / clearance range", clearance)
+    layout.add("terrain", n_terrain, ENTITY_FIELDS, "rough terrain patches nearest first (UAVs fly over them); gap / clearance range", clearance)
+    layout.add("others", n_others, ENTITY_FIELDS, "other vehicles of the same kind nearest first (flying ones, for UAVs); gap / clearance range", clearance)
     if aerial:
-        layout.add("nearest_ugv", 1, ENTITY_FIELDS, "nearest UGV with room to land on")
+        layout.add("nearest_ugv", 1, ENTITY_FIELDS, "nearest UGV with room to land on", sensing)
         layout.add("status", 1, ("returning", "battery", "flying"),
                    "1 when the task is over or the battery is critical; battery / capacity; 1 when airborne")
     return layout
@@ -140,30 +150,36 @@ class ObservationWriter:
         b = self.layout[name]
         return self.out[..., b.slice].reshape(self.out.shape[:2] + (b.slots, len(b.fields)), copy=False)
 
-    def write_vector(self, name: str, vector: np.ndarray, scale: float) -> None:
-        """``vector [B, n, 2] / scale`` clipped to the unit disk (own position and velocity)."""
-        self.view(name)[:, :, 0] = clip_to_unit_disk(vector * (1.0 / scale))
+    def scale(self, name: str) -> float:
+        """The metres per unit of block ``name``'s distances (:attr:`Block.scale`)."""
+        scale = self.layout[name].scale
+        if scale is None:
+            raise ValueError(f"observation block {name!r} has no scale for its distances")
+        return scale
 
-    def write_goal(self, name: str, offset: np.ndarray, dist: np.ndarray, has: np.ndarray, touch, sensing_range: float) -> None:
+    def write_vector(self, name: str, vector: np.ndarray, scale: Optional[float] = None) -> None:
+        """``vector [B, n, 2] / scale`` (default: the block's) clipped to the unit disk (own position and velocity)."""
+        self.view(name)[:, :, 0] = clip_to_unit_disk(vector * (1.0 / (self.scale(name) if scale is None else scale)))
+
+    def write_goal(self, name: str, offset: np.ndarray, dist: np.ndarray, has: np.ndarray, touch) -> None:
         """(direction, gap, has) toward one goal per agent at ``offset [B, n, 2]``, ``dist [B, n]``
         (the assigned target, a travel waypoint, the UGV to land on)."""
         out = self.view(name)[:, :, 0]
-        out[..., :2], out[..., 2] = encode(offset, dist, has, touch, sensing_range)
+        out[..., :2], out[..., 2] = encode(offset, dist, has, touch, self.scale(name))
         out[..., 3] = has
 
-    def write_assigned(self, name: str, offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touch,
-                       sensing_range: float) -> None:
+    def write_assigned(self, name: str, offset: np.ndarray, dist: np.ndarray, index: np.ndarray, touch) -> None:
         """The goal block of each agent's assigned target ``index [B, n]`` (``-1``: none) among
         ``offset [B, n, M, 2]``, ``dist [B, n, M]``."""
         has = index >= 0
         if dist.shape[-1] == 0:
-            return self.write_goal(name, np.zeros(index.shape + (2,)), np.zeros(index.shape), has, touch, sensing_range)
+            return self.write_goal(name, np.zeros(index.shape + (2,)), np.zeros(index.shape), has, touch)
         held = np.maximum(index, 0)[..., None]
         self.write_goal(name, np.take_along_axis(offset, held[..., None], axis=2)[:, :, 0],
-                        np.take_along_axis(dist, held, axis=2)[..., 0], has, touch, sensing_range)
+                        np.take_along_axis(dist, held, axis=2)[..., 0], has, touch)
 
     def write_targets(self, name: str, offset: np.ndarray, dist: np.ndarray, valid: np.ndarray, reached: np.ndarray,
-                      touch, sensing_range: float) -> None:
+                      touch) -> None:
         """(direction, gap, reached, present) of targets ``[B, n, M]``, unreached first, then nearest
         first. ``valid`` and ``reached`` are ``[B, M]`` (every agent sees the same targets) or ``[B, n, M]``."""
         valid = np.broadcast_to(valid if valid.ndim == 3 else valid[:, None, :], dist.shape)
@@ -171,17 +187,16 @@ class ObservationWriter:
         # Reached targets sort after every unreached one: their key is pushed past the largest distance.
         behind = dist.max(initial=0.0) + np.float32(1.0)
         key = np.where(valid, np.where(reached, dist + behind, dist), ABSENT_KEY)
-        self._write_sorted(name, key, offset, dist, valid, touch, sensing_range, reached, valid)
+        self._write_sorted(name, key, offset, dist, valid, touch, reached, valid)
 
-    def write_entities(self, name: str, offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch,
-                       sensing_range: float) -> None:
+    def write_entities(self, name: str, offset: np.ndarray, dist: np.ndarray, present: np.ndarray, touch) -> None:
         """(direction, gap, present) of entities ``[B, n, M]`` nearest first; ``present`` broadcasts
         to ``[B, n, M]``."""
         present = np.broadcast_to(present, dist.shape)
-        self._write_sorted(name, np.where(present, dist, ABSENT_KEY), offset, dist, present, touch, sensing_range, present)
+        self._write_sorted(name, np.where(present, dist, ABSENT_KEY), offset, dist, present, touch, present)
 
     def write_others(self, name: str, offset: np.ndarray, dist: np.ndarray, active: np.ndarray, touch: float,
-                     sensing_range: float, observed: Optional[np.ndarray] = None) -> None:
+                     observed: Optional[np.ndarray] = None) -> None:
         """The other vehicles of the group nearest first, from the group's square ``offset``/``dist``;
         inactive ones (carried or lost UAVs), and those ``observed [B, n, n]`` leaves out, are absent."""
         n = dist.shape[1]
@@ -189,10 +204,10 @@ class ObservationWriter:
         present = active[:, None, :] & ~np.eye(n, dtype=bool)
         if observed is not None:
             present = present & observed
-        self.write_entities(name, offset, dist, present, touch, sensing_range)
+        self.write_entities(name, offset, dist, present, touch)
 
     def _write_sorted(self, name: str, key: np.ndarray, offset: np.ndarray, dist: np.ndarray, present: np.ndarray,
-                      touch, sensing_range: float, *flags: np.ndarray) -> None:
+                      touch, *flags: np.ndarray) -> None:
         """Features of ``M`` entities written in increasing ``key [B, n, M]`` order: the first
         ``slots`` of them, the rest of the slots absent (a policy trained with ``slots`` entries
         sees the nearest ones of a larger world)."""
@@ -213,7 +228,7 @@ class ObservationWriter:
             return np.take(np.broadcast_to(values, dist.shape).reshape(-1), order)
 
         kept_offset = np.moveaxis(np.stack([pick(offset[..., 0]), pick(offset[..., 1])]), 0, -1)  # component-first
-        direction, gap = encode(kept_offset, pick(dist), pick(present), touch, sensing_range)
+        direction, gap = encode(kept_offset, pick(dist), pick(present), touch, self.scale(name))
         # One stacked copy into the block's interleaved columns beats a strided write per field.
         block[:, :, :kept] = np.stack([direction[..., 0], direction[..., 1], gap, *(pick(flag) for flag in flags)],
                                       axis=-1)
@@ -232,21 +247,22 @@ def vehicle_observation(world: World, kind: str, layout: ObservationLayout, targ
     where ``goal_listed [B, n]`` is set, the goal also joins the agent's target list as an
     unreached target, so a waypoint looks like the assigned targets of training, which are
     always among the unreached targets listed. ``others_observed [B, n, n]`` leaves other
-    vehicles out of an agent's ``others`` block (default: it sees them all)."""
+    vehicles out of an agent's ``others`` block (default: it sees them all). Distances are
+    divided by the scales of ``layout``'s blocks (those of the model's training world), not by
+    ``world.physics``'s own ranges."""
     s, p, rel = world.state, world.physics, world.relations
     target_kind = GROUP_TARGETS[kind]
     radius = getattr(p, f"{kind}_radius")
-    sensing, clearance = p.sensing_range, p.clearance_range
     touch_target = radius + p.target_radius
     to_targets = rel(kind, target_kind)
     active = np.ones(s.ugv_target.shape, bool) if kind == "ugv" else s.uav_status == FLYING
     writer = ObservationWriter(layout, *active.shape)
-    writer.write_vector("self_position", getattr(s, f"{kind}_pos") - getattr(s, f"{kind}_anchor"), sensing)
+    writer.write_vector("self_position", getattr(s, f"{kind}_pos") - getattr(s, f"{kind}_anchor"))
     writer.write_vector("self_velocity", getattr(s, f"{kind}_vel"), getattr(p, f"{kind}_max_speed"))
     if goal is None:
-        writer.write_assigned("assigned_target", *to_targets, getattr(s, f"{kind}_target"), touch_target, sensing)
+        writer.write_assigned("assigned_target", *to_targets, getattr(s, f"{kind}_target"), touch_target)
     else:
-        writer.write_goal("assigned_target", *goal, touch_target, sensing)
+        writer.write_goal("assigned_target", *goal, touch_target)
     offset, dist = to_targets
     visible, reached = target_visible, getattr(s, f"{target_kind}_reached")
     if goal_listed is not None:  # the goal as one more, unreached target in front of the others
@@ -256,12 +272,10 @@ def vehicle_observation(world: World, kind: str, layout: ObservationLayout, targ
         dist = np.concatenate([goal[1][..., None], dist], axis=2)
         visible = np.concatenate([goal_listed[..., None], visible], axis=2)
         reached = np.concatenate([np.zeros_like(goal_listed)[..., None], reached], axis=2)
-    writer.write_targets("targets", offset, dist, visible, reached, touch_target, sensing)
-    writer.write_entities("obstacles", *rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius,
-                          clearance)
-    writer.write_entities("terrain", *rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius,
-                          clearance)
-    writer.write_others("others", *rel(kind, kind), active, 2 * radius, clearance, others_observed)
+    writer.write_targets("targets", offset, dist, visible, reached, touch_target)
+    writer.write_entities("obstacles", *rel(kind, "obstacle"), s.obstacle_valid[:, None, :], radius + p.obstacle_radius)
+    writer.write_entities("terrain", *rel(kind, "terrain"), s.terrain_valid[:, None, :], radius + p.terrain_radius)
+    writer.write_others("others", *rel(kind, kind), active, 2 * radius, others_observed)
     if kind == "uav":
         write_uav_status(world, writer)
     return writer.out
@@ -273,6 +287,6 @@ def write_uav_status(world: World, writer: ObservationWriter) -> None:
     land_index, land_dist = world.landing_ugv()
     has_ugv = np.isfinite(land_dist)
     offset = np.take_along_axis(world.relations("uav", "ugv")[0], land_index[..., None, None], axis=2)
-    writer.write_goal("nearest_ugv", offset[:, :, 0], land_dist, has_ugv, p.landing_distance, p.sensing_range)
+    writer.write_goal("nearest_ugv", offset[:, :, 0], land_dist, has_ugv, p.landing_distance)
     status = writer.view("status")[:, :, 0]
     status[..., 0], status[..., 1], status[..., 2] = s.uav_returning, s.uav_battery / p.uav_battery, s.uav_status == FLYING

@@ -70,9 +70,9 @@ class UAVTask(Task):
 
     @staticmethod
     def observation_layout(scenario: ScenarioConfig) -> obs.ObservationLayout:
-        """The UAV observation layout of a scenario."""
+        """The UAV observation layout of a scenario (list sizes = its maximum counts, scales its physics')."""
         return obs.vehicle_layout(scenario.max_aerial_targets, scenario.max_obstacles, scenario.max_terrain,
-                                  scenario.n_uavs - 1, aerial=True)
+                                  scenario.n_uavs - 1, aerial=True, physics=scenario.physics)
 
     # -- the world: episodes and the UGVs' routes ---------------------------------------------
     def reset(self, rows: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:

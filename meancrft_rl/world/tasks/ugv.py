@@ -27,9 +27,9 @@ class UGVTask(Task):
 
     @staticmethod
     def observation_layout(scenario: ScenarioConfig) -> obs.ObservationLayout:
-        """The UGV observation layout of a scenario (list sizes = its maximum counts)."""
+        """The UGV observation layout of a scenario (list sizes = its maximum counts, scales its physics')."""
         return obs.vehicle_layout(scenario.max_ground_targets, scenario.max_obstacles, scenario.max_terrain,
-                                  scenario.n_ugvs - 1, aerial=False)
+                                  scenario.n_ugvs - 1, aerial=False, physics=scenario.physics)
 
     def _observe_ugv(self) -> np.ndarray:
         return self._observe_vehicle("ugv", self.state.ground_valid)
