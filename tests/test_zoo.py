@@ -51,6 +51,18 @@ def test_a_run_becomes_an_entry_that_evaluate_flies_without_training(trained_run
     assert set(results) == {f"{m}/mappo" for m in ("meancrft", "meancrft_plus", "iadrl", "no_zones")}
 
 
+def test_shipped_models_know_the_default_scales_they_were_trained_at():
+    from meancrft_rl.envs import UAVEnv
+    from meancrft_rl.world import PhysicsConfig
+
+    model = zoo.load("mappo_paper_scale")["uav"]
+    scales = {b["name"]: b["scale"] for b in model.observation_layout}
+    assert (scales["obstacles"], scales["targets"], scales["status"]) == (5.0, 20.0, None)
+    model.set_env(UAVEnv(num_envs=2))
+    with pytest.raises(ValueError, match="5 m per unit.*3 m per unit"):
+        model.set_env(UAVEnv(num_envs=2, physics=PhysicsConfig(clearance_range=3.0)))
+
+
 def test_unknown_names_and_half_runs_are_clear_errors(tmp_path):
     with pytest.raises(ValueError, match="no pretrained model 'nope'"):
         zoo.load("nope")

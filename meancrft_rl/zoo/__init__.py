@@ -23,6 +23,7 @@ from typing import Any
 
 from ..algos import load_model
 from ..io import atomic_write_text
+from ..world.observation import vehicle_layout
 
 ROOT = Path(__file__).resolve().parent
 FILES = ("ugv_model.pt", "uav_model.pt", "config.yaml", "results.json")
@@ -45,7 +46,17 @@ def path(name: str) -> Path:
 def load(name: str, device="cpu") -> dict[str, Any]:
     """``{"ugv": model, "uav": model}`` of a shipped entry, loaded for prediction."""
     folder = path(name)
-    return {group: load_model(folder / f"{group}_model.pt", device=device, verbose=0) for group in ("ugv", "uav")}
+    models = {group: load_model(folder / f"{group}_model.pt", device=device, verbose=0) for group in ("ugv", "uav")}
+    for group, model in models.items():
+        model.observation_layout = _with_default_scales(model.observation_layout, aerial=group == "uav")
+    return models
+
+
+def _with_default_scales(layout: list, aerial: bool) -> list:
+    """``layout`` with the default observation scales where its checkpoint, saved before scales
+    were recorded, has none: every shipped model was trained by ``train.py`` in the default world."""
+    default = {b.name: b.scale for b in vehicle_layout(0, 0, 0, 0, aerial=aerial).blocks}
+    return [b if "scale" in b else {**b, "scale": default[b["name"]]} for b in layout]
 
 
 def meta(name: str) -> dict[str, Any]:
