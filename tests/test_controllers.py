@@ -154,3 +154,16 @@ def test_a_model_runs_only_in_envs_where_its_group_is_observed():
     assert (action[[1, 3]] == 0).all()
     np.testing.assert_allclose(action[[0, 2, 4]], ModelController(model)(observation[[0, 2, 4]]), atol=1e-6)
     assert not np.allclose(action[[0, 2, 4]], 0)
+
+
+def test_a_fixed_slot_model_refuses_a_mission_layout_of_other_scales():
+    from meancrft_rl.algos import MAPPO
+    from meancrft_rl.envs import UGVEnv
+    from meancrft_rl.mission.controllers import ModelController
+    from meancrft_rl.world import PhysicsConfig
+
+    model = MAPPO(UGVEnv(num_envs=2), "ugv", verbose=0)
+    ModelController(model, UGVEnv(num_envs=2).observation_layout("ugv"))  # its own layout: accepted
+    finer = UGVEnv(num_envs=2, physics=PhysicsConfig(clearance_range=3.0)).observation_layout("ugv")
+    with pytest.raises(ValueError, match=r"cannot act in this mission: .*5 m per unit.*3 m per unit"):
+        ModelController(model, finer)
